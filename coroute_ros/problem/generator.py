@@ -1,0 +1,70 @@
+"""Instance generator for the paper's scenario (PROBLEM.md section 2)."""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import InstanceError
+from .instance import AERIAL, GROUND, Instance, Task, Team
+from .params import VehicleParams
+from .roads import PAPER_ROAD_ENDS_KM, RoadNetwork, paper_road_network
+
+DISTRIBUTIONS = ("uniform", "gaussian", "rayleigh")
+RADIUS_M = 7000.0
+GAUSSIAN_SIGMA_M = 2500.0
+RAYLEIGH_SCALE_M = 3500.0
+
+
+def team_names(uavs: int, ugvs: int) -> Team:
+    return Team(tuple(f"uav{i}" for i in range(uavs)), tuple(f"ugv{i}" for i in range(ugvs)))
+
+
+def _offsets(rng: np.random.Generator, count: int, dist: str) -> np.ndarray:
+    """`count` offsets within RADIUS_M, by the named distribution (rejection beyond the radius)."""
+    if dist == "uniform":
+        r = RADIUS_M * np.sqrt(rng.random(count))
+        a = rng.random(count) * 2 * np.pi
+        return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+    out = np.empty((0, 2))
+    while len(out) < count:
+        need = count - len(out)
+        if dist == "gaussian":
+            xy = rng.normal(0.0, GAUSSIAN_SIGMA_M, size=(need, 2))
+        else:
+            r = rng.rayleigh(RAYLEIGH_SCALE_M, size=need)
+            a = rng.random(need) * 2 * np.pi
+            xy = np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+        out = np.concatenate([out, xy[np.hypot(xy[:, 0], xy[:, 1]) <= RADIUS_M]])
+    return out[:count]
+
+
+def generate(aerial: int, ground: int, uavs: int = 1, ugvs: int = 1, dist: str = "uniform",
+             seed: int = 0, roads: RoadNetwork | None = None,
+             params: VehicleParams | None = None) -> Instance:
+    """A UxGy instance: `aerial` aerial and `ground` ground task points, deterministic for `seed`."""
+    roads = roads or paper_road_network()
+    params = params or VehicleParams()
+    if dist not in DISTRIBUTIONS:
+        raise InstanceError("dist", f"must be one of {', '.join(DISTRIBUTIONS)}, got {dist!r}")
+    ends = [roads.node_of_position(x * 1000.0, y * 1000.0) for x, y in PAPER_ROAD_ENDS_KM]
+    ends = [e for e in ends if e is not None]
+    if not len(ends) <= ground <= roads.size:
+        raise InstanceError("ground", f"must be between {len(ends)} and {roads.size}, got {ground}")
+    if aerial < 0:
+        raise InstanceError("tasks", f"must be >= 0, got {aerial}")
+    if uavs < 1 or ugvs < 1:
+        raise InstanceError("team", "needs at least one UAV and one UGV")
+    rng = np.random.default_rng(seed)
+    others = [n for n in range(roads.size) if n not in ends]
+    extra = rng.choice(others, size=ground - len(ends), replace=False).tolist() if ground > len(ends) else []
+    ground_nodes = ends + sorted(int(n) for n in extra)
+    depot = int(rng.integers(len(ground_nodes)))
+    tasks = [Task(f"g{i}", GROUND, float(roads.nodes[n][0]), float(roads.nodes[n][1]), int(n))
+             for i, n in enumerate(ground_nodes)]
+    if aerial:
+        centres = np.repeat(roads.nodes[ground_nodes], aerial, axis=0)
+        candidates = centres + _offsets(rng, len(centres), dist)
+        keep = rng.choice(len(candidates), size=aerial, replace=False)
+        for i, (x, y) in enumerate(candidates[keep]):
+            tasks.append(Task(f"a{i}", AERIAL, float(x), float(y)))
+    name = f"U{aerial}G{ground}-{dist}-s{seed}"
+    return Instance(name, params, roads, tasks, f"g{depot}", team_names(uavs, ugvs))
