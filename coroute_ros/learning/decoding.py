@@ -1,0 +1,147 @@
+"""Decoding a trained policy: greedy, best-of-N sampling, x8 symmetry augmentation, anytime.
+
+Node embeddings and attention keys are computed once per instance (`policy.encode`) and shared
+by every sample of that instance: samples are decoder queries indexed by the observation's
+`instance_index` (rows r -> instance r // samples), as in POMO / rl4co decoders. Samples are
+decoded in chunks (`chunk` rows per instance at a time) so memory stays bounded for N = 10240;
+each chunk reuses the same cache. Everything runs under torch.inference_mode.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import torch
+
+from .policy import PolicyCache
+
+# The 8 isometries of the plane about the centre of the area (coords are m/20000, area ~1 x 1).
+_CENTRE = 0.5
+
+
+def symmetry_coords(coords: torch.Tensor) -> torch.Tensor:
+    """[B, N, 2] -> [8B, N, 2]: the dihedral group's 8 transforms, view v of instance b at row b*8+v."""
+    c = coords - _CENTRE
+    x, y = c[..., 0], c[..., 1]
+    views = [(x, y), (y, x), (-x, y), (y, -x), (x, -y), (-y, x), (-x, -y), (-y, -x)]
+    out = torch.stack([torch.stack(v, -1) for v in views], dim=1)  # [B, 8, N, 2]
+    return (out + _CENTRE).reshape(-1, *coords.shape[1:])
+
+
+def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: str = "sample",
+            generator: torch.Generator | None = None, state=None):
+    """Decode `samples` rollouts per instance of `batch` with one shared cache.
+
+    Returns (cost [S], sum of log-probabilities [S], final state). Gradients flow through the
+    log-probabilities unless called under no_grad/inference_mode.
+    """
+    if state is None:
+        state = env.reset(batch, samples)
+    logp = None
+    steps = env.max_steps(batch)
+    for _ in range(steps):
+        if env.all_done(state):
+            break
+        obs = env.observe(state)
+        scores = policy.logits(cache, obs, samples)
+        if decode == "greedy":
+            action = scores.argmax(1)
+        else:
+            u = torch.rand(scores.shape, generator=generator, device=scores.device, dtype=scores.dtype)
+            gumbel = -torch.log(-torch.log(u.clamp(1e-20, 1.0 - 1e-7)))
+            action = (scores.detach() + gumbel).argmax(1)
+        if torch.is_grad_enabled():
+            lp = torch.log_softmax(scores, 1).gather(1, action[:, None]).squeeze(1)
+            lp = lp.masked_fill(state.done.to(lp.device) if hasattr(state, "done") else False, 0.0)
+            logp = lp if logp is None else logp + lp
+        state = env.step(state, action)
+    cost = env.cost(state)
+    if logp is None:
+        logp = torch.zeros_like(cost)
+    return cost, logp, state
+
+
+@dataclass
+class DecodeResult:
+    plan_rows: list  # per instance: (cost, state, row) of its best sample
+    costs: torch.Tensor  # [B] best cost per instance
+    samples_done: int  # per instance
+    seconds: float
+    timed_out: bool = False
+
+
+def _view_batch(batch, coords):
+    """A shallow copy of `batch` whose encoder coordinates are `coords` (the env keeps the original)."""
+    import copy
+
+    b = copy.copy(batch)
+    b.coords = coords
+    return b
+
+
+def _repeat_batch(batch, times: int):
+    """Each instance repeated `times` times (rows b*times .. b*times+times-1)."""
+    import copy
+
+    out = copy.copy(batch)
+    for name, value in vars(batch).items():
+        if isinstance(value, torch.Tensor) and value.dim() >= 1 and value.shape[0] == batch.coords.shape[0]:
+            setattr(out, name, value.repeat_interleave(times, 0))
+    return out
+
+
+def decode(policy, env, batch, mode: str = "sample", samples: int = 1024, augment: bool = False,
+           chunk: int = 512, generator: torch.Generator | None = None, deadline: float | None = None,
+           want_plans: bool = True):
+    """Best-of-`samples` (or greedy) decoding for every instance of `batch`.
+
+    Returns (best_cost [B], list of Plan or None per instance, info dict). With `deadline`
+    (a time.perf_counter() value) sampling stops after the chunk that passes it and returns the
+    best found so far (anytime mode); at least one chunk always runs.
+    """
+    t0 = time.perf_counter()
+    was_training = policy.training
+    policy.eval()
+    try:
+        with torch.inference_mode():
+            views = 8 if augment else 1
+            if augment:
+                env_batch = _repeat_batch(batch, 8)
+                enc_batch = _view_batch(env_batch, symmetry_coords(batch.coords))
+            else:
+                env_batch = enc_batch = batch
+            cache = policy.encode(enc_batch)  # once per instance (view), shared by all chunks
+            nb = batch.coords.shape[0]
+            best = torch.full((nb,), float("inf"))
+            best_state = [None] * nb
+            best_row = [0] * nb
+            if mode == "greedy":
+                per_view, rounds = 1, 1
+            else:
+                per_view = max(1, -(-samples // views))
+                rounds = -(-per_view // max(1, chunk))
+            done = 0
+            timed_out = False
+            for r in range(rounds):
+                k = 1 if mode == "greedy" else min(chunk, per_view - r * chunk)
+                cost, _, state = rollout(policy, env, env_batch, cache, k, mode, generator)
+                cost = cost.detach().float().cpu().view(nb, views * k)
+                c, j = cost.min(1)
+                for i in range(nb):
+                    if c[i] < best[i]:
+                        best[i] = c[i]
+                        best_state[i] = state
+                        best_row[i] = i * views * k + int(j[i])
+                done += views * k
+                if deadline is not None and time.perf_counter() >= deadline and r + 1 < rounds:
+                    timed_out = True
+                    break
+            plans = [None] * nb
+            if want_plans:
+                for i in range(nb):
+                    if best_state[i] is not None and torch.isfinite(best[i]):
+                        plans[i] = env.to_plans(env_batch, best_state[i], [best_row[i]])[0]
+    finally:
+        policy.train(was_training)
+    info = {"samples": done, "seconds": time.perf_counter() - t0, "timed_out": timed_out}
+    return best, plans, info

@@ -1,0 +1,262 @@
+"""The paper's encoder-decoder routing policy (Mondal et al., section 4.1), in torch.
+
+Encoder: a linear embedding of (x, y, is_ground), then L=3 attention layers (8-head MHA, residual,
+batch norm, feed-forward 512, batch norm), d=128. Padded nodes are masked out of attention and
+out of the batch-norm statistics.
+
+Decoder, UAV phase (paper eqs. for the UAV context): context = mean over nodes of
+Cat(h_i, visited_i) W_g + Cat(h_cur, fuel) W_c, plus (our extras) a projection of the mean
+embedding of the still-unvisited nodes and of the agent's clock; an 8-head glimpse over the
+node embeddings; single-head compatibility with tanh clipping C=10 against two key sets, one for
+"visit node i" (actions 0..N-1) and one for "recharge at ground node i" (actions N..2N-1,
+keys = visit keys + a learned projection, i.e. a learned offset per node).
+
+Decoder, UGV phase (paper eqs. for the UGV context): per landing node i of the UGV's assigned
+UAVs, h_lt = LeakyReLU(LandingTime_i W_lt), h_t = ReLU(CurrentTime W_t), h_time = h_lt + h_t,
+h_c_i = ReLU(Cat(h_i, h_time) W_c); the score of node i is h_c_i "cross-multiplied" with the
+node embedding (a scaled dot product with a projection of h_i), tanh-clipped like the UAV's.
+We add the wait (landing time - UGV clock) as a third time feature.
+
+Caching: `encode(batch)` runs once per instance and returns a `PolicyCache` with every
+per-instance tensor the decoder needs (node embeddings, glimpse keys/values, logit keys, the
+UGV head's node projections, the graph mean). `logits(cache, obs)` treats the S = B * samples
+rows of the observation as queries indexed by `obs["instance_index"]`: when rows are grouped as
+row r -> instance r // samples (what `CorouteEnv.reset(batch, samples)` produces) the attention
+is a batched matmul over [B, samples, ...] views and no cache tensor is copied per sample.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+# UGV time features are in hours; missions run up to ~15 h, so scale them down a little.
+TIME_SCALE = 0.1
+
+
+class MaskedBatchNorm(nn.Module):
+    """BatchNorm1d over the valid nodes only (padding neither enters statistics nor changes)."""
+
+    def __init__(self, d: int):
+        super().__init__()
+        self.bn = nn.BatchNorm1d(d)
+
+    def forward(self, h: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+        if bool(valid.all()):
+            b, n, d = h.shape
+            return self.bn(h.reshape(b * n, d)).reshape(b, n, d)
+        out = torch.zeros_like(h)
+        out[valid] = self.bn(h[valid])
+        return out
+
+
+class EncoderLayer(nn.Module):
+    def __init__(self, d: int, heads: int, ff: int):
+        super().__init__()
+        self.heads = heads
+        self.qkv = nn.Linear(d, 3 * d, bias=False)
+        self.out = nn.Linear(d, d, bias=False)
+        self.bn1 = MaskedBatchNorm(d)
+        self.ff = nn.Sequential(nn.Linear(d, ff), nn.ReLU(), nn.Linear(ff, d))
+        self.bn2 = MaskedBatchNorm(d)
+
+    def forward(self, h, valid, attn_mask):
+        b, n, d = h.shape
+        q, k, v = self.qkv(h).view(b, n, 3, self.heads, d // self.heads).permute(2, 0, 3, 1, 4)
+        z = F.scaled_dot_product_attention(q, k, v, attn_mask=attn_mask)  # [b, H, n, dk]
+        z = self.out(z.transpose(1, 2).reshape(b, n, d))
+        h = self.bn1(h + z, valid)
+        return self.bn2(h + self.ff(h), valid)
+
+
+@dataclass
+class PolicyCache:
+    """Per-instance decoder inputs, computed once by `CoroutePolicy.encode`."""
+    h: torch.Tensor  # [B, N, d] final node embeddings (zeros on padding)
+    node_valid: torch.Tensor  # [B, N]
+    graph: torch.Tensor  # [B, d] mean_i h_i W_g (the paper's graph term, embedding part)
+    glimpse_k: torch.Tensor  # [B, H, N, dk]
+    glimpse_v: torch.Tensor  # [B, H, N, dk]
+    logit_k: torch.Tensor  # [B, 2N, d] visit keys then recharge keys
+    ugv_node: torch.Tensor  # [B, N, d] h_i part of Cat(h_i, h_time) W_c
+    ugv_k: torch.Tensor  # [B, N, d] keys the UGV context is multiplied with
+
+    @property
+    def batch(self) -> int:
+        return self.h.shape[0]
+
+
+class CoroutePolicy(nn.Module):
+    def __init__(self, d: int = 128, heads: int = 8, layers: int = 3, ff: int = 512, clip: float = 10.0,
+                 time_dim: int = 32):
+        super().__init__()
+        self.config = dict(d=d, heads=heads, layers=layers, ff=ff, clip=clip, time_dim=time_dim)
+        self.d, self.heads, self.clip = d, heads, clip
+        self.embed = nn.Linear(3, d)
+        self.layers = nn.ModuleList(EncoderLayer(d, heads, ff) for _ in range(layers))
+        # UAV context
+        self.w_graph = nn.Linear(d + 1, d)  # Cat(h_i, visited_i) W_g, averaged over nodes
+        self.w_open = nn.Linear(d, d, bias=False)  # extra: mean embedding of unvisited nodes
+        self.w_cur = nn.Linear(d + 1, d, bias=False)  # Cat(h_cur, fuel) W_c
+        self.w_clock = nn.Linear(1, d, bias=False)  # extra: the UAV's clock
+        # glimpse and compatibility
+        self.glimpse_kv = nn.Linear(d, 2 * d, bias=False)
+        self.glimpse_q = nn.Linear(d, d, bias=False)
+        self.glimpse_out = nn.Linear(d, d, bias=False)
+        self.logit_q = nn.Linear(d, d, bias=False)
+        self.logit_k = nn.Linear(d, d, bias=False)
+        self.recharge_offset = nn.Linear(d, d, bias=False)  # recharge keys = visit keys + offset
+        # UGV context
+        self.w_lt = nn.Linear(2, time_dim)  # (landing time, wait) -> LeakyReLU
+        self.w_t = nn.Linear(1, time_dim)  # UGV clock -> ReLU
+        self.w_c_node = nn.Linear(d, d)
+        self.w_c_time = nn.Linear(time_dim, d, bias=False)
+        self.ugv_key = nn.Linear(d, d, bias=False)
+        self.encode_calls = 0  # instances encoded so far (tests check the cache is shared)
+
+    # ---- encoder ------------------------------------------------------------------------------
+    def encode(self, batch) -> PolicyCache:
+        coords = batch.coords.to(self.embed.weight.dtype)
+        valid = batch.node_valid
+        self.encode_calls += int(coords.shape[0])
+        x = torch.cat([coords, batch.is_ground.to(coords.dtype).unsqueeze(-1)], dim=-1)
+        h = self.embed(x)
+        attn_mask = None if bool(valid.all()) else valid[:, None, None, :]
+        for layer in self.layers:
+            h = layer(h, valid, attn_mask)
+        h = h * valid.unsqueeze(-1)
+        return self.precompute(h, valid)
+
+    def precompute(self, h, valid) -> PolicyCache:
+        b, n, d = h.shape
+        count = valid.sum(1, keepdim=True).clamp(min=1).to(h.dtype)
+        mean_h = h.sum(1) / count
+        graph = mean_h @ self.w_graph.weight[:, :d].T + self.w_graph.bias
+        gk, gv = self.glimpse_kv(h).view(b, n, 2, self.heads, d // self.heads).permute(2, 0, 3, 1, 4)
+        kv = self.logit_k(h)
+        logit_k = torch.cat([kv, kv + self.recharge_offset(h)], dim=1)
+        return PolicyCache(h, valid, graph, gk.contiguous(), gv.contiguous(), logit_k,
+                           self.w_c_node(h), self.ugv_key(h))
+
+    # ---- decoder ------------------------------------------------------------------------------
+    def logits(self, cache: PolicyCache, obs: dict, samples: int | None = None) -> torch.Tensor:
+        """Masked action scores [S, 2N] (-inf where infeasible) for every row of `obs`."""
+        mask = obs["mask"]
+        s, two_n = mask.shape
+        n = two_n // 2
+        b = cache.batch
+        idx = obs["instance_index"]
+        if samples is None:
+            samples = s // b if s % b == 0 else 0
+        grouped = samples > 0 and b * samples == s and _is_grouped(idx, samples)
+        dtype = cache.h.dtype
+        phase = obs["phase"]
+        out = torch.full((s, two_n), float("-inf"), dtype=dtype, device=mask.device)
+        uav_rows = phase == 0
+        ugv_rows = ~uav_rows
+        if bool(uav_rows.all()):
+            out = self._uav_logits(cache, obs, idx, grouped, samples, None)
+        elif bool(uav_rows.any()):
+            rows = uav_rows.nonzero(as_tuple=True)[0]
+            out[rows] = self._uav_logits(cache, obs, idx, False, samples, rows)
+        if bool(ugv_rows.any()):
+            rows = None if bool(ugv_rows.all()) else ugv_rows.nonzero(as_tuple=True)[0]
+            ugv = self._ugv_logits(cache, obs, idx, rows)
+            if rows is None:
+                out = ugv
+            else:
+                out[rows] = ugv
+        out = out.masked_fill(~mask, float("-inf"))
+        # rows with nothing to do (finished): a harmless finite score on action 0
+        empty = ~mask.any(1)
+        if bool(empty.any()):
+            out[empty, 0] = 0.0
+        return out
+
+    def _uav_logits(self, cache, obs, idx, grouped, samples, rows):
+        d, hds = self.d, self.heads
+        dk = d // hds
+        sel = (lambda t: t) if rows is None else (lambda t: t[rows])
+        mask = sel(obs["mask"])
+        visited = sel(obs["visited"]).to(cache.h.dtype)
+        cur = sel(obs["cur_node"]).long()
+        fuel = sel(obs["fuel"]).to(cache.h.dtype).unsqueeze(-1)
+        clock = sel(obs["clock"]).to(cache.h.dtype).unsqueeze(-1) * TIME_SCALE
+        ridx = sel(idx).long()
+        s = mask.shape[0]
+        n = mask.shape[1] // 2
+        valid = cache.node_valid[ridx]  # [s, N] bool (small)
+        vis_valid = visited * valid
+        count = valid.sum(1, keepdim=True).clamp(min=1).to(visited.dtype)
+        open_ = valid.to(visited.dtype) - vis_valid
+        open_count = open_.sum(1, keepdim=True).clamp(min=1)
+        h_cur = cache.h[ridx, cur]  # [s, d]
+        node_ok = mask[:, :n] | mask[:, n:]
+        node_ok = torch.where(node_ok.any(1, keepdim=True), node_ok, valid)
+        if grouped:
+            b = cache.batch
+            # mean over unvisited nodes: [B, samples, N] @ [B, N, d]
+            open_mean = torch.bmm(open_.view(b, samples, n), cache.h).view(s, d) / open_count
+            graph = cache.graph.repeat_interleave(samples, 0)
+        else:
+            open_mean = torch.einsum("sn,snd->sd", open_, cache.h[ridx]) / open_count
+            graph = cache.graph[ridx]
+        frac = vis_valid.sum(1, keepdim=True) / count
+        ctx = (graph + frac * self.w_graph.weight[:, d] + self.w_open(open_mean)
+               + self.w_cur(torch.cat([h_cur, fuel], -1)) + self.w_clock(clock))
+        q = self.glimpse_q(ctx)  # [s, d]
+        if grouped:
+            b = cache.batch
+            qh = q.view(b, samples, hds, dk).transpose(1, 2)  # [B, H, samples, dk]
+            am = node_ok.view(b, samples, n).unsqueeze(1)  # [B, 1, samples, N]
+            g = F.scaled_dot_product_attention(qh, cache.glimpse_k, cache.glimpse_v, attn_mask=am)
+            g = g.transpose(1, 2).reshape(s, d)
+            g = self.logit_q(self.glimpse_out(g))
+            logits = torch.bmm(g.view(b, samples, d), cache.logit_k.transpose(1, 2)).view(s, 2 * n)
+        else:
+            qh = q.view(s, hds, 1, dk)
+            g = F.scaled_dot_product_attention(qh, cache.glimpse_k[ridx], cache.glimpse_v[ridx],
+                                               attn_mask=node_ok[:, None, None, :])
+            g = self.logit_q(self.glimpse_out(g.reshape(s, d)))
+            logits = torch.einsum("sd,snd->sn", g, cache.logit_k[ridx])
+        return self.clip * torch.tanh(logits / math.sqrt(d))
+
+    def _ugv_logits(self, cache, obs, idx, rows):
+        sel = (lambda t: t) if rows is None else (lambda t: t[rows])
+        dtype = cache.h.dtype
+        ridx = sel(idx).long()
+        landing = sel(obs["landing"])  # [s, N] bool
+        lt = sel(obs["landing_time"]).to(dtype) * TIME_SCALE
+        clock = sel(obs["clock"]).to(dtype).unsqueeze(-1) * TIME_SCALE
+        h_lt = F.leaky_relu(self.w_lt(torch.stack([lt, lt - clock], -1)))  # [s, N, T]
+        h_t = F.relu(self.w_t(clock)).unsqueeze(1)  # [s, 1, T]
+        h_time = h_lt + h_t
+        h_c = F.relu(cache.ugv_node[ridx] + self.w_c_time(h_time))  # [s, N, d]
+        score = (h_c * cache.ugv_k[ridx]).sum(-1) / math.sqrt(self.d)  # [s, N]
+        score = self.clip * torch.tanh(score)
+        score = score.masked_fill(~landing, float("-inf"))
+        # a UGV's action is "recharge at node i"; the same score also stands on "visit i"
+        return torch.cat([score, score], dim=1)
+
+    # ---- whole rollouts (what DistributedDataParallel wraps) ------------------------------
+    def forward(self, batch, env, samples: int = 1, decode: str = "sample", generator=None):
+        """Encode once, decode `samples` rollouts per instance; returns (cost [S], log-prob sum [S], state)."""
+        from .decoding import rollout
+
+        cache = self.encode(batch)
+        return rollout(self, env, batch, cache, samples, decode, generator)
+
+    @classmethod
+    def from_checkpoint(cls, payload: dict) -> "CoroutePolicy":
+        model = cls(**payload.get("config", {}))
+        model.load_state_dict(payload["model"])
+        return model
+
+
+def _is_grouped(idx: torch.Tensor, samples: int) -> bool:
+    s = idx.shape[0]
+    expect = torch.arange(s, device=idx.device) // samples
+    return bool(torch.equal(idx.long(), expect))
