@@ -1,0 +1,102 @@
+"""Which steps of a running plan are committed at a replanning horizon, and the mission state there.
+
+A replan takes effect at horizon H (the end of the recharge that triggered it: the paper plans
+during the recharge). Every step an agent has *started* before H (UAV: left for the point; UGV:
+left for the recharge) stays as planned, and so does every step those pull in through recharge
+pairing (a committed UAV recharge commits the UGV's side and everything the UGV does before it,
+and vice versa), so a UGV never turns around mid-drive and each committed recharge keeps both
+partners. A UAV that is leaving the team is committed up to its next landing. What follows the
+committed prefixes is the new plan, planned from the state `state_after` describes.
+"""
+from __future__ import annotations
+
+from ..problem.instance import MissionState, UavState, UgvState
+from ..simulation.plan import RECHARGE
+
+EPS_S = 1e-3
+
+
+def _pairs(plan):
+    """(uav, k_uav) <-> (ugv, k_ugv) for every recharge, by order of appearance (as the simulator pairs them)."""
+    u2g, g2u = {}, {}
+    for u, usteps in plan.uavs.items():
+        for g, gsteps in plan.ugvs.items():
+            mine = [k for k, s in enumerate(usteps) if s.action == RECHARGE and s.partner == g]
+            theirs = [k for k, s in enumerate(gsteps) if s.partner == u]
+            for ku, kg in zip(mine, theirs):
+                u2g[(u, ku)] = (g, kg)
+                g2u[(g, kg)] = (u, ku)
+    return u2g, g2u
+
+
+def committed_counts(plan, timelines: dict, horizon_s: float, land: frozenset = frozenset()) -> dict:
+    """agent -> number of leading steps that stay as they are when a replan takes effect at `horizon_s`."""
+    routes = {**plan.uavs, **plan.ugvs}
+    n = {}
+    for a, steps in routes.items():
+        tl = timelines.get(a, [])
+        k = 0
+        while k < len(steps) and k < len(tl) and tl[k].depart_s < horizon_s - EPS_S:
+            k += 1
+        n[a] = k
+    for u in land:  # leaving UAVs fly on to their next landing
+        steps = plan.uavs.get(u, [])
+        k = n.get(u, 0)
+        if 0 < k < len(steps) and steps[k - 1].action != RECHARGE:
+            while k < len(steps) and steps[k].action != RECHARGE:
+                k += 1
+            n[u] = min(k + 1, len(steps))
+    u2g, g2u = _pairs(plan)
+    changed = True
+    while changed:
+        changed = False
+        for (a, ka), (b, kb) in list(u2g.items()) + list(g2u.items()):
+            if ka < n.get(a, 0) and n.get(b, 0) <= kb:
+                n[b] = kb + 1
+                changed = True
+    return n
+
+
+def state_after(inst, plan, timelines: dict, counts: dict, horizon_s: float, agents_uav, agents_ugv,
+                joined: dict | None = None) -> tuple:
+    """(MissionState at the end of the committed prefixes, set of task ids visited by them).
+
+    `joined`: agent -> time it joins (new agents start at the depot, free from max(join, H))."""
+    p = inst.params
+    visited = {inst.depot}
+    uavs, ugvs = {}, {}
+    joined = joined or {}
+    for u in agents_uav:
+        k = counts.get(u, 0)
+        steps, tl = plan.uavs.get(u, []), timelines.get(u, [])
+        for s in steps[:k]:
+            visited.add(s.point)
+        if u in joined:
+            uavs[u] = UavState(inst.depot, max(joined[u], horizon_s), p.uav_battery_j)
+        elif k == 0:
+            s0 = inst.uav_start(u)
+            uavs[u] = UavState(s0.at, max(s0.ready_s, horizon_s), s0.battery_j)
+        else:
+            last, t = steps[k - 1], tl[k - 1]
+            if last.action == RECHARGE:
+                uavs[u] = UavState(last.point, max(t.end_s, horizon_s), p.uav_battery_j)
+            else:
+                idle = k == len(steps)
+                uavs[u] = UavState(last.point, max(t.end_s, horizon_s) if idle else t.end_s, max(t.battery_j, 0.0))
+    for g in agents_ugv:
+        k = counts.get(g, 0)
+        steps, tl = plan.ugvs.get(g, []), timelines.get(g, [])
+        for s in steps[:k]:
+            visited.add(s.point)
+        if g in joined:
+            ugvs[g] = UgvState(inst.task(inst.depot).road_node, max(joined[g], horizon_s))
+        elif k == 0:
+            s0 = inst.ugv_start(g)
+            ugvs[g] = UgvState(s0.at_node, max(s0.ready_s, horizon_s))
+        else:
+            ugvs[g] = UgvState(inst.task(steps[k - 1].point).road_node, max(tl[k - 1].end_s, horizon_s))
+    # steps of agents leaving the team also count
+    for a, steps in {**plan.uavs, **plan.ugvs}.items():
+        for s in steps[:counts.get(a, 0)]:
+            visited.add(s.point)
+    return MissionState(horizon_s, frozenset(visited), uavs, ugvs), visited

@@ -1,0 +1,338 @@
+"""A simulated fleet that executes a whole-mission plan under PROBLEM.md's rules, event by event.
+
+This is the mock fleet's body (the ROS node only feeds it time and plans and publishes what it
+reports). It does not call the plan simulator: each vehicle follows its own route, UAVs fly
+straight legs at `uav_speed` and drain `uav_power_w`, UGVs drive shortest road paths at
+`ugv_speed`, and a recharge starts only when the UAV has landed on a ground point and its UGV is
+there and free, and lasts `recharge_s`. Anything that breaks a rule is reported as a violation
+(and the vehicle carries on, so every problem is seen). `executed()` is what actually happened,
+as a `coroute.plan/1` with times, for `coroute check` against `instance`.
+
+Replacing the plan (`load`) keeps what has been done: the new route of each agent must start with
+the steps it has done or is doing; steps from the new plan's `committed` count on wait for its
+`effective_s`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from ..problem.instance import Instance
+from ..simulation.plan import RECHARGE, VISIT, Plan, Step
+
+SLACK_J = 1e-6
+IDLE, FLYING, DRIVING, WAITING, RECHARGING = "idle", "flying", "driving", "waiting", "recharging"
+
+
+@dataclass
+class Event:
+    t: float
+    type: str  # visit | landed | arrived | recharge_start | recharge_end | violation | routes_done | joined
+    agent: str
+    data: dict = field(default_factory=dict)
+    needs_ack: bool = False
+
+    def to_dict(self) -> dict:
+        return {"t": self.t, "type": self.type, "agent": self.agent, **self.data}
+
+
+@dataclass
+class Agent:
+    name: str
+    kind: str  # uav | ugv
+    x: float
+    y: float
+    t_free: float  # may start its next step from this time on
+    route: list = field(default_factory=list)
+    k: int = 0  # next step (or the one under way)
+    mode: str = IDLE
+    floor_from: int = 0  # steps with index >= floor_from wait for floor_s
+    floor_s: float = 0.0
+    battery: float = 0.0  # UAV
+    node: int = -1  # UGV: road node where it is (or last passed)
+    # motion under way
+    t0: float = 0.0
+    t1: float = 0.0
+    path: list = field(default_factory=list)  # [(t, x, y, node)] waypoints of the motion under way
+    arrived_s: float = 0.0
+    partner: str | None = None
+    rc_end: float = 0.0
+    executed: list = field(default_factory=list)  # dict steps with times
+    active: bool = True
+    lost: bool = False
+
+
+class Fleet:
+    def __init__(self, instance: Instance, plan: Plan, effective_s: float = 0.0, committed: dict | None = None):
+        self.t = 0.0
+        self.agents: dict = {}
+        self.violations: list = []
+        self.instance = None
+        self.plan = None
+        self.revision = 0
+        self._pending_events: list = []
+        self.load(instance, plan, effective_s, committed or {})
+
+    # ---- plans ----------------------------------------------------------------------------
+    def load(self, instance: Instance, plan: Plan, effective_s: float, committed: dict, revision: int | None = None):
+        """Follow a new whole-mission plan from now on; returns a list of problems (also violations)."""
+        problems = []
+        p = instance.params
+        for name in instance.team.uavs + instance.team.ugvs:
+            kind = "uav" if name in instance.team.uavs else "ugv"
+            route = list((plan.uavs if kind == "uav" else plan.ugvs).get(name, []))
+            a = self.agents.get(name)
+            if a is None:
+                if kind == "uav":
+                    s = instance.uav_start(name)
+                    task = instance.task(s.at)
+                    a = Agent(name, kind, task.x, task.y, s.ready_s, battery=s.battery_j)
+                    a.node = task.road_node if task.is_ground else -1
+                else:
+                    s = instance.ugv_start(name)
+                    x, y = instance.roads.nodes[s.at_node]
+                    a = Agent(name, kind, float(x), float(y), s.ready_s, node=s.at_node)
+                self.agents[name] = a
+                if s.ready_s > self.t + 1e-9 or self.instance is not None:
+                    self._pending_events.append(Event(max(self.t, s.ready_s), "joined", name, {"kind": kind}))
+            done = a.k + (0 if a.mode == IDLE else 1)
+            if [(_key(s)) for s in route[:done]] != [_key(s) for s in a.route[:done]]:
+                problems.append(self._violate(a, "plan_rewrites_history",
+                                              f"revision {revision} changes steps {name} has done or is doing"))
+                continue
+            a.route = route
+            a.floor_from = committed.get(name, 0)
+            a.floor_s = effective_s
+        for name, a in self.agents.items():
+            if name not in instance.team.uavs and name not in instance.team.ugvs:
+                problems.append(self._violate(a, "agent_dropped", f"revision {revision} has no route for {name}"))
+        self.instance, self.plan = instance, plan
+        self._routes_done_sent = False
+        self.revision = revision if revision is not None else self.revision + 1
+        self.params = p
+        return problems
+
+    # ---- time -------------------------------------------------------------------------------
+    def _next_time(self, a: Agent) -> float | None:
+        if not a.active:
+            return None
+        if a.mode in (FLYING, DRIVING):
+            return a.t1
+        if a.mode == RECHARGING:
+            return a.rc_end
+        if a.mode == IDLE and a.k < len(a.route):
+            t = a.t_free
+            if a.k >= a.floor_from:
+                t = max(t, a.floor_s)
+            return max(t, self.t)
+        return None
+
+    def next_event_time(self) -> float | None:
+        if self._pending_events:
+            return self.t
+        ts = [t for t in (self._next_time(a) for a in self.agents.values()) if t is not None]
+        return min(ts) if ts else None
+
+    def done(self) -> bool:
+        return all(a.mode == IDLE and a.k >= len(a.route) for a in self.agents.values() if a.active)
+
+    def advance(self, t_target: float) -> list:
+        """Run events up to `t_target`; stops early right after an event that needs an ack
+        (recharge_start, routes_done). Returns the events in time order."""
+        out = []
+        while True:
+            if self._pending_events:
+                out.extend(self._pending_events)
+                self._pending_events = []
+            nxt = self.next_event_time()
+            if nxt is None or nxt > t_target + 1e-12:
+                if nxt is None and not self._routes_done_sent:
+                    self._routes_done_sent = True
+                    if not self.done():
+                        stuck = ", ".join(f"{a.name} at step {a.k} ({a.mode})" for a in self.agents.values()
+                                          if a.active and a.k < len(a.route))
+                        self._violate(next(iter(self.agents.values())), "deadlock",
+                                      f"no vehicle can move: {stuck}", out)
+                    out.append(Event(self.t, "routes_done", "fleet", {"revision": self.revision}, needs_ack=True))
+                    return out
+                if math.isfinite(t_target):
+                    self.t = max(self.t, t_target)
+                return out
+            self.t = max(self.t, nxt)
+            evs = self._step_at(self.t)
+            out.extend(evs)
+            if any(e.needs_ack for e in evs):
+                return out
+
+    _routes_done_sent = False
+
+    def _step_at(self, t: float) -> list:
+        evs = []
+        for a in list(self.agents.values()):
+            nt = self._next_time(a)
+            if nt is None or nt > t + 1e-9:
+                continue
+            if a.mode == IDLE:
+                self._depart(a, t, evs)
+            elif a.mode == FLYING:
+                self._land_or_visit(a, evs)
+            elif a.mode == DRIVING:
+                a.mode, a.x, a.y = WAITING, a.path[-1][1], a.path[-1][2]
+                a.node, a.arrived_s = a.path[-1][3], a.t1
+                evs.append(Event(a.t1, "arrived", a.name, {"point": a.route[a.k].point}))
+            elif a.mode == RECHARGING:
+                self._end_recharge(a, evs)
+        self._match_recharges(t, evs)
+        return evs
+
+    # ---- vehicles -------------------------------------------------------------------------------
+    def _depart(self, a: Agent, t: float, evs: list):
+        inst, p = self.instance, self.params
+        s = a.route[a.k]
+        if not inst.has_task(s.point):
+            self._violate(a, "unknown_task", f"step {a.k}: no task point {s.point!r}", evs)
+            a.k += 1
+            return
+        task = inst.task(s.point)
+        a.t0 = t
+        if a.kind == "uav":
+            d = math.hypot(task.x - a.x, task.y - a.y)
+            a.t1 = t + d / p.uav_speed
+            a.path = [(t, a.x, a.y, a.node), (a.t1, task.x, task.y, task.road_node if task.is_ground else -1)]
+            a.mode = FLYING
+            a._energy = d * p.energy_per_m
+            a.node = -1
+        else:
+            if s.action != RECHARGE or not task.is_ground:
+                self._violate(a, "ugv_stop", f"step {a.k}: UGVs stop only for recharges at ground points "
+                              f"({s.point!r})", evs)
+                a.k += 1
+                return
+            nodes = inst.roads.path(a.node, task.road_node)
+            pts, tt = [(t, a.x, a.y, a.node)], t
+            for prev, nxt in zip(nodes, nodes[1:]):
+                tt += inst.roads.distance(prev, nxt) / p.ugv_speed
+                x, y = inst.roads.nodes[nxt]
+                pts.append((tt, float(x), float(y), nxt))
+            a.path, a.t1, a.mode = pts, tt, DRIVING
+            if len(nodes) == 1:
+                a.path.append((tt, a.x, a.y, a.node))
+
+    def _land_or_visit(self, a: Agent, evs: list):
+        s = a.route[a.k]
+        task = self.instance.task(s.point)
+        a.x, a.y, a.t_free = task.x, task.y, a.t1
+        a.battery -= a._energy
+        if a.battery < -SLACK_J:
+            self._violate(a, "battery", f"battery depleted reaching {s.point}: {a.battery:.1f} J", evs)
+        if s.action == VISIT:
+            a.mode = IDLE
+            a.executed.append({"visit": s.point, "arrive_s": a.t1, "start_s": a.t1, "end_s": a.t1})
+            evs.append(Event(a.t1, "visit", a.name, {"point": s.point, "battery_j": a.battery}))
+            a.k += 1
+            return
+        if not task.is_ground:
+            self._violate(a, "recharge_point", f"landing to recharge at {s.point!r}, not a ground point", evs)
+        a.node = task.road_node if task.is_ground else -1
+        a.mode, a.arrived_s = WAITING, a.t1
+        evs.append(Event(a.t1, "landed", a.name, {"point": s.point, "ugv": s.partner, "battery_j": a.battery}))
+
+    def _match_recharges(self, t: float, evs: list):
+        p = self.params
+        for u in self.agents.values():
+            if u.kind != "uav" or u.mode != WAITING:
+                continue
+            s = u.route[u.k]
+            g = self.agents.get(s.partner)
+            if g is None or g.kind != "ugv":
+                continue
+            if g.mode != WAITING or g.route[g.k].partner != u.name or g.route[g.k].point != s.point:
+                continue
+            if any(o.mode == RECHARGING and o.partner == g.name for o in self.agents.values() if o.kind == "uav"):
+                self._violate(g, "one_uav_per_ugv", f"{g.name} is already recharging a UAV", evs)
+                continue
+            start = max(u.arrived_s, g.arrived_s)
+            for a, partner in ((u, g.name), (g, u.name)):
+                a.mode, a.partner, a.rc_end, a.t0 = RECHARGING, partner, start + p.recharge_s, start
+            evs.append(Event(start, "recharge_start", u.name,
+                             {"ugv": g.name, "point": s.point, "end_s": start + p.recharge_s,
+                              "battery_j": u.battery, "revision": self.revision}, needs_ack=True))
+
+    def _end_recharge(self, a: Agent, evs: list):
+        if a.mode != RECHARGING:
+            return
+        s = a.route[a.k]
+        rec = {"recharge": s.point, ("ugv" if a.kind == "uav" else "uav"): a.partner,
+               "arrive_s": a.arrived_s, "start_s": a.t0, "end_s": a.rc_end}
+        a.executed.append(rec)
+        a.mode, a.t_free, a.k = IDLE, a.rc_end, a.k + 1
+        if a.kind == "uav":
+            a.battery = self.params.uav_battery_j
+            evs.append(Event(a.rc_end, "recharge_end", a.name, {"ugv": a.partner, "point": s.point}))
+        a.partner = None
+
+    def _violate(self, a: Agent, rule: str, message: str, evs: list | None = None):
+        v = {"t": self.t, "agent": a.name, "rule": rule, "message": message}
+        self.violations.append(v)
+        if evs is not None:
+            evs.append(Event(self.t, "violation", a.name, {"rule": rule, "message": message}))
+        else:
+            self._pending_events.append(Event(self.t, "violation", a.name, {"rule": rule, "message": message}))
+        return v
+
+    # ---- observation ------------------------------------------------------------------------------
+    def pose(self, name: str, t: float | None = None) -> tuple:
+        """(x, y, heading, vx, vy) of an agent at time t (default now)."""
+        a = self.agents[name]
+        t = self.t if t is None else t
+        if a.mode in (FLYING, DRIVING) and len(a.path) >= 2:
+            segs = list(zip(a.path, a.path[1:]))
+            for (ta, xa, ya, _), (tb, xb, yb, _) in segs:
+                if t <= tb or (ta, tb) == (segs[-1][0][0], segs[-1][1][0]):
+                    f = 0.0 if tb <= ta else min(max((t - ta) / (tb - ta), 0.0), 1.0)
+                    dx, dy, dt = xb - xa, yb - ya, max(tb - ta, 1e-9)
+                    return xa + f * dx, ya + f * dy, math.atan2(dy, dx), dx / dt, dy / dt
+        return a.x, a.y, 0.0, 0.0, 0.0
+
+    def battery(self, name: str, t: float | None = None) -> float:
+        a = self.agents[name]
+        t = self.t if t is None else t
+        if a.kind == "uav" and a.mode == FLYING and a.t1 > a.t0:
+            f = min(max((t - a.t0) / (a.t1 - a.t0), 0.0), 1.0)
+            return a.battery - f * a._energy
+        if a.kind == "uav" and a.mode == RECHARGING and self.params.recharge_s > 0:
+            f = min(max((t - a.t0) / self.params.recharge_s, 0.0), 1.0)
+            return a.battery + f * (self.params.uav_battery_j - a.battery)
+        return a.battery
+
+    def executed(self) -> Plan:
+        """What the fleet has done so far, as a plan (times included)."""
+        uavs = {n: [_step(d) for d in a.executed] for n, a in self.agents.items() if a.kind == "uav"}
+        ugvs = {n: [_step(d) for d in a.executed] for n, a in self.agents.items() if a.kind == "ugv"}
+        timings = {n: [{k: d[k] for k in ("arrive_s", "start_s", "end_s")} for d in a.executed]
+                   for n, a in self.agents.items()}
+        ends = [0.0]
+        for n, a in self.agents.items():
+            ends.append(a.executed[-1]["end_s"] if a.executed else self._start_ready(n))
+        return Plan(self.instance.name, uavs, ugvs, max(ends), {"method": "executed", "revision": self.revision},
+                    timings)
+
+    def _start_ready(self, name: str) -> float:
+        inst = self.instance
+        return (inst.uav_start(name) if name in inst.team.uavs else inst.ugv_start(name)).ready_s
+
+    def visited(self) -> set:
+        out = {self.instance.depot}
+        for a in self.agents.values():
+            out.update(d.get("visit") or d.get("recharge") for d in a.executed)
+        return out
+
+
+def _key(s: Step):
+    return (s.action, s.point, s.partner)
+
+
+def _step(d: dict) -> Step:
+    if "visit" in d:
+        return Step(VISIT, d["visit"])
+    return Step(RECHARGE, d["recharge"], d.get("ugv") or d.get("uav"))

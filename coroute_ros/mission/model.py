@@ -1,0 +1,442 @@
+"""The mission as the planner node sees it, with no ROS in it.
+
+- `submit_tasks` / `submit_team` validate a message against the mission *as it will be once the
+  queued changes are in* and queue it, or raise `MessageError` naming the field; a refused message
+  changes nothing. A repeated task id with the same coordinates is accepted and changes nothing.
+- `prepare(horizon_s)` folds the queued changes into a planning job: an `Instance` with `state`
+  (PROBLEM.md section 3) at the horizon, built from the committed prefixes of the current plan.
+- `accept(job, plan)` joins committed prefixes and the new plan into the whole-mission plan, and
+  makes it current only if `simulate()` finds both the new part and the whole mission feasible.
+
+The whole-mission instance (`mission_instance`) holds every task and every agent that has been in
+the team; agents that joined later start at the depot at their join time (a `state` at time 0), so
+the whole executed mission can be checked with `coroute check` afterwards.
+"""
+from __future__ import annotations
+
+import math
+import threading
+import time
+from dataclasses import dataclass, field
+
+from ..problem.errors import InputError
+from ..problem.instance import (AERIAL, GROUND, Instance, MissionState, Task, Team, UavState,
+                                UgvState)
+from ..simulation.plan import Plan
+from ..simulation.simulator import simulate
+from .commit import committed_counts, state_after
+from .messages import MessageError, TaskMessage, TeamMessage, parse_task_message, parse_team_message
+
+ROAD_TOLERANCE_M = 1.0
+
+
+@dataclass
+class Change:
+    seq: int
+    kind: str  # "tasks" | "team"
+    msg: object
+    received_s: float  # wall clock
+
+
+@dataclass
+class Job:
+    revision: int  # the revision this job will become
+    horizon_s: float
+    instance: Instance  # planning instance, with state at the horizon
+    counts: dict  # committed steps per agent of the current whole-mission plan
+    last_seq: int  # changes folded in: seq <= last_seq
+    team: Team
+    tasks: list
+    joined: dict
+    retired: set
+    notes: list = field(default_factory=list)
+
+
+@dataclass
+class Revision:
+    number: int
+    effective_s: float
+    plan: Plan  # whole mission
+    instance: Instance  # whole mission
+    committed: dict
+    mission_time_s: float
+    timelines: dict
+    latency_s: float = 0.0
+    method: str = ""
+    new_tasks: tuple = ()
+
+
+class MissionModel:
+    def __init__(self, base: Instance):
+        if base.state is not None:
+            raise InputError("instance.state", "the planner starts missions from the depot; give an instance without state")
+        self.base = base
+        self.lock = threading.RLock()
+        self.tasks = list(base.tasks)  # folded in, in order
+        self.team = base.team
+        self.joined = {}  # agent -> join time (s), for agents added after the start
+        self.retired = set()  # agents that left the team (names are not reused)
+        self.all_uavs = list(base.team.uavs)
+        self.all_ugvs = list(base.team.ugvs)
+        self.pending: list = []  # Change
+        self._seq = 0
+        self.current: Revision | None = None
+        self.history: list = []  # Revision
+        self.last_refusal: dict | None = None
+        self.notes: list = []
+        self.reported_visited: set = {base.depot}
+
+    # ---- the mission once queued changes are in ---------------------------------------------
+    def _projected(self):
+        """(tasks by id, removed ids, uavs, ugvs) once every queued change is folded in."""
+        tasks = {t.id: t for t in self.tasks}
+        uavs, ugvs = list(self.team.uavs), list(self.team.ugvs)
+        for c in self.pending:
+            if c.kind == "tasks":
+                if c.msg.op == "add":
+                    for t in c.msg.tasks:
+                        tasks.setdefault(t.id, t)
+                else:
+                    for tid in c.msg.ids:
+                        tasks.pop(tid, None)
+            else:
+                uavs, ugvs = _apply_team(c.msg, uavs, ugvs)
+        return tasks, uavs, ugvs
+
+    def visited_or_committed(self) -> set:
+        done = set(self.reported_visited)
+        cur = self.current
+        if cur is not None:
+            for a, steps in {**cur.plan.uavs, **cur.plan.ugvs}.items():
+                done.update(s.point for s in steps[:cur.committed.get(a, 0)])
+        return done
+
+    # ---- input ----------------------------------------------------------------------------
+    def submit_tasks(self, text) -> dict:
+        """Validate and queue a task message; returns {"queued": n, "unchanged": m}."""
+        with self.lock:
+            try:
+                msg = parse_task_message(text)
+                return self._submit_tasks(msg)
+            except MessageError as e:
+                self._refuse("tasks", e)
+                raise
+
+    def _submit_tasks(self, msg: TaskMessage) -> dict:
+        tasks, _, _ = self._projected()
+        if msg.op == "remove":
+            done = self.visited_or_committed()
+            for i, tid in enumerate(msg.ids):
+                if tid not in tasks:
+                    raise MessageError(f"ids[{i}]", f"no task {tid!r}")
+                if tid == self.base.depot:
+                    raise MessageError(f"ids[{i}]", f"{tid!r} is the depot")
+                if tid in done:
+                    raise MessageError(f"ids[{i}]", f"task {tid!r} is already visited or committed")
+            remaining = [t for t in tasks.values() if t.id not in msg.ids]
+            ground = [t for t in remaining if t.kind == GROUND]
+            for t in remaining:
+                if t.kind == AERIAL and not self._reachable(t.x, t.y, ground):
+                    raise MessageError("ids", f"removing these would leave aerial task {t.id!r} out of reach")
+            self._queue("tasks", msg)
+            return {"queued": len(msg.ids), "unchanged": 0}
+        new, same = [], 0
+        for i, spec in enumerate(msg.tasks):
+            t = self._task_from_spec(spec, f"tasks[{i}]")
+            old = tasks.get(t.id)
+            if old is not None:
+                if _same_task(old, t):
+                    same += 1
+                    continue
+                raise MessageError(f"tasks[{i}].id", f"id {t.id!r} is already used by a task at other coordinates "
+                                   f"({_where(old)}); ids are stable, use a new id")
+            new.append(t)
+        ground = [t for t in tasks.values() if t.kind == GROUND] + [t for t in new if t.kind == GROUND]
+        for i, t in enumerate(new):
+            if t.kind == AERIAL and not self._reachable(t.x, t.y, ground):
+                half = self.base.params.range_m / 2
+                raise MessageError(f"tasks[{msg.tasks.index(next(s for s in msg.tasks if s.id == t.id))}]",
+                                   f"aerial task {t.id!r} at ({t.x:.0f}, {t.y:.0f}) is out of every UAV's reach: "
+                                   f"farther than {half:.0f} m from every ground point")
+        if new:
+            self._queue("tasks", TaskMessage("add", tuple(new)))
+        return {"queued": len(new), "unchanged": same}
+
+    def _task_from_spec(self, spec, fld: str) -> Task:
+        roads = self.base.roads
+        if spec.kind == AERIAL:
+            return Task(spec.id, AERIAL, spec.x, spec.y)
+        node = spec.road_node
+        if node is not None:
+            if not 0 <= node < roads.size:
+                raise MessageError(f"{fld}.road_node", f"ground task {spec.id!r} is off the road: no road node {node} "
+                                   f"(nodes 0..{roads.size - 1})")
+            x, y = roads.nodes[node]
+            if spec.x is not None and math.hypot(spec.x - x, spec.y - y) > ROAD_TOLERANCE_M:
+                raise MessageError(fld, f"x, y ({spec.x:.0f}, {spec.y:.0f}) are not at road node {node}")
+        else:
+            node = roads.node_of_position(spec.x, spec.y, ROAD_TOLERANCE_M)
+            if node is None:
+                raise MessageError(fld, f"ground task {spec.id!r} at ({spec.x:.0f}, {spec.y:.0f}) is off the road "
+                                   f"network: no road node within {ROAD_TOLERANCE_M:.0f} m")
+        depot_node = self.base.task(self.base.depot).road_node
+        if not math.isfinite(roads.distance(depot_node, node)):
+            raise MessageError(f"{fld}.road_node", f"road node {node} is not connected to the depot")
+        x, y = roads.nodes[node]
+        return Task(spec.id, GROUND, float(x), float(y), int(node))
+
+    def _reachable(self, x, y, ground) -> bool:
+        half = self.base.params.range_m / 2 + 1e-6
+        return any(math.hypot(x - g.x, y - g.y) <= half for g in ground)
+
+    def submit_team(self, text) -> dict:
+        with self.lock:
+            try:
+                msg = parse_team_message(text)
+                return self._submit_team(msg)
+            except MessageError as e:
+                self._refuse("team", e)
+                raise
+
+    def _submit_team(self, msg: TeamMessage) -> dict:
+        _, uavs, ugvs = self._projected()
+        for key, names in (("uavs", msg.uavs), ("ugvs", msg.ugvs)):
+            for i, n in enumerate(names):
+                fld = f"{key}[{i}]"
+                if n in self.retired:
+                    raise MessageError(fld, f"{n!r} has left the team earlier; names are not reused")
+                other = ugvs if key == "uavs" else uavs
+                if n in other or (key == "uavs" and n in self.all_ugvs) or (key == "ugvs" and n in self.all_uavs):
+                    raise MessageError(fld, f"{n!r} is a {'UGV' if key == 'uavs' else 'UAV'}")
+                mine = uavs if key == "uavs" else ugvs
+                if msg.op == "remove" and n not in mine:
+                    raise MessageError(fld, f"{n!r} is not in the team")
+        new_uavs, new_ugvs = _apply_team(msg, uavs, ugvs)
+        if not new_uavs:
+            raise MessageError("uavs", "the team would have no UAV: at least one UAV is needed")
+        if not new_ugvs:
+            raise MessageError("ugvs", "the team would have no UGV: at least one UGV is needed")
+        if (new_uavs, new_ugvs) == (uavs, ugvs):
+            return {"queued": 0, "unchanged": 1}
+        self._queue("team", msg)
+        return {"queued": 1, "unchanged": 0}
+
+    def _queue(self, kind, msg):
+        self._seq += 1
+        self.pending.append(Change(self._seq, kind, msg, time.time()))
+
+    def _refuse(self, topic: str, e: InputError, extra: str = ""):
+        self.last_refusal = {"topic": topic, "field": e.field, "reason": e.reason + extra,
+                             "time": round(time.time(), 3)}
+
+    def refuse(self, topic: str, fld: str, reason: str):
+        with self.lock:
+            self._refuse(topic, InputError(fld, reason))
+
+    # ---- planning ---------------------------------------------------------------------------
+    def initial_job(self) -> Job:
+        with self.lock:
+            return Job(1, 0.0, self.base, {}, self._seq, self.team, list(self.tasks), {}, set())
+
+    def has_pending(self) -> bool:
+        with self.lock:
+            return bool(self.pending)
+
+    def prepare(self, horizon_s: float) -> Job:
+        """A planning job folding every queued change in at `horizon_s`; InputError if the result
+        is not a valid instance (the changes stay queued)."""
+        with self.lock:
+            cur = self.current
+            assert cur is not None, "no current plan"
+            last_seq = self._seq
+            tasks = {t.id: t for t in self.tasks}
+            uavs, ugvs = list(self.team.uavs), list(self.team.ugvs)
+            removals, notes = [], []
+            for c in self.pending:
+                if c.kind == "tasks":
+                    if c.msg.op == "add":
+                        for t in c.msg.tasks:
+                            tasks.setdefault(t.id, t)
+                    else:
+                        removals.extend(c.msg.ids)
+                else:
+                    uavs, ugvs = _apply_team(c.msg, uavs, ugvs)
+            leaving = frozenset(set(self.team.uavs) - set(uavs))
+            counts = committed_counts(cur.plan, cur.timelines, horizon_s, leaving)
+            done = set()
+            for a, steps in {**cur.plan.uavs, **cur.plan.ugvs}.items():
+                done.update(s.point for s in steps[:counts.get(a, 0)])
+            for tid in removals:
+                if tid in done:
+                    notes.append(f"task {tid} was already committed when its removal was folded in; kept")
+                else:
+                    tasks.pop(tid, None)
+            joined = dict(self.joined)
+            for a in set(uavs) | set(ugvs):
+                if a not in self.all_uavs and a not in self.all_ugvs:
+                    joined[a] = horizon_s
+            task_list = list(tasks.values())
+            team = Team(tuple(uavs), tuple(ugvs))
+            full = self._whole_instance(task_list, joined, team)
+            state, visited = state_after(full, cur.plan, cur.timelines, counts, horizon_s, uavs, ugvs,
+                                         {a: t for a, t in joined.items() if a not in cur.plan.uavs and a not in cur.plan.ugvs})
+            plan_inst = self.base.with_state(MissionState(state.time_s, frozenset(visited & set(tasks)),
+                                                          state.uavs, state.ugvs), team=team, tasks=task_list)
+            retired = set(self.retired) | (set(self.team.uavs) - set(uavs)) | (set(self.team.ugvs) - set(ugvs))
+            return Job(cur.number + 1, horizon_s, plan_inst, counts, last_seq, team, task_list, joined, retired, notes)
+
+    def _whole_instance(self, tasks: list, joined: dict, team: Team) -> Instance:
+        uavs = list(self.all_uavs) + [a for a in team.uavs if a not in self.all_uavs]
+        ugvs = list(self.all_ugvs) + [a for a in team.ugvs if a not in self.all_ugvs]
+        p = self.base.params
+        depot_node = self.base.task(self.base.depot).road_node
+        state = None
+        if joined:
+            state = MissionState(0.0, frozenset(),
+                                 {a: UavState(self.base.depot, t, p.uav_battery_j) for a, t in joined.items() if a in uavs},
+                                 {a: UgvState(depot_node, t) for a, t in joined.items() if a in ugvs})
+        return self.base.with_state(state, team=Team(tuple(uavs), tuple(ugvs)), tasks=tasks)
+
+    def accept(self, job: Job, plan: Plan, latency_s: float, method: str) -> Revision:
+        """Make `plan` (for `job.instance`) current, or raise InputError saying why not."""
+        with self.lock:
+            res = simulate(job.instance, plan)
+            if not res.feasible:
+                raise InputError("plan", f"{method} returned an infeasible plan: {res.violations[0]}")
+            cur = self.current
+            if cur is None:
+                whole, whole_inst = plan, job.instance
+            else:
+                whole_inst = self._whole_instance(job.tasks, job.joined, job.team)
+                uavs = {}
+                for u in whole_inst.team.uavs:
+                    uavs[u] = list(cur.plan.uavs.get(u, []))[:job.counts.get(u, 0)] + list(plan.uavs.get(u, []))
+                ugvs = {}
+                for g in whole_inst.team.ugvs:
+                    ugvs[g] = list(cur.plan.ugvs.get(g, []))[:job.counts.get(g, 0)] + list(plan.ugvs.get(g, []))
+                whole = Plan(whole_inst.name, uavs, ugvs, None, dict(plan.planner))
+            wres = simulate(whole_inst, whole)
+            if not wres.feasible:
+                raise InputError("plan", f"the whole mission with the new plan is infeasible: {wres.violations[0]}")
+            if abs(wres.mission_time_s - res.mission_time_s) > 0.1:
+                raise InputError("plan", f"the new plan predicts {res.mission_time_s:.1f} s but the whole mission "
+                                 f"recomputes to {wres.mission_time_s:.1f} s")
+            whole.mission_time_s = wres.mission_time_s
+            whole.timings = {a: [t.as_dict() for t in tl] for a, tl in wres.timelines.items()}
+            old_ids = {t.id for t in self.tasks}
+            rev = Revision(job.revision, job.horizon_s, whole, whole_inst, dict(job.counts), wres.mission_time_s,
+                           wres.timelines, latency_s, method, tuple(t.id for t in job.tasks if t.id not in old_ids))
+            # fold the changes in
+            self.tasks = list(job.tasks)
+            self.team = job.team
+            for a in job.team.uavs:
+                if a not in self.all_uavs:
+                    self.all_uavs.append(a)
+            for a in job.team.ugvs:
+                if a not in self.all_ugvs:
+                    self.all_ugvs.append(a)
+            self.joined = dict(job.joined)
+            self.retired = set(job.retired)
+            self.pending = [c for c in self.pending if c.seq > job.last_seq]
+            self.notes.extend(job.notes)
+            self.current = rev
+            self.history.append(rev)
+            return rev
+
+    def replan_failed(self, job: Job, reason: str):
+        with self.lock:
+            self.last_refusal = {"topic": "replan", "field": f"revision {job.revision}", "reason": reason,
+                                 "time": round(time.time(), 3)}
+
+    # ---- fleet feedback ---------------------------------------------------------------------
+    def report_visit(self, point: str):
+        with self.lock:
+            self.reported_visited.add(point)
+
+    def counts(self) -> dict:
+        with self.lock:
+            known = [t.id for t in self.tasks]
+            visited = sum(1 for t in known if t in self.reported_visited)
+            return {"tasks": len(known), "visited": visited, "remaining": len(known) - visited,
+                    "pending_changes": len(self.pending)}
+
+    # ---- persistence ------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        with self.lock:
+            cur = self.current
+            return {
+                "schema": "coroute.mission/1",
+                "base": self.base.to_dict(),
+                "tasks": [t.to_dict() for t in self.tasks],
+                "team": self.team.to_dict(),
+                "joined": self.joined, "retired": sorted(self.retired),
+                "all_uavs": self.all_uavs, "all_ugvs": self.all_ugvs,
+                "reported_visited": sorted(self.reported_visited),
+                "revision": None if cur is None else {
+                    "number": cur.number, "effective_s": cur.effective_s, "committed": cur.committed,
+                    "instance": cur.instance.to_dict(), "plan": cur.plan.to_dict(), "method": cur.method,
+                    "latency_s": cur.latency_s},
+                "pending": [_change_dict(c) for c in self.pending],
+            }
+
+    @classmethod
+    def from_dict(cls, d) -> "MissionModel":
+        if not isinstance(d, dict) or d.get("schema") != "coroute.mission/1":
+            raise InputError("state_file", "not a coroute.mission/1 document")
+        m = cls(Instance.from_dict(d["base"]))
+        m.tasks = Instance.from_dict({**d["base"], "tasks": d["tasks"]}).tasks
+        m.team = Team(tuple(d["team"]["uavs"]), tuple(d["team"]["ugvs"]))
+        m.joined = {k: float(v) for k, v in d["joined"].items()}
+        m.retired = set(d["retired"])
+        m.all_uavs, m.all_ugvs = list(d["all_uavs"]), list(d["all_ugvs"])
+        m.reported_visited = set(d["reported_visited"])
+        r = d.get("revision")
+        if r is not None:
+            inst = Instance.from_dict(r["instance"])
+            plan = Plan.from_dict(r["plan"])
+            res = simulate(inst, plan)
+            if not res.feasible:
+                raise InputError("state_file", f"the saved plan is infeasible: {res.violations[0]}")
+            m.current = Revision(r["number"], r["effective_s"], plan, inst, r["committed"], res.mission_time_s,
+                                 res.timelines, r.get("latency_s", 0.0), r.get("method", ""))
+            plan.timings = {a: [t.as_dict() for t in tl] for a, tl in res.timelines.items()}
+            m.history.append(m.current)
+        for c in d.get("pending", []):
+            text = c["text"]
+            try:
+                (m.submit_tasks if c["kind"] == "tasks" else m.submit_team)(text)
+            except InputError:
+                pass
+        return m
+
+
+def _change_dict(c: Change) -> dict:
+    import json
+    if c.kind == "tasks":
+        if c.msg.op == "add":
+            text = json.dumps({"op": "add", "tasks": [t.to_dict() for t in c.msg.tasks]})
+        else:
+            text = json.dumps({"op": "remove", "ids": list(c.msg.ids)})
+    else:
+        text = json.dumps({"op": c.msg.op, "uavs": list(c.msg.uavs), "ugvs": list(c.msg.ugvs)})
+    return {"kind": c.kind, "text": text}
+
+
+def _apply_team(msg: TeamMessage, uavs: list, ugvs: list):
+    if msg.op == "set":
+        return list(msg.uavs), list(msg.ugvs)
+    if msg.op == "add":
+        return uavs + [u for u in msg.uavs if u not in uavs], ugvs + [g for g in msg.ugvs if g not in ugvs]
+    return [u for u in uavs if u not in msg.uavs], [g for g in ugvs if g not in msg.ugvs]
+
+
+def _same_task(a: Task, b: Task) -> bool:
+    if a.kind != b.kind:
+        return False
+    if a.kind == GROUND:
+        return a.road_node == b.road_node
+    return math.hypot(a.x - b.x, a.y - b.y) <= 1e-3
+
+
+def _where(t: Task) -> str:
+    return f"road node {t.road_node}" if t.kind == GROUND else f"x {t.x:.1f}, y {t.y:.1f}"
