@@ -1,0 +1,88 @@
+"""Named benchmark suites: the paper's experiments (Tables 1-4) and a tiny CI smoke suite.
+
+Instance k of a configuration is generate(aerial, ground, uavs, ugvs, dist, seed=seed_base + k), so
+every method (and every team of the same size) sees the same task points.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..problem.errors import InputError
+from ..problem.generator import generate
+
+SEED_BASE = 10000
+PAPER_TEAMS = ((1, 1), (2, 1), (2, 2), (4, 2))
+
+
+@dataclass(frozen=True)
+class Config:
+    aerial: int
+    ground: int
+    uavs: int
+    ugvs: int
+    dist: str = "uniform"
+
+    @property
+    def size(self) -> str:
+        return f"U{self.aerial}G{self.ground}"
+
+    @property
+    def team(self) -> str:
+        return f"{self.uavs}-{self.ugvs}"
+
+    @property
+    def group(self) -> str:
+        """The table block a configuration belongs to (size and distribution)."""
+        return f"{self.size}-{self.dist}"
+
+    @property
+    def name(self) -> str:
+        return f"{self.group}-{self.team}"
+
+    def instance(self, k: int, seed_base: int = SEED_BASE):
+        return generate(self.aerial, self.ground, self.uavs, self.ugvs, self.dist, seed=seed_base + k)
+
+
+def _grid(sizes, teams, dists=("uniform",)):
+    return [Config(a, g, u, v, d) for d in dists for a, g in sizes for u, v in teams]
+
+
+@dataclass(frozen=True)
+class Suite:
+    name: str
+    configs: tuple
+    instances: int = 100
+    methods: str = "greedy-construct,bilevel-gls,bilevel-ts,bilevel-sa"
+    description: str = ""
+
+
+SUITES = {
+    "table1": Suite("table1", tuple(_grid([(15, 5), (45, 15)], PAPER_TEAMS)),
+                    description="training sizes U15G5, U45G15 x teams 1-1, 2-1, 2-2, 4-2 (paper Table 1)"),
+    "table2": Suite("table2", tuple(_grid([(60, 20), (75, 25)], PAPER_TEAMS)),
+                    description="larger sizes U60G20, U75G25 x the same teams (paper Table 2)"),
+    "table3": Suite("table3", tuple(_grid([(75, 25)], [(5, 3), (6, 4)])),
+                    description="U75G25 with larger teams 5-3, 6-4 (paper Table 3)"),
+    "table4": Suite("table4", tuple(_grid([(45, 15)], PAPER_TEAMS, ("gaussian", "rayleigh"))),
+                    description="gaussian and rayleigh task points at U45G15 x teams (paper Table 4)"),
+    "smoke": Suite("smoke", (Config(6, 4, 1, 1), Config(6, 4, 2, 2)), instances=3,
+                   methods="greedy-construct,bilevel-gls:time_limit=0.5",
+                   description="CI: 3 tiny instances, two teams, short limits"),
+}
+
+
+def get_suite(name: str) -> Suite:
+    if name not in SUITES:
+        raise InputError("--suite", f"unknown suite {name!r}; choose from {', '.join(SUITES)}")
+    return SUITES[name]
+
+
+def filter_configs(configs, wanted: str | None):
+    """Keep configurations whose name contains any comma-separated pattern (e.g. 'U15G5,4-2')."""
+    if not wanted:
+        return list(configs)
+    pats = [p.strip() for p in wanted.split(",") if p.strip()]
+    kept = [c for c in configs if any(p in c.name for p in pats)]
+    if not kept:
+        raise InputError("--configs", f"no configuration matches {wanted!r}; have {', '.join(c.name for c in configs)}")
+    return kept

@@ -1,0 +1,62 @@
+"""`coroute bench`: run planners over a seeded suite, judge every plan with the simulator, and
+write results.csv, summary.md and box plots; `--report DIR` rebuilds the summary from the CSV."""
+from __future__ import annotations
+
+import sys
+
+
+def register(sub):
+    from ..bench.suites import SEED_BASE, SUITES
+
+    p = sub.add_parser("bench", help="benchmark planners on the paper's experiment suites",
+                       description="suites: " + "; ".join(f"{n}: {s.description}" for n, s in SUITES.items()))
+    p.add_argument("--suite", default="smoke", help=f"one of {', '.join(SUITES)} (default smoke)")
+    p.add_argument("--instances", type=int, default=None, help="instances per configuration (suite default: 100, smoke 3)")
+    p.add_argument("--methods", default=None,
+                   help="comma-separated registry methods with optional options, e.g. "
+                        "'greedy-construct,bilevel-gls:time_limit=5,drl:samples=1024' (default: the suite's)")
+    p.add_argument("--configs", default=None, help="only configurations whose name contains one of these "
+                                                    "comma-separated patterns, e.g. 'U15G5,4-2'")
+    p.add_argument("--time-limit", type=float, default=None, help="time_limit for every method (seconds)")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1; the machine is shared)")
+    p.add_argument("--seed-base", type=int, default=SEED_BASE, help=f"instance k uses seed SEED_BASE+k (default {SEED_BASE})")
+    p.add_argument("--out", default=None, help="output folder (default bench_out/<suite>)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-paper", action="store_true", help="leave the paper's numbers out of the summary")
+    p.add_argument("--report", metavar="DIR", default=None,
+                   help="only rebuild DIR/summary.md and DIR/plots from DIR/results.csv and print it")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from ..bench.runner import parse_methods, run_bench
+    from ..bench.suites import filter_configs, get_suite
+    from ..bench.summary import write_report
+    from ..problem.errors import InputError
+
+    if args.report:
+        print(write_report(args.report, include_paper=not args.no_paper), end="")
+        return 0
+    suite = get_suite(args.suite)
+    n = suite.instances if args.instances is None else args.instances
+    if n < 1:
+        raise InputError("--instances", f"must be >= 1, got {n}")
+    if args.jobs < 1:
+        raise InputError("--jobs", f"must be >= 1, got {args.jobs}")
+    if args.time_limit is not None and not args.time_limit > 0:
+        raise InputError("--time-limit", f"must be > 0, got {args.time_limit}")
+    specs = parse_methods(args.methods or suite.methods, args.time_limit)
+    configs = filter_configs(suite.configs, args.configs)
+    out = args.out or f"bench_out/{suite.name}"
+    counts = run_bench(configs, n, specs, out, jobs=args.jobs, seed_base=args.seed_base,
+                       progress=not args.no_progress)
+    title = f"coroute bench --suite {suite.name}"
+    try:
+        text = write_report(out, include_paper=not args.no_paper, title=title)
+    except InputError:
+        text = "(no results)\n"
+    print(text, end="")
+    print(f"coroute bench: {counts['ran']} run, {counts['skipped']} already in {out}/results.csv, "
+          f"{counts['failed']} failed" + (f"; unavailable: {', '.join(counts['unavailable'])}"
+                                          if counts["unavailable"] else ""), file=sys.stderr)
+    return 1 if counts["failed"] else 0

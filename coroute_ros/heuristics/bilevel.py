@@ -1,0 +1,253 @@
+"""The paper's bilevel heuristic ("UGV first, UAV second", section 3 and appendix), as a planner.
+
+Outer level: a minimum set cover (CP-SAT) picks refuel stops among the ground points so every task
+lies within half the flight range of a stop, the depot included; OR-Tools routing orders the stops
+for the UGV (a TSP from the depot; several UGVs split the stops, see tsp.route_ugvs); each task
+goes to its nearest stop, giving one subproblem per stop (source stop -> destination stop).
+Inner level: per subproblem an E-VRPTW for the UAVs riding with that UGV (evrptw.solve_evrptw),
+under guided local search, tabu search or simulated annealing. The plan is then assembled with
+PlanBuilder, which applies the simulator's rules (UGV waits for UAVs, UAVs wait for the UGV, one
+UAV recharged at a time), and checked with simulate(); if anything fails the greedy constructive
+plan is returned instead, with planner["fallback"] saying why.
+
+What differs from the paper (see docs/RESULTS.md):
+- the UGV's route is an open path (the mission ends at the last recharge, no return to the depot);
+- a UAV with nothing to do in a subproblem stays on the ground where it is (battery full) instead
+  of following the UGV and queueing for a pointless recharge, so UAVs can span subproblems;
+- the inner objective is the subproblem makespan, and the one-UAV-at-a-time recharge at the
+  destination is a constraint of the VRP, not only an after-the-fact correction;
+- several UGVs split the stops by a min-max VRP (each with its own UAVs) and work in parallel;
+- the outer level tries a few covers (minimum size and one or two stops more) and both the
+  time budget and the winner are chosen by simulated mission time.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from ..problem.instance import Instance
+from ..simulation.plan import Plan
+from ..simulation.simulator import simulate
+from ..planners.plan_builder import PlanBuilder
+from .evrptw import VehicleStart, solve_evrptw
+from .set_cover import CoverError, assign_to_stops, min_set_cover
+from .tsp import _metaheuristic, route_ugvs
+
+METAHEURISTICS = ("gls", "ts", "sa")
+DEFAULT_TIME_LIMIT_S = 10.0
+COVER_MARGIN_M = 0.5  # coverage radius = half range minus this (integer rounding in the VRP)
+
+
+def plan_bilevel(inst: Instance, metaheuristic: str = "gls", time_limit: float | None = None,
+                 extra_stops: int | None = None, **_) -> Plan:
+    """A feasible plan by the bilevel heuristic within about `time_limit` seconds (default 10)."""
+    _metaheuristic(metaheuristic)  # bad names are input errors, raised before any work
+    t0 = time.perf_counter()
+    limit = DEFAULT_TIME_LIMIT_S if time_limit is None else float(time_limit)
+    if not math.isfinite(limit) or limit <= 0:
+        from ..problem.errors import InputError
+        raise InputError("time_limit", f"must be a positive number of seconds, got {time_limit}")
+    info = {"method": f"bilevel-{metaheuristic}", "metaheuristic": metaheuristic, "time_limit_s": limit}
+    best, reason = None, None
+    try:
+        best = _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info)
+    except CoverError as e:
+        reason = f"set cover: {e}"
+    except Exception as e:  # noqa: BLE001 -- never let a solver hiccup surface as a failed plan
+        reason = f"{type(e).__name__}: {e}"
+    if best is None:
+        from ..planners.greedy_construct import plan_greedy_construct
+        plan = plan_greedy_construct(inst)
+        plan.planner = {**info, "fallback": f"greedy-construct ({reason or 'no feasible bilevel plan'})"}
+    else:
+        plan = best
+    plan.planner["seconds"] = round(time.perf_counter() - t0, 3)
+    return plan
+
+
+def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info):
+    """Outer-level variants (cover size k_min, k_min+1, ...): each gets a share of the time."""
+    b0 = PlanBuilder(inst)
+    open_tasks = np.flatnonzero(~b0.visited)
+    if len(open_tasks) == 0 and not any(u.needs_landing for u in b0.uavs.values()):
+        return b0.to_plan(dict(info))
+    dist = inst.flight_distances
+    radius = inst.params.range_m / 2.0 - COVER_MARGIN_M
+    ground = inst.ground_indices
+    forced = [inst.index(inst.depot)] if inst.state is None else []
+    cover_tasks = np.array(sorted(set(open_tasks.tolist())), dtype=int)
+    base = min_set_cover(dist, cover_tasks, ground, radius, forced=forced, time_limit=min(2.0, limit / 4))
+    if extra_stops is None:
+        extra_stops = 1 if len(cover_tasks) >= 10 else 0
+    variants = [base]
+    for extra in range(1, extra_stops + 1):
+        if len(base) + extra > len(ground):
+            break
+        alt = min_set_cover(dist, cover_tasks, ground, radius, forced=forced, exactly=len(base) + extra,
+                            time_limit=min(1.0, limit / 8))
+        if alt:
+            variants.append(alt)
+    best, best_t, tried = None, math.inf, []
+    for k, stops in enumerate(variants):
+        remaining = limit - (time.perf_counter() - t0)
+        share = remaining / (len(variants) - k)
+        if share <= 0.05 and best is not None:
+            break
+        plan = _solve_once(inst, stops, radius, metaheuristic, max(share, 0.05), dict(info))
+        if plan is None:
+            continue
+        result = simulate(inst, plan)
+        tried.append({"stops": len(stops), "mission_time_s": round(result.mission_time_s, 1),
+                      "feasible": result.feasible})
+        if result.feasible and result.mission_time_s < best_t:
+            best, best_t = plan, result.mission_time_s
+    if best is not None:
+        best.planner["variants"] = tried
+    return best
+
+
+def _groups(inst: Instance):
+    """UAVs split round-robin over the UGVs that get any (at most one UGV per UAV)."""
+    ugvs = list(inst.team.ugvs)[:len(inst.team.uavs)]
+    groups = {g: [] for g in ugvs}
+    for i, u in enumerate(inst.team.uavs):
+        groups[ugvs[i % len(ugvs)]].append(u)
+    return groups
+
+
+def _work_estimate(inst, stop, tasks) -> float:
+    """Seconds of UAV work a stop's subproblem needs: star flights plus the recharges they imply."""
+    p = inst.params
+    if not tasks:
+        return 0.0
+    star = 2.0 * inst.flight_distances[stop, tasks].sum()
+    sorties = max(1.0, math.ceil(star / p.range_m))
+    return star / p.uav_speed * 0.6 + sorties * p.recharge_s
+
+
+def _solve_once(inst, stops, radius, metaheuristic, budget, info):
+    t_start = time.perf_counter()
+    b = PlanBuilder(inst)
+    dist = inst.flight_distances
+    open_tasks = np.flatnonzero(~b.visited)
+    assigned = assign_to_stops(dist, open_tasks, stops, radius)
+    groups = _groups(inst)
+    ugv_names = list(groups)
+    depot = inst.index(inst.depot)
+    # stop list for the UGV routing; each stop is a road node, the depot included as a stop
+    stop_list = list(stops)
+    work = [_work_estimate(inst, s, [t for t in assigned[s] if t != s]) for s in stop_list]
+    road = inst.roads.distances
+    starts = [b.ugvs[g].node for g in ugv_names]
+    routes = route_ugvs(road, starts, [inst.tasks[s].road_node for s in stop_list], work,
+                        [len(groups[g]) for g in ugv_names], inst.params.ugv_speed,
+                        time_limit=min(1.0, budget * 0.1), metaheuristic=metaheuristic)
+    seqs = {g: [stop_list[k] for k in r] for g, r in zip(ugv_names, routes)}
+    # time for the inner level, shared by subproblem size
+    sizes = {g: [len(assigned[s]) + 1 for s in seqs[g]] for g in ugv_names}
+    total = sum(sum(v) for v in sizes.values()) or 1
+    inner = max(0.05, budget - (time.perf_counter() - t_start))
+    p = inst.params
+    fallbacks = 0
+    subproblems = 0
+    for g in ugv_names:
+        uavs = groups[g]
+        for k, s in enumerate(seqs[g]):
+            tasks = [t for t in assigned[s] if not b.visited[t] and t != s]
+            require_dest = not b.visited[s]
+            if not tasks and not require_dest:
+                continue
+            subproblems += 1
+            tl = inner * sizes[g][k] / total
+            track = b.ugvs[g]
+            t_r = track.t + road[track.node, inst.tasks[s].road_node] / p.ugv_speed
+            vehicles = [VehicleStart(b.uavs[u].pos, b.uavs[u].t,
+                                     (p.uav_battery_j - b.uavs[u].battery) / b.energy_per_m,
+                                     b.uavs[u].needs_landing) for u in uavs]
+            routes_v = solve_evrptw(dist, tasks, s, t_r, vehicles, p.range_m, p.uav_speed, p.recharge_s,
+                                    metaheuristic, tl, require_dest=require_dest)
+            if routes_v is None or not _energy_ok(b, uavs, routes_v, s):
+                fallbacks += 1
+                routes_v = _star_sorties(b, uavs, tasks, s)
+            _apply(b, g, uavs, routes_v, s)
+    # UAVs still airborne (only from a mid-mission state) land at the nearest stop of their UGV
+    for g in ugv_names:
+        for u in groups[g]:
+            if b.uavs[u].needs_landing:
+                b.recharge(u, g, b.nearest_ground(b.uavs[u].pos))
+    # UAVs of UGVs that got no UAV group (more UGVs than UAVs) cannot exist: groups cover all UAVs
+    if not b.all_visited():
+        return None
+    info.update({"stops": [inst.tasks[s].id for s in stops],
+                 "ugv_routes": {g: [inst.tasks[s].id for s in seqs[g]] for g in ugv_names},
+                 "subproblems": subproblems, "subproblem_fallbacks": fallbacks})
+    return b.to_plan(info)
+
+
+def _energy_ok(b: PlanBuilder, uavs, routes_v, dest) -> bool:
+    """Exact (float) battery check of the VRP's sorties, as the simulator will fly them."""
+    full = b.inst.params.uav_battery_j
+    for u, sorties in zip(uavs, routes_v):
+        pos, battery = b.uavs[u].pos, b.uavs[u].battery
+        for sortie in sorties:
+            for j in list(sortie) + [dest]:
+                battery -= b.fly[pos, j] * b.energy_per_m
+                pos = j
+                if battery < -1e-7:
+                    return False
+            battery = full
+    return True
+
+
+def _star_sorties(b: PlanBuilder, uavs, tasks, dest):
+    """Fallback for one subproblem: everyone first flies to the stop, then the UAVs share
+    nearest-neighbour sorties from it (always feasible: every task is within half range)."""
+    routes = {u: [] for u in uavs}
+    for u in uavs:
+        if b.uavs[u].pos != dest or b.uavs[u].needs_landing:
+            routes[u].append([])
+    left = list(tasks)
+    k = 0
+    full = b.inst.params.uav_battery_j
+    while left:
+        u = uavs[k % len(uavs)]
+        k += 1
+        pos, battery, sortie = dest, full, []
+        while True:
+            ok = [j for j in left if battery - b.energy(pos, j) - b.energy(j, dest) >= 0]
+            if not ok:
+                break
+            j = min(ok, key=lambda j: b.fly[pos, j])
+            battery -= b.energy(pos, j)
+            pos = j
+            sortie.append(j)
+            left.remove(j)
+        if not sortie:
+            raise RuntimeError("a task lies beyond the round-trip range of its stop")
+        routes[u].append(sortie)
+    if not any(routes.values()):
+        routes[uavs[0]].append([])  # the stop itself must be visited
+    return [routes[u] for u in uavs]
+
+
+def _apply(b: PlanBuilder, ugv: str, uavs, routes_v, dest) -> None:
+    """Add the sorties in landing order, so the UGV recharges UAVs first come, first served."""
+    pending = {u: list(r) for u, r in zip(uavs, routes_v) if r}
+    v = b.inst.params.uav_speed
+    while pending:
+        def landing(u):
+            track = b.uavs[u]
+            pos, t = track.pos, track.t
+            for j in list(pending[u][0]) + [dest]:
+                t += b.fly[pos, j] / v
+                pos = j
+            return t
+        u = min(pending, key=lambda name: (landing(name), name))
+        sortie = pending[u].pop(0)
+        for j in sortie:
+            b.visit(u, j)
+        b.recharge(u, ugv, dest)
+        if not pending[u]:
+            del pending[u]
