@@ -1,0 +1,531 @@
+"""Batched torch environment for the learned planner: the paper's MDP over [S, ...] tensors.
+
+Interface (what policy / decoding / train / planner code against):
+
+    env = CorouteEnv(agent_selection="sortie" | "mf", assignment="proximity" | "earliest",
+                     penalty_s=800 * 60)
+    env.num_actions(batch) -> 2N      # 0..N-1 visit node i ; N..2N-1 recharge at ground node i
+    env.max_steps(batch) -> int        # a rollout is done after at most this many steps
+    state = env.reset(batch, samples=1)   # S = B * samples rows; row r is instance r // samples
+    obs = env.observe(state)           # dict, see `observe`
+    state = env.step(state, action)    # action LongTensor [S]; done rows ignore it.
+                                       #   NOTE: updates `state` in place and returns it
+                                       #   (state.clone() first to keep the old one)
+    env.all_done(state) -> bool ; state.done [S] bool ; state.failed [S] bool
+    env.cost(state) -> [S] float64 s   # mission time (+ penalty_s if failed or unfinished)
+    env.mission_time(state) -> [S]     # the same without the penalty
+    env.to_plans(batch, state, rows) -> list[Plan]     # coroute.plan/1, mission_time_s set
+    env.to_instance_with_state(batch, state, row) -> Instance   # mid-mission export (replanning, tests)
+    random_policy(obs, generator) / nearest_policy(batch, obs)  # baselines and test drivers
+
+Additions to the agreed interface (small): `assignment="earliest"` (a second UAV-to-UGV rule),
+`state.failed`, `mission_time`, `to_instance_with_state`, `state.clone()`, the two policies.
+
+Rules are PROBLEM.md's, times as `simulation/simulator.py` computes them: a recharge starts at
+max(UAV landing, UGV arrival) where the UGV leaves its previous point at the end of its previous
+recharge; it lasts recharge_s and refills the battery. Agent selection:
+
+* "sortie" (the paper): the UAV with the smallest clock that has work and has not flown this round
+  flies a whole sortie (visits, then one recharge action = land at a ground point). When no such UAV
+  is left, each landed UAV is assigned a UGV (`assignment`), and the UGVs, smallest clock first, each
+  serve their assigned UAVs in the order the policy picks (UGV actions N+g: go to landing point g and
+  recharge the UAV waiting there; two waiting at g: the earlier landing first). Then the next round.
+* "mf" (Fan et al.): every step the next UAV in turn (row step mod #UAVs, skipping UAVs without work)
+  takes one action; a landing is served at once by the UGV that `assignment` picks.
+
+Masks (True = allowed): a visit needs the point unvisited and enough battery to reach it and then
+the ground point nearest to it; a landing needs a ground point within the battery. A UAV that is
+full on the ground (it has not flown since its last recharge) must visit if it can; only when it
+cannot visit anything may it relocate, to another ground point from which a full battery reaches an
+unvisited point (any reachable ground point if none). A row whose active agent has no allowed action,
+or that runs past max_steps, ends as failed (penalised) instead of looping.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import torch
+
+from ..simulation.plan import Plan, recharge, visit
+from .instance_batch import FAR, InstanceBatch
+
+HOUR = 3600.0
+MASK_SLACK_J = 0.9e-6  # inside the simulator's 1e-6 J battery slack, so every allowed leg passes it
+INF = float("inf")
+
+
+@dataclass
+class EnvState:
+    batch: InstanceBatch
+    inst: torch.Tensor  # [S] instance row of each sample row
+    visited: torch.Tensor  # [S, N] bool (padding True)
+    uav_pos: torch.Tensor  # [S, U] node
+    uav_clock: torch.Tensor  # [S, U] s: free from (landing time while waiting for a recharge)
+    uav_battery: torch.Tensor  # [S, U] J
+    uav_airborne: torch.Tensor  # [S, U] flew since its last recharge: must land before it is done
+    uav_landed: torch.Tensor  # [S, U] sortie mode: landed, waiting for its UGV
+    uav_flown: torch.Tensor  # [S, U] sortie mode: flew a sortie this round
+    uav_ugv: torch.Tensor  # [S, U] assigned UGV while landed (-1 none)
+    uav_valid: torch.Tensor  # [S, U]
+    ugv_pos: torch.Tensor  # [S, V] node, or N + v for "still at its start road node"
+    ugv_clock: torch.Tensor  # [S, V] s: end of its last recharge
+    ugv_valid: torch.Tensor  # [S, V]
+    phase: torch.Tensor  # [S] 0 UAV acts, 1 UGV acts
+    active_uav: torch.Tensor  # [S] (-1 none)
+    active_ugv: torch.Tensor  # [S] (-1 none)
+    done: torch.Tensor  # [S]
+    failed: torch.Tensor  # [S]
+    row_steps: torch.Tensor  # [S] steps taken by each row (mf turn order)
+    mask: torch.Tensor  # [S, 2N] allowed actions now
+    landing: torch.Tensor  # [S, N] UGV phase: where the active UGV's UAVs wait
+    landing_time: torch.Tensor  # [S, N] s, earliest landing there (0 elsewhere)
+    stuck: torch.Tensor = None  # [S] the active agent has no allowed action (the row then fails)
+    open_count: torch.Tensor = None  # [S] unvisited task points
+    row_home: torch.Tensor = None  # [S, N] J to the nearest ground point (per-row copy of a [B, N] table)
+    row_ground: torch.Tensor = None  # [S, N] is_ground
+    row_battery: torch.Tensor = None  # [S] J, full battery
+    row_recharge: torch.Tensor = None  # [S] s
+    samples: int = 1  # rows r*samples .. r*samples+samples-1 are instance r
+    steps: int = 0
+    log_actor: list = None  # per step [S]: UAV k, or U + v for UGV v, -1 no-op
+    log_action: list = None  # per step [S]
+    log_partner: list = None  # per step [S]: UGV step: UAV served ; mf landing: UGV ; else -1
+
+    def clone(self) -> "EnvState":
+        out = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = v.clone() if isinstance(v, torch.Tensor) else (list(v) if isinstance(v, list) else v)
+        return EnvState(**out)
+
+
+def _take(t: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+    """t[r, idx[r]] for a [S, K] tensor and [S] index."""
+    return t.gather(1, idx[:, None]).squeeze(1)
+
+
+def _put(t: torch.Tensor, idx: torch.Tensor, value: torch.Tensor, rows: torch.Tensor) -> None:
+    """t[r, idx[r]] = value[r] where rows[r] (in place)."""
+    old = t.gather(1, idx[:, None]).squeeze(1)
+    t.scatter_(1, idx[:, None], torch.where(rows, value, old)[:, None])
+
+
+class CorouteEnv:
+    AGENT_SELECTIONS = ("sortie", "mf")
+    ASSIGNMENTS = ("proximity", "earliest")
+
+    def __init__(self, agent_selection: str = "sortie", assignment: str = "proximity", penalty_s: float = 800 * 60):
+        if agent_selection not in self.AGENT_SELECTIONS:
+            raise ValueError(f"agent_selection must be one of {self.AGENT_SELECTIONS}, got {agent_selection!r}")
+        if assignment not in self.ASSIGNMENTS:
+            raise ValueError(f"assignment must be one of {self.ASSIGNMENTS}, got {assignment!r}")
+        self.agent_selection = agent_selection
+        self.assignment = assignment
+        self.penalty_s = float(penalty_s)
+
+    # ---- sizes ------------------------------------------------------------------------------
+    @staticmethod
+    def num_actions(batch: InstanceBatch) -> int:
+        return 2 * batch.num_nodes
+
+    @staticmethod
+    def max_steps(batch: InstanceBatch) -> int:
+        # visits <= N; each sortie with a visit costs a landing and a UGV step; start-airborne landings
+        # and relocations (two steps each) get N + U more: beyond that a row is looping and fails
+        return 5 * batch.num_nodes + 4 * batch.num_uavs + 4
+
+    # ---- reset ------------------------------------------------------------------------------
+    def reset(self, batch: InstanceBatch, samples: int = 1) -> EnvState:
+        dev = batch.device
+        B, N, U, V = batch.size, batch.num_nodes, batch.num_uavs, batch.num_ugvs
+        inst = torch.arange(B, device=dev).repeat_interleave(samples)
+        S = inst.numel()
+
+        def rep(t):
+            return t[inst].clone()
+
+        ugv_pos = (N + torch.arange(V, device=dev)).expand(S, V).clone()
+        s = EnvState(
+            batch=batch, inst=inst, visited=rep(batch.visited0), uav_pos=rep(batch.uav_pos0),
+            uav_clock=rep(batch.uav_clock0), uav_battery=rep(batch.uav_battery0),
+            uav_airborne=rep(batch.uav_airborne0), uav_landed=torch.zeros(S, U, dtype=torch.bool, device=dev),
+            uav_flown=torch.zeros(S, U, dtype=torch.bool, device=dev),
+            uav_ugv=torch.full((S, U), -1, dtype=torch.long, device=dev), uav_valid=rep(batch.uav_valid),
+            ugv_pos=ugv_pos, ugv_clock=rep(batch.ugv_clock0), ugv_valid=rep(batch.ugv_valid),
+            phase=torch.zeros(S, dtype=torch.long, device=dev),
+            active_uav=torch.full((S,), -1, dtype=torch.long, device=dev),
+            active_ugv=torch.full((S,), -1, dtype=torch.long, device=dev),
+            done=torch.zeros(S, dtype=torch.bool, device=dev), failed=torch.zeros(S, dtype=torch.bool, device=dev),
+            row_steps=torch.zeros(S, dtype=torch.long, device=dev),
+            mask=torch.zeros(S, 2 * N, dtype=torch.bool, device=dev),
+            landing=torch.zeros(S, N, dtype=torch.bool, device=dev),
+            landing_time=torch.zeros(S, N, dtype=torch.float64, device=dev),
+            # per-row copies of small per-instance vectors used at every step (S*N, not S*N*N)
+            row_home=batch.home_energy[inst], row_ground=batch.is_ground[inst],
+            row_battery=batch.battery_j[inst], row_recharge=batch.recharge_s[inst],
+            open_count=(~batch.visited0).sum(1)[inst],
+            samples=samples, steps=0, log_actor=[], log_action=[], log_partner=[],
+        )
+        self._advance(s)
+        return s
+
+    # ---- step -------------------------------------------------------------------------------
+    def step(self, s: EnvState, action: torch.Tensor) -> EnvState:
+        b = s.batch
+        N, U = b.num_nodes, b.num_uavs
+        action = action.to(s.inst.device).long().reshape(-1)
+        live = ~s.done
+        allowed = _take(s.mask, action.clamp(0, 2 * N - 1)) & (action >= 0) & (action < 2 * N)
+        if bool((live & ~allowed).any()):
+            bad = int(torch.nonzero(live & ~allowed)[0])
+            raise ValueError(f"row {bad}: action {int(action[bad])} is masked (not allowed)")
+        node = torch.where(action >= N, action - N, action)
+        is_land = action >= N
+        uav_rows = live & (s.phase == 0)
+        ugv_rows = live & (s.phase == 1)
+        actor = torch.full_like(action, -1)
+        partner = torch.full_like(action, -1)
+
+        # --- the active UAV visits or lands at `node`
+        a = s.active_uav.clamp(min=0)
+        pos = _take(s.uav_pos, a)
+        land_t = _take(s.uav_clock, a) + b.fly_time[s.inst, pos, node]
+        _put(s.uav_clock, a, land_t, uav_rows)
+        _put(s.uav_battery, a, _take(s.uav_battery, a) - b.energy[s.inst, pos, node], uav_rows)
+        _put(s.uav_pos, a, node, uav_rows)
+        _put(s.uav_airborne, a, torch.ones_like(uav_rows), uav_rows)
+        s.open_count -= (uav_rows & ~_take(s.visited, node)).long()
+        _put(s.visited, node, torch.ones_like(uav_rows), uav_rows)
+        landing_rows = uav_rows & is_land
+        actor = torch.where(uav_rows, a, actor)
+        if self.agent_selection == "sortie":
+            _put(s.uav_landed, a, torch.ones_like(uav_rows), landing_rows)
+            _put(s.uav_flown, a, torch.ones_like(uav_rows), landing_rows)
+            s.active_uav = torch.where(landing_rows, torch.full_like(a, -1), s.active_uav)
+        else:  # mf: the landing is served now by the UGV the assignment rule picks
+            v = self._pick_ugv_for_landing(s, node, land_t)
+            self._recharge(s, a, v, node, landing_rows)
+            partner = torch.where(landing_rows, v, partner)
+
+        # --- the active UGV goes to landing point `node` and recharges the UAV waiting there
+        if self.agent_selection == "sortie":
+            v = s.active_ugv.clamp(min=0)
+            waiting = s.uav_landed & (s.uav_ugv == v[:, None]) & (s.uav_pos == node[:, None])
+            k = torch.where(waiting, s.uav_clock, INF).argmin(1)  # the earlier landing first
+            self._recharge(s, k, v, node, ugv_rows)
+            actor = torch.where(ugv_rows, U + v, actor)
+            partner = torch.where(ugv_rows, k, partner)
+
+        s.log_actor.append(actor)
+        s.log_action.append(torch.where(live, action, torch.full_like(action, -1)))
+        s.log_partner.append(partner)
+        s.row_steps += live.long()
+        s.steps += 1
+        self._advance(s)
+        return s
+
+    def _recharge(self, s: EnvState, k, v, node, rows) -> None:
+        """UGV v drives to ground `node` and recharges UAV k there, in the rows `rows`."""
+        b = s.batch
+        arrive = _take(s.ugv_clock, v) + b.road_time[s.inst, _take(s.ugv_pos, v), node]
+        end = torch.maximum(arrive, _take(s.uav_clock, k)) + s.row_recharge
+        _put(s.ugv_clock, v, end, rows)
+        _put(s.ugv_pos, v, node, rows)
+        _put(s.uav_clock, k, end, rows)
+        _put(s.uav_battery, k, s.row_battery, rows)
+        false = torch.zeros_like(rows)
+        _put(s.uav_airborne, k, false, rows)
+        _put(s.uav_landed, k, false, rows)
+        _put(s.uav_ugv, k, torch.full_like(k, -1), rows)
+
+    # ---- UAV-to-UGV assignment --------------------------------------------------------------
+    def _pick_ugv_for_landing(self, s: EnvState, node, land_t) -> torch.Tensor:
+        """mf: the UGV that serves a landing at `node` at time `land_t`, by the assignment rule."""
+        drive = s.batch.road_time[s.inst[:, None], s.ugv_pos, node[:, None]]  # [S, V]
+        if self.assignment == "proximity":
+            return torch.where(s.ugv_valid, drive, INF).argmin(1)
+        start = torch.where(s.ugv_valid, torch.maximum(s.ugv_clock + drive, land_t[:, None]), INF)
+        return _argmin_tie_less_busy(start, s.ugv_clock)
+
+    def _assign(self, s: EnvState, rows) -> None:
+        """Sortie mode, entering the UGV phase: give every landed UAV a UGV."""
+        b = s.batch
+        landed = s.uav_landed & rows[:, None]
+        if self.assignment == "proximity":
+            # the paper's text: each UAV goes to the UGV whose current position is closest (by road)
+            # to its landing point (not the authors' code, which hands every UAV to one UGV)
+            drive = b.road_time[s.inst[:, None, None], s.ugv_pos[:, :, None], s.uav_pos[:, None, :]]  # [S, V, U]
+            choice = torch.where(s.ugv_valid[:, :, None], drive, INF).argmin(1)
+            s.uav_ugv = torch.where(landed, choice, s.uav_ugv)
+            return
+        # "earliest": in landing order, each UAV goes to the UGV that could start its recharge first,
+        # given the recharges already given to that UGV (balances load; ties: the less busy UGV)
+        order = torch.where(landed, s.uav_clock, INF).argsort(1)
+        free, where_at = s.ugv_clock.clone(), s.ugv_pos.clone()
+        for r in range(b.num_uavs):
+            k = order[:, r]
+            ok = _take(landed, k)
+            g, t = _take(s.uav_pos, k), _take(s.uav_clock, k)
+            drive = b.road_time[s.inst[:, None], where_at, g[:, None]]
+            start = torch.where(s.ugv_valid, torch.maximum(free + drive, t[:, None]), INF)
+            v = _argmin_tie_less_busy(start, free)
+            _put(s.uav_ugv, k, v, ok)
+            _put(free, v, _take(start, v) + s.row_recharge, ok)
+            _put(where_at, v, g, ok)
+
+    # ---- agent selection and masks -----------------------------------------------------------
+    def _advance(self, s: EnvState) -> None:
+        """Choose the next active agent of every live row, then its mask; end rows that are finished
+        or stuck."""
+        open_tasks = s.open_count > 0
+        if self.agent_selection == "sortie":
+            self._select_uav(s, open_tasks)
+            self._select_ugv(s)
+            self._select_uav(s, open_tasks)  # rows whose UGV phase just ended start the next round
+        else:
+            work = s.uav_valid & (s.uav_airborne | open_tasks[:, None])
+            n_uav = s.uav_valid.sum(1).clamp(min=1)
+            turn = (torch.arange(s.uav_valid.shape[1], device=s.inst.device) - (s.row_steps % n_uav)[:, None])
+            turn = turn % s.uav_valid.shape[1]
+            pick = torch.where(work, turn, 1 << 30).argmin(1)
+            s.active_uav = torch.where(work.any(1), pick, torch.full_like(pick, -1))
+            s.done |= ~work.any(1)
+        if s.steps >= self.max_steps(s.batch):
+            s.failed |= ~s.done
+            s.done |= torch.ones_like(s.done)
+        self._compute_mask(s)
+        if bool(s.stuck.any()):
+            s.failed |= s.stuck
+            s.done |= s.stuck
+            self._compute_mask(s)
+
+    def _select_uav(self, s: EnvState, open_tasks) -> None:
+        pick = ~s.done & (s.phase == 0) & (s.active_uav < 0)
+        if not bool(pick.any()):
+            return
+        work = s.uav_valid & ~s.uav_landed & ~s.uav_flown & (s.uav_airborne | open_tasks[:, None])
+        best = torch.where(work, s.uav_clock, INF).argmin(1)  # smallest clock (ties: lowest index)
+        has = work.any(1)
+        s.active_uav = torch.where(pick & has, best, s.active_uav)
+        to_ugv = pick & ~has & s.uav_landed.any(1)
+        s.done |= pick & ~has & ~s.uav_landed.any(1)
+        if bool(to_ugv.any()):
+            self._assign(s, to_ugv)
+            s.phase = torch.where(to_ugv, torch.ones_like(s.phase), s.phase)
+            s.active_ugv = torch.where(to_ugv, torch.full_like(s.active_ugv, -1), s.active_ugv)
+
+    def _select_ugv(self, s: EnvState) -> None:
+        rows = ~s.done & (s.phase == 1)
+        if not bool(rows.any()):
+            return
+        V = s.ugv_valid.shape[1]
+        owner = s.uav_ugv[:, :, None] == torch.arange(V, device=s.inst.device)  # [S, U, V]
+        has_work = (owner & s.uav_landed[:, :, None]).any(1)  # [S, V]
+        keep = (s.active_ugv >= 0) & _take(has_work, s.active_ugv.clamp(min=0))  # its sortie goes on
+        pick = rows & ~keep
+        best = torch.where(has_work, s.ugv_clock, INF).argmin(1)
+        any_work = has_work.any(1)
+        s.active_ugv = torch.where(pick & any_work, best, s.active_ugv)
+        new_round = pick & ~any_work  # every landed UAV is recharged: UAVs fly again
+        s.phase = torch.where(new_round, torch.zeros_like(s.phase), s.phase)
+        s.active_ugv = torch.where(new_round, torch.full_like(s.active_ugv, -1), s.active_ugv)
+        s.active_uav = torch.where(new_round, torch.full_like(s.active_uav, -1), s.active_uav)
+        s.uav_flown &= ~new_round[:, None]
+
+    def _compute_mask(self, s: EnvState) -> None:
+        """s.mask [S, 2N] for the active agent of every row; boolean algebra rather than torch.where
+        over [S, N] (several times faster on CPU), and the UGV part only when some row needs it.
+        Returns nothing; rows whose active agent has no allowed action are flagged in s.stuck."""
+        b = s.batch
+        N = b.num_nodes
+        S = s.inst.numel()
+        a = s.active_uav.clamp(min=0)
+        pos, battery = _take(s.uav_pos, a), _take(s.uav_battery, a)
+        energy = b.energy[s.inst, pos]  # [S, N]: one row of the instance's matrix, not a copy per sample
+        reach = (battery + MASK_SLACK_J)[:, None]
+        uav_phase = ~s.done & (s.phase == 0)
+        visit_ok = (energy + s.row_home <= reach) & ~s.visited & uav_phase[:, None]
+        land_ok = (energy <= reach) & s.row_ground & uav_phase[:, None]
+        can_visit = visit_ok.any(1)
+        # a UAV full on the ground (not airborne) must visit if it can, else relocate elsewhere
+        fresh = ~_take(s.uav_airborne, a)
+        land_ok &= ~(fresh & can_visit)[:, None]
+        _put(land_ok, pos, torch.zeros_like(fresh), fresh)  # no "recharge" where it already stands full
+        relocating = uav_phase & fresh & ~can_visit
+        if bool(relocating.any()):
+            # ground points from which a full battery serves some unvisited point: one batched
+            # matmul [B, samples, N] x [B, N, N] (rows are grouped by instance, see reset)
+            open_ = (~s.visited).to(torch.float32).view(b.size, s.samples, N)
+            useful = (torch.bmm(open_, b.serves.transpose(1, 2)).view(S, N) > 0) & land_ok
+            use = (relocating & useful.any(1))[:, None]
+            land_ok = (use & useful) | (~use & land_ok)
+        s.stuck = uav_phase & ~can_visit & ~land_ok.any(1)
+
+        # UGV phase: landing points of the active UGV's waiting UAVs (scatter into a spare column N)
+        ugv_phase = ~s.done & (s.phase == 1)
+        if self.agent_selection == "sortie" and bool(ugv_phase.any()):
+            waiting = s.uav_landed & (s.uav_ugv == s.active_ugv[:, None]) & ugv_phase[:, None]
+            where_ = torch.where(waiting, s.uav_pos, N)
+            landing = torch.zeros(S, N + 1, dtype=torch.bool, device=s.inst.device)
+            landing.scatter_(1, where_, True)
+            first = torch.full((S, N + 1), INF, dtype=torch.float64, device=s.inst.device)
+            first.scatter_reduce_(1, where_, torch.where(waiting, s.uav_clock, INF), "amin")
+            s.landing = landing[:, :N]
+            s.landing_time = first[:, :N].nan_to_num(posinf=0.0)
+            land_ok = land_ok | s.landing
+        else:
+            s.landing = torch.zeros(S, N, dtype=torch.bool, device=s.inst.device)
+            s.landing_time = torch.zeros(S, N, dtype=torch.float64, device=s.inst.device)
+        # a done row gets exactly one allowed (ignored) action so sampling never sees all -inf
+        visit_ok[:, 0] |= s.done
+        s.mask = torch.cat([visit_ok, land_ok], 1)
+
+    # ---- observation ------------------------------------------------------------------------
+    def observe(self, s: EnvState) -> dict:
+        b = s.batch
+        N = b.num_nodes
+        f32 = torch.float32
+        uav_phase = s.phase == 0
+        a, v = s.active_uav.clamp(min=0), s.active_ugv.clamp(min=0)
+        ugv_node = self._ugv_task_node(s)
+        cur = torch.where(uav_phase, _take(s.uav_pos, a), _take(ugv_node, v))
+        fuel_all = s.uav_battery / s.row_battery[:, None]
+        fuel = torch.where(uav_phase, _take(fuel_all, a), torch.ones_like(s.row_battery))
+        clock = torch.where(uav_phase, _take(s.uav_clock, a), _take(s.ugv_clock, v)) / HOUR
+        return {
+            "mask": s.mask, "instance_index": s.inst, "visited": s.visited, "phase": s.phase,
+            "cur_node": cur, "fuel": fuel.to(f32), "clock": clock.to(f32), "done": s.done,
+            "landing": s.landing, "landing_time": (s.landing_time / HOUR).to(f32),
+            # the other agents, for richer contexts
+            "active_uav": s.active_uav, "active_ugv": s.active_ugv,
+            "uav_node": s.uav_pos, "uav_fuel": fuel_all.to(f32), "uav_clock": (s.uav_clock / HOUR).to(f32),
+            "uav_landed": s.uav_landed, "uav_valid": s.uav_valid,
+            "ugv_node": ugv_node, "ugv_clock": (s.ugv_clock / HOUR).to(f32), "ugv_valid": s.ugv_valid,
+            "num_nodes": N,
+        }
+
+    @staticmethod
+    def _ugv_task_node(s: EnvState) -> torch.Tensor:
+        """[S, V] task node of each UGV (its start's nearest ground task while it has not moved)."""
+        N = s.batch.num_nodes
+        at_start = s.ugv_pos >= N
+        start_node = s.batch.ugv_near_node0[s.inst[:, None], (s.ugv_pos - N).clamp(min=0)]
+        return torch.where(at_start, start_node, s.ugv_pos)
+
+    @staticmethod
+    def all_done(s: EnvState) -> bool:
+        return bool(s.done.all())
+
+    # ---- cost -------------------------------------------------------------------------------
+    @staticmethod
+    def mission_time(s: EnvState) -> torch.Tensor:
+        """[S] s: latest clock over all agents (and the start time), as the simulator reports it."""
+        uav = torch.where(s.uav_valid, s.uav_clock, -INF).max(1).values
+        ugv = torch.where(s.ugv_valid, s.ugv_clock, -INF).max(1).values
+        return torch.maximum(torch.maximum(uav, ugv), s.batch.start_time[s.inst])
+
+    def cost(self, s: EnvState) -> torch.Tensor:
+        penalised = s.failed | ~s.done
+        return self.mission_time(s) + torch.where(penalised, self.penalty_s, 0.0)
+
+    # ---- export -----------------------------------------------------------------------------
+    def to_plans(self, batch: InstanceBatch, s: EnvState, rows: list) -> list:
+        """coroute.plan/1 plans of the given rows, replayed from the action log. A finished, not
+        failed row gives a plan `simulate` accepts with the same mission time."""
+        N, U = batch.num_nodes, batch.num_uavs
+        if s.log_actor:
+            idx = torch.as_tensor(list(rows), dtype=torch.long, device=s.inst.device)
+            actor = torch.stack(s.log_actor, 1)[idx].tolist()
+            action = torch.stack(s.log_action, 1)[idx].tolist()
+            partner = torch.stack(s.log_partner, 1)[idx].tolist()
+        else:
+            actor = action = partner = [[] for _ in rows]
+        times = self.mission_time(s)
+        plans = []
+        for j, r in enumerate(rows):
+            inst = batch.instance(int(s.inst[r]))
+            ids = [t.id for t in inst.tasks]
+            uav_names, ugv_names = inst.team.uavs, inst.team.ugvs
+            uavs = {n: [] for n in uav_names}
+            ugvs = {n: [] for n in ugv_names}
+            for who, act, other in zip(actor[j], action[j], partner[j]):
+                if who < 0:
+                    continue
+                if who < U:  # a UAV step
+                    if act < N:
+                        uavs[uav_names[who]].append(visit(ids[act]))
+                    elif other >= 0:  # mf: landing served at once by UGV `other`
+                        point = ids[act - N]
+                        uavs[uav_names[who]].append(recharge(point, ugv_names[other]))
+                        ugvs[ugv_names[other]].append(recharge(point, uav_names[who]))
+                    # sortie mode: the landing is written when its UGV serves it
+                else:
+                    point = ids[act - N]
+                    uavs[uav_names[other]].append(recharge(point, ugv_names[who - U]))
+                    ugvs[ugv_names[who - U]].append(recharge(point, uav_names[other]))
+            plans.append(Plan(inst.name, uavs, ugvs, float(times[r]), {}))
+        return plans
+
+    def to_instance_with_state(self, batch: InstanceBatch, s: EnvState, row: int):
+        """The instance of `row` with PROBLEM.md section 3 `state` set to this row's current state: a UAV
+        waiting for a recharge is at its landing point with its battery as landed; UGVs are where their
+        last recharge was (or still at their start)."""
+        from ..problem.instance import MissionState, UavState, UgvState
+
+        inst = batch.instance(int(s.inst[row]))
+        ids = [t.id for t in inst.tasks]
+        N = batch.num_nodes
+        uavs = {}
+        for k, name in enumerate(inst.team.uavs):
+            uavs[name] = UavState(ids[int(s.uav_pos[row, k])], float(s.uav_clock[row, k]),
+                                  float(s.uav_battery[row, k]))
+        ugvs = {}
+        for v, name in enumerate(inst.team.ugvs):
+            p = int(s.ugv_pos[row, v])
+            node = inst.ugv_start(name).at_node if p >= N else inst.tasks[p].road_node
+            ugvs[name] = UgvState(int(node), float(s.ugv_clock[row, v]))
+        clocks = [u.ready_s for u in uavs.values()] + [g.ready_s for g in ugvs.values()]
+        visited = frozenset(ids[i] for i in range(len(ids)) if bool(s.visited[row, i]))
+        state = MissionState(min(clocks), visited, uavs, ugvs)
+        return inst.with_state(state)
+
+
+def _argmin_tie_less_busy(start: torch.Tensor, busy: torch.Tensor) -> torch.Tensor:
+    """argmin over dim 1 of `start`; among (near-)ties the smallest `busy`."""
+    best = start.min(1, keepdim=True).values
+    tie = start <= best + 1e-9
+    return torch.where(tie, busy, INF).argmin(1)
+
+
+# ---- simple policies (baselines, tests, benchmarks) -------------------------------------------
+def random_policy(obs: dict, generator: torch.Generator | None = None) -> torch.Tensor:
+    """A uniformly random allowed action per row."""
+    mask = obs["mask"]
+    u = torch.rand(mask.shape, generator=generator, device=mask.device)
+    return torch.where(mask, u, -1.0).argmax(1)
+
+
+def nearest_policy(batch: InstanceBatch, obs: dict) -> torch.Tensor:
+    """Greedy baseline: a UAV visits the nearest allowed point, else lands at the nearest allowed
+    ground point; a UGV serves the earliest landing first."""
+    mask = obs["mask"]
+    N = batch.num_nodes
+    t = batch.fly_time[obs["instance_index"], obs["cur_node"]]  # [S, N]
+    visit_key = torch.where(mask[:, :N], t, INF)
+    land_key = torch.where(mask[:, N:], t, INF)
+    has_visit = mask[:, :N].any(1)
+    uav_action = torch.where(has_visit, visit_key.argmin(1), N + land_key.argmin(1))
+    ugv_key = torch.where(mask[:, N:], obs["landing_time"].double(), INF)
+    ugv_action = N + ugv_key.argmin(1)
+    action = torch.where(obs["phase"] == 0, uav_action, ugv_action)
+    return torch.where(obs["done"], mask.float().argmax(1), action)
+
+
+def run_policy(env: CorouteEnv, batch: InstanceBatch, samples: int, policy) -> EnvState:
+    """Roll `policy(obs) -> action` until every row is done."""
+    s = env.reset(batch, samples)
+    for _ in range(env.max_steps(batch) + 1):
+        if env.all_done(s):
+            break
+        s = env.step(s, policy(env.observe(s)))
+    return s
