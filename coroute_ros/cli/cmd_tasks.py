@@ -1,0 +1,68 @@
+"""`coroute tasks add|remove`: send task changes to a running planner and print its verdict."""
+from __future__ import annotations
+
+import json
+
+from ..problem.errors import InputError
+from . import _ros
+
+
+def register(sub):
+    p = sub.add_parser("tasks", help="add or remove task points of a running mission (ROS 2)")
+    ops = p.add_subparsers(dest="op", metavar="OP")
+    ops.required = True
+    a = ops.add_parser("add", help="add tasks: --aerial ID X Y, --ground ID ROAD_NODE, or --json MESSAGE")
+    a.add_argument("--aerial", nargs=3, action="append", default=[], metavar=("ID", "X", "Y"),
+                   help="an aerial task at X, Y metres (repeatable)")
+    a.add_argument("--ground", nargs=2, action="append", default=[], metavar=("ID", "NODE"),
+                   help="a ground task at road node NODE (repeatable)")
+    a.add_argument("--json", help="a raw task message (docs/ROS.md)")
+    r = ops.add_parser("remove", help="remove tasks not yet visited")
+    r.add_argument("ids", nargs="+")
+    for q in (a, r):
+        q.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the planner")
+        _ros.add_domain_arg(q)
+        q.set_defaults(func=run)
+
+
+def build(args) -> str:
+    if args.op == "remove":
+        return json.dumps({"op": "remove", "ids": args.ids})
+    if args.json:
+        return args.json
+    tasks = []
+    for tid, x, y in args.aerial:
+        try:
+            tasks.append({"id": tid, "kind": "aerial", "x": float(x), "y": float(y)})
+        except ValueError:
+            raise InputError("--aerial", f"X and Y must be numbers, got {x!r} {y!r}") from None
+    for tid, node in args.ground:
+        try:
+            tasks.append({"id": tid, "kind": "ground", "road_node": int(node)})
+        except ValueError:
+            raise InputError("--ground", f"NODE must be an integer, got {node!r}") from None
+    if not tasks:
+        raise InputError("tasks add", "give --aerial, --ground or --json")
+    return json.dumps({"op": "add", "tasks": tasks})
+
+
+def run(args) -> int:
+    return send(args, "tasks", build(args))
+
+
+def send(args, topic: str, text: str) -> int:
+    with _ros.client_session(args) as node:
+        if not node.wait_planner(args.timeout):
+            print(f"coroute {topic}: no planner answered within {args.timeout:.0f} s "
+                  f"(ROS_DOMAIN_ID={__import__('os').environ.get('ROS_DOMAIN_ID', '0')})")
+            return 2
+        out = node.send(topic, text, args.timeout)
+    if out["accepted"] is None:
+        print(f"coroute {topic}: sent, but the planner did not say whether it accepted")
+        return 2
+    d = out["detail"]
+    if out["accepted"]:
+        print(f"accepted: {d['queued']} queued, {d['unchanged']} unchanged; folded in at the next recharge event")
+        return 0
+    print(f"refused: {d['field']}: {d['reason']}")
+    return 1

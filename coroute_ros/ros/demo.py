@@ -1,0 +1,196 @@
+"""`coroute demo`: the paper's case study over real DDS on localhost.
+
+The mock fleet and the planner run as separate processes (ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST,
+their own ROS_DOMAIN_ID); this process is a third node that plays the script: a 2 UAV-1 UGV mission
+on a U45G15 scenario, new task points published mid-mission, then the team changed to 1-1 and later
+to 4-2, each change folded in by the planner at the next recharge event.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..problem.generator import generate
+from ..simulation.plan import Plan
+from ..simulation.simulator import simulate
+from . import common as C
+
+
+def _plan_with_timings(d: dict) -> Plan:
+    plan = Plan.from_dict(d)
+    plan.timings = {}
+    for key in ("uavs", "ugvs"):
+        for name, steps in d.get(key, {}).items():
+            plan.timings[name] = [{k: s.get(k, 0.0) for k in ("arrive_s", "start_s", "end_s")} for s in steps]
+    return plan
+
+
+def new_task_points(inst, count: int, seed: int) -> list:
+    """Aerial points near the middle of the ground points, all within reach."""
+    rng = np.random.default_rng(seed + 1000)
+    ground = inst.positions[inst.is_ground]
+    half = inst.params.range_m / 2
+    out = []
+    while len(out) < count:
+        c = ground[rng.integers(len(ground))]
+        r, a = 4000 * np.sqrt(rng.random()), rng.random() * 2 * np.pi
+        x, y = c[0] + r * np.cos(a), c[1] + r * np.sin(a)
+        if np.hypot(ground[:, 0] - x, ground[:, 1] - y).min() <= half * 0.95:
+            out.append({"id": f"new{len(out)}", "kind": "aerial", "x": round(float(x), 1), "y": round(float(y), 1)})
+    return out
+
+
+def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: int, seed: int,
+             timeout: float, budget: float, quiet: bool = False) -> int:
+    out.mkdir(parents=True, exist_ok=True)
+    env = C.local_env(domain_id)
+    os.environ.update({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": str(domain_id)})
+    inst = generate(45, 15, 2, 1, "uniform", seed)
+    inst_path = out / "instance.json"
+    inst.save(inst_path)
+    py = sys.executable
+    t_wall0 = time.monotonic()
+    fleet_log, planner_log = open(out / "fleet.log", "w"), open(out / "planner.log", "w")
+    fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args", "-p", f"speedup:={float(speedup)}",
+                              "-p", f"out_dir:={out}", "-p", "exit_on_complete:=true"],
+                             env=env, stdout=fleet_log, stderr=subprocess.STDOUT)
+    planner = subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args", "-p", f"instance_file:={inst_path}",
+                                "-p", f"method:={method}", "-p", f"samples:={int(samples)}",
+                                "-p", f"replan_time_budget:={float(budget)}"],
+                               env=env, stdout=planner_log, stderr=subprocess.STDOUT)
+    import rclpy
+
+    from ..cli.cmd_status import line
+    from .client import Client
+
+    rclpy.init(args=[])
+    node = Client("coroute_demo", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE))
+    code = 1
+    try:
+        code = _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown()
+        for p in (planner, fleet):
+            if p.poll() is None:
+                p.terminate()
+        for p in (planner, fleet):
+            try:
+                p.wait(5)
+            except subprocess.TimeoutExpired:
+                p.kill()
+        fleet_log.close()
+        planner_log.close()
+    return code
+
+
+def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner) -> int:
+    tty = sys.stderr.isatty() and not quiet
+    say = (lambda s: print(s, file=sys.stderr, flush=True)) if not quiet else (lambda s: None)
+    if not node.wait_for(lambda: C.PLAN in node.last, 30.0):
+        say("demo: the planner published no plan within 30 s (see planner.log)")
+        return 1
+    first = node.last[C.PLAN]
+    t1 = first["mission_time_s"]
+    say(f"demo: revision 1 by {first['method']}: {len(inst.team.uavs)} UAV-{len(inst.team.ugvs)} UGV on {inst.name}, "
+        f"predicted {t1 / 60:.1f} min")
+    script = [
+        ("tasks", 0.20, json.dumps({"op": "add", "tasks": new_task_points(inst, 6, seed)}), "6 new task points"),
+        ("team", 0.35, json.dumps({"op": "set", "uavs": ["uav0"], "ugvs": ["ugv0"]}), "team -> 1 UAV-1 UGV"),
+        ("team", 0.50, json.dumps({"op": "set", "uavs": ["uav0", "uav2", "uav3", "uav4"], "ugvs": ["ugv0", "ugv1"]}),
+         "team -> 4 UAV-2 UGV"),
+    ]
+    sent_rev = 1
+    last_print = 0.0
+    deadline = t_wall0 + timeout
+    while time.monotonic() < deadline:
+        node.spin_for(0.1)
+        st = node.status or {}
+        fs = node.last.get(C.FLEET_STATE, {})
+        t = fs.get("t", 0.0)
+        rev = (node.last.get(C.PLAN) or {}).get("revision", 1)
+        if script and rev >= sent_rev and t >= script[0][1] * t1:
+            topic, _, text, what = script.pop(0)
+            verdict = node.send(topic, text, 5.0)
+            ok = verdict["accepted"]
+            say(f"\ndemo: at {t / 60:.1f} min sent {what}: "
+                + ("queued" if ok else f"REFUSED {verdict['detail']}"))
+            sent_rev = rev + 1
+        if C.EXECUTED in node.last:
+            break
+        now = time.monotonic()
+        if st and now - last_print > (0.25 if tty else 5.0):
+            last_print = now
+            msg = f"[{now - t_wall0:5.1f} s] " + line({**st, "t": t})
+            if tty:
+                print("\r" + msg[:150].ljust(150), end="", file=sys.stderr, flush=True)
+            else:
+                say(msg)
+        if fleet.poll() not in (None, 0) or planner.poll() is not None:
+            say(f"\ndemo: a node exited early (fleet {fleet.poll()}, planner {planner.poll()}); see logs in {out}")
+            return 1
+    if tty:
+        print(file=sys.stderr)
+    if C.EXECUTED not in node.last:
+        say(f"demo: not finished within {timeout:.0f} s")
+        return 1
+    node.spin_for(0.3)
+    return _summary(node, out, t_wall0, say)
+
+
+def _summary(node, out, t_wall0, say) -> int:
+    from ..mission.report import mission_figure
+    from ..problem.instance import Instance
+
+    ex = node.last[C.EXECUTED]
+    inst = Instance.from_dict(ex["instance"])
+    plan = _plan_with_timings(ex["plan"])
+    res = simulate(inst, plan)
+    st = node.status or {}
+    revs = []
+    for d in node.received.get(C.PLAN, []):
+        if any(r["number"] == d["revision"] for r in revs):
+            continue
+        revs.append({"number": d["revision"], "effective_s": d["effective_s"],
+                     "instance": Instance.from_dict(d["instance"]), "plan": _plan_with_timings(d["plan"]),
+                     "new_tasks": d.get("new_tasks", []), "mission_time_s": d["mission_time_s"],
+                     "active": d.get("active_team"), "latency_s": d.get("latency_s"), "method": d.get("method")})
+    png = out / "mission.png"
+    mission_figure(revs, (inst, plan), png)
+    wall = time.monotonic() - t_wall0
+    lat = [r["latency_s"] for r in revs[1:]]
+    summary = {
+        "instance": inst.name, "mission_time_s": ex["mission_time_s"], "revisions": len(revs),
+        "replans": len(revs) - 1, "replan_latencies_s": lat, "initial_plan_s": revs[0]["latency_s"] if revs else None,
+        "methods": sorted({r["method"] for r in revs}), "fallback": st.get("fallback"),
+        "tasks": len(inst.tasks), "unvisited": ex["unvisited"], "all_visited": not ex["unvisited"],
+        "check_feasible": res.feasible, "check_violations": [str(v) for v in res.violations],
+        "check_mission_time_s": res.mission_time_s, "fleet_violations": ex["fleet_violations"],
+        "wall_s": round(wall, 1), "figure": str(png),
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    say("")
+    say(f"mission time      {ex['mission_time_s'] / 60:.1f} min (executed by the fleet)")
+    say(f"plan revisions    {len(revs)} ({summary['replans']} replans; methods {', '.join(summary['methods'])})")
+    if lat:
+        say(f"replan latency    " + ", ".join(f"{x * 1000:.0f} ms" for x in lat)
+            + f" (initial plan {summary['initial_plan_s'] * 1000:.0f} ms)")
+    if st.get("fallback"):
+        say(f"fallback          {st['fallback']}")
+    say(f"tasks             {len(inst.tasks) - len(ex['unvisited'])}/{len(inst.tasks)} visited"
+        + ("" if not ex["unvisited"] else f"; MISSING {ex['unvisited']}"))
+    verdict = "feasible" if res.feasible else f"INFEASIBLE: {res.violations[0]}"
+    say(f"executed mission  {verdict} by the simulator (coroute check {out / 'executed_instance.json'} "
+        f"{out / 'executed_plan.json'})")
+    if ex["fleet_violations"]:
+        say(f"fleet violations  {len(ex['fleet_violations'])}: {ex['fleet_violations'][0]}")
+    say(f"figure            {png}")
+    say(f"wall time         {wall:.1f} s")
+    ok = res.feasible and not ex["unvisited"] and not ex["fleet_violations"]
+    return 0 if ok else 1

@@ -1,0 +1,275 @@
+"""The mock fleet node: plays every UAV and UGV of the planner's plan in simulated time (docs/ROS.md).
+
+The vehicles are `coroute_ros.mission.fleet.Fleet`; this node feeds it wall time x `speedup`,
+publishes /clock, odometry, battery and events, and waits for the planner at recharge events
+(the planner may ask it to hold the clock at a horizon until the new plan is in).
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from rcl_interfaces.msg import ParameterType
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from ..mission.fleet import FLYING, RECHARGING, Event, Fleet
+from ..problem.errors import InputError
+from ..problem.instance import Instance
+from ..simulation.plan import Plan
+from ..simulation.simulator import simulate
+from . import common as C
+from .planner_node import _descr
+
+D, I, S, B = (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER, ParameterType.PARAMETER_STRING,
+              ParameterType.PARAMETER_BOOL)
+
+PARAMS = {
+    "speedup": (240.0, ("simulated seconds per wall second (240: a 4-hour mission in a minute)", D, False, 0.01, 1e6)),
+    "rate_hz": (10.0, ("publication rate of clock, odometry, battery and fleet state (wall Hz)", D, False, 0.5, 200.0)),
+    "ack_timeout": (5.0, ("wall seconds to wait for the planner's answer to a recharge event", D, False, 0.0, 600.0)),
+    "hold_timeout": (60.0, ("wall seconds to hold the clock for a new plan the planner announced", D, False, 0.0, 3600.0)),
+    "wait_for_plan": (120.0, ("wall seconds to wait for the first plan before giving up", D, False, 1.0, 86400.0)),
+    "out_dir": ("", ("write executed_instance.json and executed_plan.json here at the end; empty: don't", S)),
+    "exit_on_complete": (False, ("exit once the mission is complete", B)),
+    "frame_id": ("map", ("frame of odometry", S, True)),
+    "uav_altitude": (50.0, ("z of flying UAVs in odometry", D, False, 0.0, 10000.0)),
+    "silent": ("", ("comma-separated agents that stop publishing (to test lost-agent handling)", S)),
+}
+
+
+class MockFleetNode(Node):
+    def __init__(self, parameter_overrides=None):
+        super().__init__("coroute_mock_fleet", parameter_overrides=parameter_overrides or [])
+        for name, (default, args) in PARAMS.items():
+            self.declare_parameter(name, default, _descr(*args))
+        self.fleet: Fleet | None = None
+        self.seq = 0
+        self.waiting_ack = None  # (seq, wall deadline)
+        self.hold = None  # {"t": horizon, "revision": r, "deadline": wall}
+        self.complete = False
+        self.started_wall = time.monotonic()
+        self.last_wall = None
+        self.pending_plan = None
+        from nav_msgs.msg import Odometry
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import BatteryState
+        self._Odometry, self._BatteryState = Odometry, BatteryState
+        self.pub_clock = self.create_publisher(Clock, C.CLOCK, C.STREAM)
+        self.pub_events = self.create_publisher(String, C.EVENTS, C.RELIABLE)
+        self.pub_state = self.create_publisher(String, C.FLEET_STATE, C.STREAM)
+        self.pub_exec = self.create_publisher(String, C.EXECUTED, C.LATCHED)
+        self._odom, self._batt = {}, {}
+        self.create_subscription(String, C.PLAN, self._on_plan, C.LATCHED)
+        self.create_subscription(String, C.SYNC, self._on_sync, C.RELIABLE)
+        self._timer = self.create_timer(1.0 / self.get_parameter("rate_hz").value, self._tick)
+
+    # ---- inputs -------------------------------------------------------------------------------
+    def _on_plan(self, msg):
+        try:
+            d = json.loads(msg.data)
+            inst = Instance.from_dict(d["instance"])
+            plan = Plan.from_dict(d["plan"])
+            rev = int(d["revision"])
+        except (InputError, ValueError, KeyError, TypeError) as e:
+            self.get_logger().error(f"unreadable plan message: {e}")
+            return
+        if self.fleet is not None and rev <= self.fleet.revision:
+            return
+        if self.fleet is None:
+            self.fleet = Fleet(inst, plan, float(d["effective_s"]), d.get("committed", {}))
+            self.fleet.revision = rev
+            self.get_logger().info(f"revision {rev}: starting the mission with {len(inst.team.uavs)} UAV(s), "
+                                   f"{len(inst.team.ugvs)} UGV(s), {len(inst.tasks)} tasks")
+        else:
+            if self.fleet.t > float(d["effective_s"]) + 1e-6:
+                self.get_logger().error(f"revision {rev} takes effect at {d['effective_s']:.1f} s but the fleet is "
+                                        f"already at {self.fleet.t:.1f} s")
+            problems = self.fleet.load(inst, plan, float(d["effective_s"]), d.get("committed", {}), rev)
+            for p in problems:
+                self.get_logger().error(f"BROKEN RULE {p['agent']}: {p['rule']}: {p['message']}")
+            self.get_logger().info(f"revision {rev} loaded at {self.fleet.t / 60:.1f} min")
+        if self.hold is not None and rev >= self.hold["revision"]:
+            self.hold = None
+
+    def _on_sync(self, msg):
+        try:
+            d = json.loads(msg.data)
+        except ValueError:
+            return
+        if d.get("release"):
+            self.hold = None
+            return
+        if self.waiting_ack is not None and d.get("event") == self.waiting_ack[0]:
+            self.waiting_ack = None
+            if d.get("hold_s") is not None:
+                rev = d.get("revision") or 0
+                if self.fleet is None or rev > self.fleet.revision:
+                    self.hold = {"t": float(d["hold_s"]), "revision": rev,
+                                 "deadline": time.monotonic() + self.get_parameter("hold_timeout").value}
+            elif d.get("complete"):
+                self._finish()
+
+    # ---- time -----------------------------------------------------------------------------------
+    def _tick(self):
+        now = time.monotonic()
+        dt = 0.0 if self.last_wall is None else min(now - self.last_wall, 0.5)
+        self.last_wall = now
+        if self.fleet is None:
+            if now - self.started_wall > self.get_parameter("wait_for_plan").value:
+                self.get_logger().error("no plan arrived; giving up")
+                raise SystemExit(3)
+            return
+        if self.complete:
+            self._publish_streams()
+            return
+        if self.waiting_ack is not None:
+            if now < self.waiting_ack[1]:
+                self._publish_streams()
+                return
+            self.get_logger().warning(f"no answer from the planner to event {self.waiting_ack[0]}; carrying on")
+            self.waiting_ack = None
+            if self._last_ack_type == "routes_done":
+                self._finish()
+                return
+        target = self.fleet.t + dt * self.get_parameter("speedup").value
+        if self.hold is not None:
+            if self.fleet.t >= self.hold["t"] - 1e-9 and now > self.hold["deadline"]:
+                self.get_logger().error(f"BROKEN PROMISE: revision {self.hold['revision']} did not arrive; "
+                                        "carrying on with the old plan")
+                self.hold = None
+            else:
+                target = min(target, self.hold["t"])
+        events = self.fleet.advance(target)
+        for ev in events:
+            self._publish_event(ev)
+            if ev.needs_ack:
+                self._last_ack_type = ev.type
+                self.waiting_ack = (self.seq, now + self.get_parameter("ack_timeout").value)
+        self._publish_streams()
+
+    _last_ack_type = None
+
+    def _publish_event(self, ev):
+        self.seq += 1
+        d = {"seq": self.seq, **ev.to_dict()}
+        if ev.type == "violation":
+            self.get_logger().error(f"BROKEN RULE {ev.agent}: {ev.data.get('rule')}: {ev.data.get('message')}")
+        self.pub_events.publish(C.string_msg(_finite(d)))
+
+    def _publish_streams(self):
+        from rosgraph_msgs.msg import Clock
+        f = self.fleet
+        t = f.t
+        self.pub_clock.publish(Clock(clock=C.stamp(t)))
+        silent = {s.strip() for s in self.get_parameter("silent").value.split(",") if s.strip()}
+        frame = self.get_parameter("frame_id").value
+        alt = self.get_parameter("uav_altitude").value
+        cap = f.params.uav_battery_j
+        agents = {}
+        for name, a in f.agents.items():
+            if name in silent:
+                continue
+            x, y, yaw, vx, vy = f.pose(name)
+            z = alt if (a.kind == "uav" and a.mode == FLYING) else 0.0
+            if name not in self._odom:
+                self._odom[name] = self.create_publisher(self._Odometry, C.odom_topic(name), C.STREAM)
+                if a.kind == "uav":
+                    self._batt[name] = self.create_publisher(self._BatteryState, C.battery_topic(name), C.STREAM)
+            od = self._Odometry()
+            od.header.stamp = C.stamp(t)
+            od.header.frame_id = frame
+            od.child_frame_id = f"{name}/base_link"
+            od.pose.pose.position.x, od.pose.pose.position.y, od.pose.pose.position.z = float(x), float(y), float(z)
+            od.pose.pose.orientation.z, od.pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+            od.twist.twist.linear.x = math.hypot(vx, vy)
+            self._odom[name].publish(od)
+            info = {"kind": a.kind, "x": round(x, 2), "y": round(y, 2), "mode": a.mode, "step": a.k,
+                    "steps": len(a.route)}
+            if a.kind == "uav":
+                e = f.battery(name)
+                b = self._BatteryState()
+                b.header.stamp = C.stamp(t)
+                b.header.frame_id = f"{name}/base_link"
+                b.percentage = float(max(0.0, min(1.0, e / cap)))
+                b.power_supply_status = (b.POWER_SUPPLY_STATUS_CHARGING if a.mode == RECHARGING
+                                         else b.POWER_SUPPLY_STATUS_DISCHARGING)
+                b.present = True
+                self._batt[name].publish(b)
+                info["battery_j"] = round(e, 1)
+            agents[name] = info
+        self.pub_state.publish(C.string_msg({"t": round(t, 3), "revision": f.revision, "agents": agents,
+                                             "violations": len(f.violations), "complete": self.complete}))
+
+    # ---- the end ---------------------------------------------------------------------------------
+    def _finish(self):
+        if self.complete:
+            return
+        self.complete = True
+        f = self.fleet
+        executed = f.executed()
+        res = simulate(f.instance, executed)
+        visited = f.visited()
+        missing = [t.id for t in f.instance.tasks if t.id not in visited]
+        report = {"instance": f.instance.to_dict(), "plan": executed.to_dict(),
+                  "mission_time_s": executed.mission_time_s, "check_feasible": res.feasible,
+                  "check_violations": [str(v) for v in res.violations], "fleet_violations": f.violations,
+                  "unvisited": missing, "revision": f.revision}
+        out = self.get_parameter("out_dir").value
+        if out:
+            Path(out).mkdir(parents=True, exist_ok=True)
+            f.instance.save(Path(out) / "executed_instance.json")
+            executed.save(Path(out) / "executed_plan.json")
+        self.pub_exec.publish(C.string_msg(_finite(report)))
+        self._publish_event(Event(f.t, "mission_complete", "fleet", {"mission_time_s": executed.mission_time_s,
+                                                                     "check_feasible": res.feasible}))
+        level = self.get_logger().info if res.feasible and not f.violations else self.get_logger().error
+        level(f"mission complete at {executed.mission_time_s / 60:.1f} min; executed mission "
+              f"{'passes' if res.feasible else 'FAILS'} the simulator"
+              + ("" if res.feasible else f": {res.violations[0]}"))
+        if self.get_parameter("exit_on_complete").value:
+            self.create_timer(1.0, self._exit)
+
+    def _exit(self):
+        raise SystemExit(0)
+
+
+def _finite(obj):
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    return obj
+
+
+def main(args=None):
+    C.ensure_local_discovery()
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    code = 0
+    try:
+        node = MockFleetNode()
+        ex = SingleThreadedExecutor()
+        ex.add_node(node)
+        ex.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as e:
+        code = int(e.code or 0)
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,401 @@
+"""The planner node: keeps the mission, folds task and team changes in at recharge events, publishes
+the plan per agent (docs/ROS.md).
+
+Callbacks only parse, validate and queue (MissionModel); planning runs on a worker thread, so the
+node keeps answering while a replan is under way.
+"""
+from __future__ import annotations
+
+import json
+import os
+import queue
+import re
+import sys
+import threading
+import time
+from pathlib import Path
+
+import rclpy
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
+                                SetParametersResult)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from ..mission.messages import MessageError
+from ..mission.model import MissionModel
+from ..planners import registry
+from ..problem.errors import InputError
+from ..problem.generator import DISTRIBUTIONS, generate
+from ..problem.instance import Instance
+from ..problem.params import VehicleParams
+from . import common as C
+
+SCENARIO_RE = re.compile(r"^U(\d+)G(\d+)(?:-(uniform|gaussian|rayleigh))?(?:-s(\d+))?$")
+FALLBACK = "greedy-construct"
+
+
+def parse_scenario(text: str, uavs: int, ugvs: int, params: VehicleParams) -> Instance:
+    m = SCENARIO_RE.match(text.strip())
+    if not m:
+        raise InputError("scenario", f"expected UxGy[-{'|'.join(DISTRIBUTIONS)}][-sSEED], got {text!r}")
+    a, g, dist, seed = int(m[1]), int(m[2]), m[3] or "uniform", int(m[4] or 0)
+    return generate(a, g, uavs, ugvs, dist, seed, params=params)
+
+
+def _descr(text, kind, read_only=False, lo=None, hi=None, step=None):
+    d = ParameterDescriptor(description=text, type=kind, read_only=read_only)
+    if kind == ParameterType.PARAMETER_DOUBLE and lo is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    if kind == ParameterType.PARAMETER_INTEGER and lo is not None:
+        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=int(step or 1))]
+    return d
+
+
+D, I, S, B = (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER, ParameterType.PARAMETER_STRING,
+              ParameterType.PARAMETER_BOOL)
+
+# name -> (default, descriptor args); defaults mirror config/planner.yaml
+PARAMS = {
+    "method": ("drl", ("planning method from the registry; falls back to greedy-construct if unavailable", S)),
+    "samples": (1024, ("samples for sampling decoders (drl)", I, False, 1, 100000)),
+    "replan_time_budget": (2.0, ("wall-clock seconds a replan may take (planner time_limit)", D, False, 0.05, 600.0)),
+    "model": ("", ("model file for the drl methods; empty: the shipped model", S)),
+    "frame_id": ("map", ("frame of every pose and marker", S, True)),
+    "instance_file": ("", ("coroute.instance/1 file to plan; empty: use scenario", S, True)),
+    "scenario": ("U45G15-uniform-s0", ("generated scenario UxGy[-dist][-sSEED] when no instance_file", S, True)),
+    "uavs": (2, ("UAVs of the initial team (scenario only)", I, True, 1, 64)),
+    "ugvs": (1, ("UGVs of the initial team (scenario only)", I, True, 1, 64)),
+    "uav_speed": (10.0, ("UAV speed m/s (scenario only)", D, True, 0.1, 100.0)),
+    "ugv_speed": (4.5, ("UGV speed m/s (scenario only)", D, True, 0.1, 100.0)),
+    "uav_battery_j": (287700.0, ("UAV battery capacity J (scenario only)", D, True, 1.0, 1e9)),
+    "uav_power_w": (198.599, ("UAV power draw in flight W (scenario only)", D, True, 1.0, 1e6)),
+    "recharge_s": (900.0, ("recharge duration s (scenario only)", D, True, 0.0, 1e6)),
+    "uav_altitude": (50.0, ("z of UAV poses between take-off and landing (display only)", D, False, 0.0, 10000.0)),
+    "status_period": (1.0, ("seconds between periodic status messages", D, False, 0.05, 60.0)),
+    "state_file": ("", ("persist the mission here on every change and resume from it at start; empty: off", S, True)),
+    "lost_timeout": (0.0, ("wall seconds without fleet state for an agent before it is marked lost (0: off)",
+                           D, False, 0.0, 3600.0)),
+}
+
+
+class PlannerNode(Node):
+    def __init__(self, parameter_overrides=None):
+        super().__init__("coroute_planner", parameter_overrides=parameter_overrides or [])
+        for name, (default, args) in PARAMS.items():
+            self.declare_parameter(name, default, _descr(*args))
+        self.add_on_set_parameters_callback(self._on_params)
+        self.frame_id = self.get_parameter("frame_id").value
+        self.state_file = self.get_parameter("state_file").value
+        self.model = self._load_model()
+        self.sim_t = 0.0
+        self.fleet_revision = 0
+        self.fleet_state = {}
+        self.latencies = []
+        self.method_in_use = None
+        self.fallback_reason = None
+        self.planning = False
+        self.complete = False
+        self.last_accepted = None
+        self.last_error = None
+        self._jobs = queue.Queue()
+        self._pub_lock = threading.Lock()
+        self._paths = {}
+        self.pub_status = self.create_publisher(String, C.STATUS, C.LATCHED)
+        self.pub_plan = self.create_publisher(String, C.PLAN, C.LATCHED)
+        self.pub_sync = self.create_publisher(String, C.SYNC, C.RELIABLE)
+        from visualization_msgs.msg import MarkerArray
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.pub_markers = self.create_publisher(MarkerArray, C.MARKERS, C.LATCHED)
+        self.pub_diag = self.create_publisher(DiagnosticArray, C.DIAGNOSTICS, 10)
+        self.create_subscription(String, C.TASKS, self._on_tasks, C.RELIABLE)
+        self.create_subscription(String, C.TEAM, self._on_team, C.RELIABLE)
+        self.create_subscription(String, C.EVENTS, self._on_event, C.RELIABLE)
+        self.create_subscription(String, C.FLEET_STATE, self._on_fleet_state, C.STREAM)
+        self._timer = self.create_timer(self.get_parameter("status_period").value, self._periodic)
+        self._worker = threading.Thread(target=self._work, name="coroute-planner", daemon=True)
+        self._worker.start()
+        if self.model.current is None:
+            self.planning = True
+            self._jobs.put(("initial", 0.0, None))
+        else:
+            self.get_logger().info(f"resumed revision {self.model.current.number} from {self.state_file}")
+            self._publish_plan(self.model.current)
+        self._publish_status()
+
+    # ---- set-up ---------------------------------------------------------------------------
+    def _load_model(self) -> MissionModel:
+        if self.state_file and Path(self.state_file).exists():
+            try:
+                return MissionModel.from_dict(json.loads(Path(self.state_file).read_text()))
+            except (InputError, ValueError, KeyError, TypeError) as e:
+                self.get_logger().error(f"cannot resume from {self.state_file}: {e}; starting afresh")
+        path = self.get_parameter("instance_file").value
+        if path:
+            inst = Instance.load(path)
+        else:
+            vp = VehicleParams(**{k: float(self.get_parameter(k).value) for k in VehicleParams.FIELDS})
+            inst = parse_scenario(self.get_parameter("scenario").value, self.get_parameter("uavs").value,
+                                  self.get_parameter("ugvs").value, vp)
+        inst.frame_id = self.frame_id
+        return MissionModel(inst)
+
+    def _on_params(self, params):
+        for p in params:
+            if p.name == "method" and p.value not in registry.available_methods():
+                return SetParametersResult(successful=False, reason=f"unknown method {p.value!r}; choose from "
+                                           f"{', '.join(registry.available_methods())}")
+        return SetParametersResult(successful=True)
+
+    # ---- inputs (validate and queue only) ------------------------------------------------------
+    def _on_tasks(self, msg):
+        self._submit("tasks", self.model.submit_tasks, msg.data)
+
+    def _on_team(self, msg):
+        self._submit("team", self.model.submit_team, msg.data)
+
+    def _submit(self, topic, fn, text):
+        try:
+            out = fn(text)
+            self.last_accepted = {"topic": topic, **out, "time": round(time.time(), 3)}
+            self.get_logger().info(f"{topic}: queued {out['queued']}, unchanged {out['unchanged']}")
+            self._save()
+        except MessageError as e:
+            self.get_logger().warning(f"refused {topic} message: {e}")
+        except InputError as e:
+            self.model.refuse(topic, e.field, e.reason)
+            self.get_logger().warning(f"refused {topic} message: {e}")
+        except Exception as e:  # never let a message kill the node
+            self.model.refuse(topic, "message", f"internal error: {type(e).__name__}: {e}")
+            self.get_logger().error(f"error handling {topic} message: {e!r}")
+        self._publish_status()
+
+    def _on_fleet_state(self, msg):
+        try:
+            d = json.loads(msg.data)
+            self.sim_t = float(d.get("t", self.sim_t))
+            self.fleet_state = d
+        except (ValueError, TypeError, AttributeError):
+            pass
+
+    def _on_event(self, msg):
+        try:
+            ev = json.loads(msg.data)
+            etype = ev["type"]
+            self.sim_t = max(self.sim_t, float(ev.get("t", 0.0)))
+        except (ValueError, KeyError, TypeError):
+            self.get_logger().warning("unreadable fleet event")
+            return
+        if etype == "visit" or etype == "recharge_start":
+            self.model.report_visit(ev.get("point"))
+        if etype == "violation":
+            self.get_logger().error(f"fleet reports a broken rule: {ev.get('agent')}: {ev.get('rule')}: "
+                                    f"{ev.get('message')}")
+        if etype == "mission_complete":
+            self.complete = True
+            self._publish_status()
+        if etype in ("recharge_start", "routes_done"):
+            self._ack(ev)
+
+    def _ack(self, ev):
+        seq = ev.get("seq")
+        cur = self.model.current
+        hold = None
+        if cur is not None and not self.planning and self.model.has_pending():
+            if ev["type"] == "recharge_start":
+                hold = float(ev.get("end_s", ev["t"] + self.model.base.params.recharge_s))
+            else:
+                hold = float(ev["t"])
+            self.planning = True
+            self._jobs.put(("replan", hold, f"{ev['type']} of {ev.get('agent')} at {ev['t'] / 60:.1f} min"))
+        reply = {"event": seq, "hold_s": hold, "revision": None if hold is None else cur.number + 1,
+                 "complete": ev["type"] == "routes_done" and hold is None and not self.planning}
+        self.pub_sync.publish(C.string_msg(reply))
+        if hold is not None:
+            self._publish_status()
+
+    # ---- planning (worker thread) ----------------------------------------------------------------
+    def _work(self):
+        while True:
+            item = self._jobs.get()
+            if item is None:
+                return
+            kind, horizon, reason = item
+            try:
+                self._plan_once(kind, horizon, reason)
+            except Exception as e:  # keep the node alive and say why
+                self.get_logger().error(f"replan failed: {type(e).__name__}: {e}")
+                self.last_error = f"{type(e).__name__}: {e}"
+                self._release()
+            finally:
+                self.planning = False
+                self._publish_status()
+
+    def _plan_once(self, kind, horizon, reason):
+        try:
+            job = self.model.initial_job() if kind == "initial" else self.model.prepare(horizon)
+        except InputError as e:
+            self.model.replan_failed(type("J", (), {"revision": self._next_rev()})(), str(e))
+            self.get_logger().warning(f"cannot fold the queued changes in: {e}")
+            self._release()
+            return
+        t0 = time.perf_counter()
+        plan, used = self._run_planner(job.instance)
+        latency = time.perf_counter() - t0
+        try:
+            rev = self.model.accept(job, plan, latency, used)
+        except InputError as e:
+            if used != FALLBACK:
+                self.get_logger().warning(f"{used} plan refused ({e}); trying {FALLBACK}")
+                plan = registry.get_planner(FALLBACK)(job.instance)
+                latency = time.perf_counter() - t0
+                try:
+                    rev = self.model.accept(job, plan, latency, FALLBACK)
+                    self.fallback_reason = f"{used} plan refused: {e}"
+                except InputError as e2:
+                    self.model.replan_failed(job, str(e2))
+                    self._release()
+                    return
+            else:
+                self.model.replan_failed(job, str(e))
+                self._release()
+                return
+        self.latencies.append(round(latency, 4))
+        self.get_logger().info(f"revision {rev.number} ({used}, {latency * 1000:.0f} ms"
+                               f"{', ' + reason if reason else ''}): predicted mission "
+                               f"{rev.mission_time_s / 60:.1f} min")
+        self._publish_plan(rev)
+        self._save()
+
+    def _next_rev(self):
+        cur = self.model.current
+        return 1 if cur is None else cur.number + 1
+
+    def _run_planner(self, inst):
+        method = self.get_parameter("method").value
+        opts = {"samples": int(self.get_parameter("samples").value),
+                "time_limit": float(self.get_parameter("replan_time_budget").value)}
+        model = self.get_parameter("model").value
+        if model:
+            opts["model"] = model
+        try:
+            fn = registry.get_planner(method)
+            plan = fn(inst, **opts)
+            fb = plan.planner.get("fallback")
+            self.fallback_reason = f"{method}: {fb}" if fb else None
+            used = FALLBACK if fb else method
+        except (InputError, ImportError, OSError) as e:
+            self.fallback_reason = f"{method} unavailable ({e}); using {FALLBACK}"
+            self.get_logger().warning(self.fallback_reason)
+            plan, used = registry.get_planner(FALLBACK)(inst), FALLBACK
+        except Exception as e:
+            self.fallback_reason = f"{method} failed ({type(e).__name__}: {e}); using {FALLBACK}"
+            self.get_logger().error(self.fallback_reason)
+            plan, used = registry.get_planner(FALLBACK)(inst), FALLBACK
+        self.method_in_use = used
+        return plan, used
+
+    def _release(self):
+        cur = self.model.current
+        self.pub_sync.publish(C.string_msg({"release": True, "revision": None if cur is None else cur.number}))
+
+    # ---- outputs ---------------------------------------------------------------------------------
+    def _publish_plan(self, rev):
+        with self._pub_lock:
+            alt = float(self.get_parameter("uav_altitude").value)
+            from nav_msgs.msg import Path as PathMsg
+            paths = C.agent_paths(rev.instance, rev.plan, rev.timelines, self.frame_id, alt)
+            for name, path in paths.items():
+                if name not in self._paths:
+                    self._paths[name] = self.create_publisher(PathMsg, C.path_topic(name), C.LATCHED)
+                self._paths[name].publish(path)
+            self.pub_plan.publish(C.string_msg({
+                "revision": rev.number, "effective_s": rev.effective_s, "committed": rev.committed,
+                "mission_time_s": rev.mission_time_s, "method": rev.method, "latency_s": rev.latency_s,
+                "new_tasks": list(rev.new_tasks), "active_team": self.model.team.to_dict(),
+                "instance": rev.instance.to_dict(), "plan": rev.plan.to_dict()}))
+            visited = self.model.visited_or_committed() & set(self.model.reported_visited)
+            self.pub_markers.publish(C.markers(rev.instance, rev.plan, rev.timelines, visited, self.frame_id,
+                                               alt, rev.effective_s))
+
+    def status(self) -> dict:
+        m = self.model
+        with m.lock:
+            cur = m.current
+            d = {
+                "t": round(self.sim_t, 3),
+                "revision": None if cur is None else cur.number,
+                "effective_s": None if cur is None else cur.effective_s,
+                "predicted_mission_s": None if cur is None else round(cur.mission_time_s, 3),
+                **m.counts(),
+                "team": m.team.to_dict(),
+                "replans": max(0, len(m.history) - 1),
+                "planning": self.planning,
+                "last_replan_latency_s": self.latencies[-1] if self.latencies else None,
+                "latencies_s": list(self.latencies),
+                "method": self.get_parameter("method").value,
+                "method_in_use": self.method_in_use,
+                "fallback": self.fallback_reason,
+                "last_refusal": m.last_refusal,
+                "last_accepted": self.last_accepted,
+                "notes": m.notes[-5:],
+                "error": self.last_error,
+                "mission_complete": self.complete,
+            }
+        return d
+
+    def _publish_status(self):
+        st = self.status()
+        self.pub_status.publish(C.string_msg(st))
+        level = 0 if not (st["fallback"] or st["error"]) else 1
+        msg = st["error"] or st["fallback"] or ("planning" if st["planning"] else "ok")
+        self.pub_diag.publish(C.diagnostics("coroute planner", level, msg, {
+            k: st[k] for k in ("revision", "predicted_mission_s", "visited", "remaining", "replans",
+                               "last_replan_latency_s", "method_in_use")}, self.sim_t))
+
+    def _periodic(self):
+        self._publish_status()
+
+    def _save(self):
+        if not self.state_file:
+            return
+        try:
+            data = json.dumps(self.model.to_dict())
+            tmp = f"{self.state_file}.tmp{os.getpid()}"
+            with open(tmp, "w") as f:
+                f.write(data)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, self.state_file)
+        except OSError as e:
+            self.get_logger().error(f"cannot save the mission to {self.state_file}: {e}")
+
+    def destroy_node(self):
+        self._jobs.put(None)
+        return super().destroy_node()
+
+
+def main(args=None):
+    C.ensure_local_discovery()
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    try:
+        node = PlannerNode()
+        ex = SingleThreadedExecutor()
+        ex.add_node(node)
+        ex.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except InputError as e:
+        print(f"planner: error: {e}", file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
