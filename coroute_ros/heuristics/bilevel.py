@@ -32,16 +32,18 @@ from ..simulation.plan import Plan
 from ..simulation.simulator import simulate
 from ..planners.plan_builder import PlanBuilder
 from .evrptw import VehicleStart, solve_evrptw
+from .improve import GroupTimer, improve_group
 from .set_cover import CoverError, assign_to_stops, min_set_cover
 from .tsp import _metaheuristic, route_ugvs
 
 METAHEURISTICS = ("gls", "ts", "sa")
 DEFAULT_TIME_LIMIT_S = 10.0
+VRP_SHARE = 0.6  # of the time limit for the inner VRPs; the rest for the plan-level local search
 COVER_MARGIN_M = 0.5  # coverage radius = half range minus this (integer rounding in the VRP)
 
 
 def plan_bilevel(inst: Instance, metaheuristic: str = "gls", time_limit: float | None = None,
-                 extra_stops: int | None = None, **_) -> Plan:
+                 extra_stops: int | None = None, improve: bool = True, seed: int = 0, **_) -> Plan:
     """A feasible plan by the bilevel heuristic within about `time_limit` seconds (default 10)."""
     _metaheuristic(metaheuristic)  # bad names are input errors, raised before any work
     t0 = time.perf_counter()
@@ -52,7 +54,7 @@ def plan_bilevel(inst: Instance, metaheuristic: str = "gls", time_limit: float |
     info = {"method": f"bilevel-{metaheuristic}", "metaheuristic": metaheuristic, "time_limit_s": limit}
     best, reason = None, None
     try:
-        best = _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info)
+        best = _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve, seed)
     except CoverError as e:
         reason = f"set cover: {e}"
     except Exception as e:  # noqa: BLE001 -- never let a solver hiccup surface as a failed plan
@@ -67,7 +69,7 @@ def plan_bilevel(inst: Instance, metaheuristic: str = "gls", time_limit: float |
     return plan
 
 
-def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info):
+def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve=True, seed=0):
     """Outer-level variants (cover size k_min, k_min+1, ...): each gets a share of the time."""
     b0 = PlanBuilder(inst)
     open_tasks = np.flatnonzero(~b0.visited)
@@ -89,23 +91,57 @@ def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info):
                             time_limit=min(1.0, limit / 8))
         if alt:
             variants.append(alt)
+    groups = _groups(inst)
+    vrp_budget = limit * (VRP_SHARE if improve else 1.0)
     best, best_t, tried = None, math.inf, []
     for k, stops in enumerate(variants):
-        remaining = limit - (time.perf_counter() - t0)
+        remaining = vrp_budget - (time.perf_counter() - t0)
         share = remaining / (len(variants) - k)
         if share <= 0.05 and best is not None:
             break
-        plan = _solve_once(inst, stops, radius, metaheuristic, max(share, 0.05), dict(info))
-        if plan is None:
+        got = _solve_once(inst, stops, radius, metaheuristic, max(share, 0.05), dict(info))
+        if got is None:
             continue
-        result = simulate(inst, plan)
-        tried.append({"stops": len(stops), "mission_time_s": round(result.mission_time_s, 1),
-                      "feasible": result.feasible})
-        if result.feasible and result.mission_time_s < best_t:
-            best, best_t = plan, result.mission_time_s
-    if best is not None:
-        best.planner["variants"] = tried
-    return best
+        b, sol, sinfo = got
+        t_end = b.mission_time()
+        tried.append({"stops": len(stops), "mission_time_s": round(t_end, 1)})
+        if t_end < best_t:
+            best, best_t = (sol, sinfo), t_end
+    if best is None:
+        return None
+    sol, sinfo = best
+    plan = build(inst, groups, sol).to_plan(sinfo)
+    plan.planner["variants"] = tried
+    if improve and inst.state is None:
+        plan = _improve(inst, groups, sol, plan, t0 + limit, seed)
+    result = simulate(inst, plan)
+    return plan if result.feasible else None
+
+
+def _improve(inst, groups, sol, plan, deadline, seed):
+    """Plan-level local search (improve.py) on every UGV group, critical group first."""
+    b0 = PlanBuilder(inst)
+    rng = np.random.default_rng(seed)
+    timers = {g: GroupTimer(inst, b0, g, uavs) for g, uavs in groups.items()}
+    parts = {g: {"seqs": sol["seqs"][g], "routes": [[[list(s) for s in r] for r in rk] for rk in sol["routes"][g]],
+                 "required": sol["required"][g]} for g in groups}
+    finish = {g: (timers[g].evaluate(parts[g]["seqs"], parts[g]["routes"], parts[g]["required"]) or (math.inf,))[0]
+              for g in groups}
+    order = sorted(groups, key=lambda g: -finish[g])
+    for i, g in enumerate(order):
+        now = time.perf_counter()
+        slot = now + max(0.0, deadline - now) / (len(order) - i) * (1.5 if i == 0 and len(order) > 1 else 1.0)
+        improve_group(timers[g], parts[g], min(slot, deadline), rng)
+    new_sol = {"seqs": {g: parts[g]["seqs"] for g in groups}, "routes": {g: parts[g]["routes"] for g in groups},
+               "required": {g: parts[g]["required"] for g in groups}}
+    b = build(inst, groups, new_sol)
+    if not b.all_visited():
+        return plan
+    new = b.to_plan(dict(plan.planner))
+    if simulate(inst, new).feasible and new.mission_time_s <= plan.mission_time_s + 1e-6:
+        new.planner["improved_from_s"] = round(plan.mission_time_s, 1)
+        return new
+    return plan
 
 
 def _groups(inst: Instance):
@@ -151,7 +187,8 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
     inner = max(0.05, budget - (time.perf_counter() - t_start))
     p = inst.params
     fallbacks = 0
-    subproblems = 0
+    sol = {"seqs": {g: [] for g in ugv_names}, "routes": {g: [] for g in ugv_names},
+           "required": {g: [] for g in ugv_names}}
     for g in ugv_names:
         uavs = groups[g]
         for k, s in enumerate(seqs[g]):
@@ -159,7 +196,6 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
             require_dest = not b.visited[s]
             if not tasks and not require_dest:
                 continue
-            subproblems += 1
             tl = inner * sizes[g][k] / total
             track = b.ugvs[g]
             t_r = track.t + road[track.node, inst.tasks[s].road_node] / p.ugv_speed
@@ -172,18 +208,35 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
                 fallbacks += 1
                 routes_v = _star_sorties(b, uavs, tasks, s)
             _apply(b, g, uavs, routes_v, s)
-    # UAVs still airborne (only from a mid-mission state) land at the nearest stop of their UGV
-    for g in ugv_names:
-        for u in groups[g]:
-            if b.uavs[u].needs_landing:
-                b.recharge(u, g, b.nearest_ground(b.uavs[u].pos))
-    # UAVs of UGVs that got no UAV group (more UGVs than UAVs) cannot exist: groups cover all UAVs
-    if not b.all_visited():
+            sol["seqs"][g].append(s)
+            sol["routes"][g].append([[list(x) for x in r] for r in routes_v])
+            sol["required"][g].append(require_dest)
+    if not _finish(b, groups):
         return None
     info.update({"stops": [inst.tasks[s].id for s in stops],
                  "ugv_routes": {g: [inst.tasks[s].id for s in seqs[g]] for g in ugv_names},
-                 "subproblems": subproblems, "subproblem_fallbacks": fallbacks})
-    return b.to_plan(info)
+                 "subproblems": sum(len(v) for v in sol["seqs"].values()), "subproblem_fallbacks": fallbacks})
+    return b, sol, info
+
+
+def _finish(b: PlanBuilder, groups) -> bool:
+    """UAVs still airborne (only from a mid-mission state) land at the nearest ground point on
+    their UGV; True when every task is visited."""
+    for g, uavs in groups.items():
+        for u in uavs:
+            if b.uavs[u].needs_landing:
+                b.recharge(u, g, b.nearest_ground(b.uavs[u].pos))
+    return b.all_visited()
+
+
+def build(inst: Instance, groups, sol) -> PlanBuilder:
+    """Replay a solution (per UGV: stops in order, per stop the UAVs' sorties) with PlanBuilder."""
+    b = PlanBuilder(inst)
+    for g, uavs in groups.items():
+        for s, routes_v in zip(sol["seqs"][g], sol["routes"][g]):
+            _apply(b, g, uavs, routes_v, s)
+    _finish(b, groups)
+    return b
 
 
 def _energy_ok(b: PlanBuilder, uavs, routes_v, dest) -> bool:

@@ -1,0 +1,243 @@
+"""A plan-level local search after the bilevel construction (our addition to the paper).
+
+The bilevel solution keeps its structure: per UGV the ordered refuel stops, per stop the sorties of
+each UAV, every sortie ending with a recharge at that stop. The search moves single tasks between
+any two sorties of the same UGV group (also across subproblems, so UAVs may span them), drops
+sorties left empty (one recharge fewer) and hands whole sorties to another UAV at the same stop.
+Each candidate is timed by a fast replay of the simulator's rules for that group (UGV waits, UAV
+waits, one recharge at a time, exact battery); a move is kept when the group's finish time drops
+(or stays and the flown distance drops). Groups never share agents, so they are timed apart.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+EPS_T = 1e-6
+
+
+class GroupTimer:
+    def __init__(self, inst, b0, ugv, uavs):
+        p = inst.params
+        self.fly, self.road = inst.flight_distances, inst.roads.distances
+        self.node_of = inst.road_nodes
+        self.v, self.vg, self.epm = p.uav_speed, p.ugv_speed, p.energy_per_m
+        self.full, self.rech = p.uav_battery_j, p.recharge_s
+        self.uavs = list(uavs)
+        self.start_uav = {u: (b0.uavs[u].pos, b0.uavs[u].t, b0.uavs[u].battery) for u in uavs}
+        self.start_ugv = (b0.ugvs[ugv].node, b0.ugvs[ugv].t)
+        self.t0 = b0.inst.start_time()
+
+    def evaluate(self, seqs, routes, required):
+        """(finish time, flown metres) of the group, or None when a battery runs dry or a stop that
+        must be visited gets no recharge."""
+        fly = self.fly
+        U = {u: list(self.start_uav[u]) for u in self.uavs}
+        gnode, gt = self.start_ugv
+        flown = 0.0
+        for k, dest in enumerate(seqs):
+            pending = {u: list(r) for u, r in zip(self.uavs, routes[k]) if r}
+            if required[k] and not pending:
+                return None
+            dnode = self.node_of[dest]
+            while pending:
+                best = None
+                for u, sorties in pending.items():
+                    pos, t = U[u][0], U[u][1]
+                    for j in sorties[0]:
+                        t += fly[pos, j] / self.v
+                        pos = j
+                    t += fly[pos, dest] / self.v
+                    if best is None or t < best[0] - 1e-12 or (abs(t - best[0]) <= 1e-12 and u < best[1]):
+                        best = (t, u)
+                landing, u = best
+                pos, bat = U[u][0], U[u][2]
+                for j in list(pending[u].pop(0)) + [dest]:
+                    d = fly[pos, j]
+                    bat -= d * self.epm
+                    flown += d
+                    if bat < -1e-7:
+                        return None
+                    pos = j
+                if not pending[u]:
+                    del pending[u]
+                start = max(landing, gt + self.road[gnode, dnode] / self.vg)
+                gnode, gt = dnode, start + self.rech
+                U[u] = [dest, gt, self.full]
+        finish = max([self.t0, gt] + [x[1] for x in U.values()])
+        return finish, flown
+
+
+def _starts(timer, seqs, routes):
+    """Position each sortie starts from (the previous recharge point of its UAV)."""
+    pos = {u: timer.start_uav[u][0] for u in timer.uavs}
+    out = {}
+    for k, dest in enumerate(seqs):
+        for ui, u in enumerate(timer.uavs):
+            for si, _ in enumerate(routes[k][ui]):
+                out[k, ui, si] = pos[u]
+                pos[u] = dest
+    return out
+
+
+def _copy(routes):
+    return [[[list(s) for s in r] for r in rk] for rk in routes]
+
+
+def improve_group(timer: GroupTimer, sol_g: dict, deadline: float, rng: np.random.Generator,
+                  max_targets: int = 6) -> tuple:
+    """Iterated local search on one group's {"seqs", "routes", "required"} in place: descend, then
+    until the deadline perturb the best (a few random task moves) and descend again, keeping the
+    better. Returns (finish before, finish after)."""
+    seqs, required = sol_g["seqs"], sol_g["required"]
+    first = timer.evaluate(seqs, sol_g["routes"], required)
+    if first is None:
+        return None, None
+    best = _descend(timer, seqs, sol_g["routes"], required, deadline, rng, max_targets)
+    best_routes = _copy(sol_g["routes"])
+    while time.perf_counter() < deadline:
+        routes = _copy(best_routes)
+        if not _perturb(timer, seqs, routes, required, rng, moves=int(rng.integers(2, 5))):
+            continue
+        res = _descend(timer, seqs, routes, required, deadline, rng, max_targets)
+        if res is not None and (res[0] < best[0] - EPS_T or (res[0] <= best[0] + EPS_T and res[1] < best[1] - 1e-6)):
+            best, best_routes = res, routes
+    sol_g["routes"][:] = best_routes
+    return first, best
+
+
+def _perturb(timer, seqs, routes, required, rng, moves: int) -> bool:
+    """Move a few random tasks to random sorties (cheapest position), keeping feasibility."""
+    fly = timer.fly
+    done = 0
+    for _ in range(moves * 10):
+        if done >= moves:
+            break
+        sorties = [(k, ui, si) for k in range(len(seqs)) for ui in range(len(timer.uavs))
+                   for si in range(len(routes[k][ui]))]
+        full = [x for x in sorties if routes[x[0]][x[1]][x[2]]]
+        if not full or len(sorties) < 2:
+            return False
+        k, ui, si = full[int(rng.integers(len(full)))]
+        pi = int(rng.integers(len(routes[k][ui][si])))
+        k2, ui2, si2 = sorties[int(rng.integers(len(sorties)))]
+        trial = _copy(routes)
+        task = trial[k][ui][si].pop(pi)
+        starts = _starts(timer, seqs, trial)
+        seq = trial[k2][ui2][si2]
+        path = [starts[k2, ui2, si2]] + seq + [seqs[k2]]
+        a, bb = np.array(path[:-1]), np.array(path[1:])
+        j = int(np.argmin(fly[a, task] + fly[task, bb] - fly[a, bb]))
+        seq.insert(j, task)
+        if timer.evaluate(seqs, trial, required) is not None:
+            routes[:] = trial
+            done += 1
+    return done > 0
+
+
+def _descend(timer, seqs, routes, required, deadline, rng, max_targets):
+    """First-improvement descent in place; returns the final (finish, flown)."""
+    cur = timer.evaluate(seqs, routes, required)
+    fly = timer.fly
+
+    def better(a, b):
+        return a is not None and (a[0] < b[0] - EPS_T or (a[0] <= b[0] + EPS_T and a[1] < b[1] - 1e-6))
+
+    def copy_routes():
+        return _copy(routes)
+
+    improved = True
+    while improved and time.perf_counter() < deadline:
+        improved = False
+        starts = _starts(timer, seqs, routes)
+        sorties = [(k, ui, si) for k in range(len(seqs)) for ui in range(len(timer.uavs))
+                   for si in range(len(routes[k][ui]))]
+        # 1) drop empty sorties
+        for (k, ui, si) in sorties:
+            if not routes[k][ui][si]:
+                trial = copy_routes()
+                del trial[k][ui][si]
+                res = timer.evaluate(seqs, trial, required)
+                if better(res, cur):
+                    routes[:], cur, improved = trial, res, True
+                    break
+        if improved:
+            continue
+        # 2) relocate one task to its best place in another (or the same) sortie
+        items = [(k, ui, si, pi) for (k, ui, si) in sorties for pi in range(len(routes[k][ui][si]))]
+        order = rng.permutation(len(items))
+        for idx in order:
+            if time.perf_counter() > deadline:
+                break
+            k, ui, si, pi = items[idx]
+            task = routes[k][ui][si][pi]
+            cands = []
+            for (k2, ui2, si2) in sorties:
+                seq = routes[k2][ui2][si2]
+                if (k2, ui2, si2) == (k, ui, si):
+                    seq = seq[:pi] + seq[pi + 1:]
+                path = [starts[k2, ui2, si2]] + seq + [seqs[k2]]
+                a, bb = np.array(path[:-1]), np.array(path[1:])
+                delta = fly[a, task] + fly[task, bb] - fly[a, bb]
+                j = int(np.argmin(delta))
+                cands.append((float(delta[j]), k2, ui2, si2, j))
+            cands.sort()
+            for _, k2, ui2, si2, j in cands[:max_targets]:
+                if (k2, ui2, si2) == (k, ui, si) and j == pi:
+                    continue
+                trial = copy_routes()
+                src = trial[k][ui][si]
+                del src[pi]
+                trial[k2][ui2][si2].insert(j, task)
+                options = [trial]
+                if not src:
+                    dropped = [[[list(x) for x in r] for r in rk] for rk in trial]
+                    del dropped[k][ui][si]
+                    options.insert(0, dropped)
+                for t_routes in options:
+                    res = timer.evaluate(seqs, t_routes, required)
+                    if better(res, cur):
+                        routes[:], cur, improved = t_routes, res, True
+                        break
+                if improved:
+                    break
+            if improved:
+                break
+        if improved:
+            continue
+        # 3) give a whole sortie to another UAV at the same stop
+        if len(timer.uavs) > 1:
+            for (k, ui, si) in sorties:
+                for ui2 in range(len(timer.uavs)):
+                    if ui2 == ui:
+                        continue
+                    for where in (0, len(routes[k][ui2])):
+                        trial = copy_routes()
+                        s = trial[k][ui].pop(si)
+                        trial[k][ui2].insert(where, s)
+                        res = timer.evaluate(seqs, trial, required)
+                        if better(res, cur):
+                            routes[:], cur, improved = trial, res, True
+                            break
+                    if improved:
+                        break
+                if improved:
+                    break
+        if improved:
+            continue
+        # 4) let a sortie end at the neighbouring stop instead (it then spans two subproblems)
+        for (k, ui, si) in sorties:
+            for k2, where in ((k + 1, 0), (k - 1, None)):
+                if not 0 <= k2 < len(seqs):
+                    continue
+                trial = copy_routes()
+                s = trial[k][ui].pop(si)
+                trial[k2][ui].insert(len(trial[k2][ui]) if where is None else where, s)
+                res = timer.evaluate(seqs, trial, required)
+                if better(res, cur):
+                    routes[:], cur, improved = trial, res, True
+                    break
+            if improved:
+                break
+    return cur
