@@ -139,7 +139,7 @@ def parse_task_message(text) -> TaskMessage:
     ids = d.get("ids")
     if not isinstance(ids, list) or not ids:
         raise MessageError("ids", "must be a non-empty list of task ids")
-    return TaskMessage("remove", tuple(dict.fromkeys(_id(v, f"ids[{i}]") for i, v in enumerate(ids))))
+    return TaskMessage("remove", ids=tuple(dict.fromkeys(_id(v, f"ids[{i}]") for i, v in enumerate(ids))))
 
 
 def parse_team_message(text) -> TeamMessage:

@@ -1,0 +1,22 @@
+# Parameters of the planner node (coroute planner / `planner` console script).
+# Use: coroute planner --params-file config/planner.yaml   (or: planner --ros-args --params-file ...)
+coroute_planner:
+  ros__parameters:
+    method: drl                    # live; registry method; falls back to greedy-construct if unavailable
+    samples: 1024                  # live; 1..100000
+    replan_time_budget: 2.0        # live; wall seconds a replan may take (0.05..600)
+    model: ""                      # live; drl model file, empty: models/coroute_drl.pt
+    frame_id: map                  # read-only
+    instance_file: ""              # read-only; coroute.instance/1 file, empty: use scenario
+    scenario: U45G15-uniform-s0    # read-only; UxGy[-uniform|gaussian|rayleigh][-sSEED]
+    uavs: 2                        # read-only; initial team for a scenario
+    ugvs: 1
+    uav_speed: 10.0                # read-only; vehicle parameters of a scenario (PROBLEM.md section 2)
+    ugv_speed: 4.5
+    uav_battery_j: 287700.0
+    uav_power_w: 198.599
+    recharge_s: 900.0
+    uav_altitude: 50.0             # live; z of UAV path poses in flight (display only)
+    status_period: 1.0             # seconds between periodic status messages
+    state_file: ""                 # read-only; persist the mission here, resume from it at start
+    lost_timeout: 0.0              # live; wall seconds of silence before an agent is lost (0: off)
