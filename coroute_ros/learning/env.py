@@ -69,6 +69,7 @@ class EnvState:
     uav_valid: torch.Tensor  # [S, U]
     ugv_pos: torch.Tensor  # [S, V] node, or N + v for "still at its start road node"
     ugv_clock: torch.Tensor  # [S, V] s: end of its last recharge
+    ugv_node: torch.Tensor  # [S, V] task node of its last recharge (at the start: nearest ground task)
     ugv_valid: torch.Tensor  # [S, V]
     phase: torch.Tensor  # [S] 0 UAV acts, 1 UGV acts
     active_uav: torch.Tensor  # [S] (-1 none)
@@ -91,12 +92,28 @@ class EnvState:
     log_action: list = None  # per step [S]
     log_partner: list = None  # per step [S]: UGV step: UAV served ; mf landing: UGV ; else -1
 
+    bufs: dict = None  # name -> [S, K+1] buffer whose [:, :K] view is the field (column K is a trash slot)
+
     def clone(self) -> "EnvState":
         out = {}
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.name == "bufs":
+                continue
             out[f.name] = v.clone() if isinstance(v, torch.Tensor) else (list(v) if isinstance(v, list) else v)
-        return EnvState(**out)
+        c = EnvState(**out)
+        c.bufs = {}
+        for name, buf in self.bufs.items():
+            c.bufs[name] = buf.clone()
+            setattr(c, name, c.bufs[name][:, :-1])
+        return c
+
+    def _buffer(self, name: str, value: torch.Tensor) -> None:
+        """Keep field `name` as a view of a buffer with one spare column, so that a masked per-row
+        write is a single scatter: rows that must not change write into the spare column."""
+        buf = torch.cat([value, value[:, :1]], 1)
+        self.bufs[name] = buf
+        setattr(self, name, buf[:, :-1])
 
 
 def _take(t: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
@@ -104,8 +121,16 @@ def _take(t: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     return t.gather(1, idx[:, None]).squeeze(1)
 
 
-def _put(t: torch.Tensor, idx: torch.Tensor, value: torch.Tensor, rows: torch.Tensor) -> None:
-    """t[r, idx[r]] = value[r] where rows[r] (in place)."""
+def _put(buf: torch.Tensor, idx: torch.Tensor, value) -> None:
+    """buf[r, idx[r]] = value[r] (idx = the spare last column for rows that must not change)."""
+    if not isinstance(value, torch.Tensor):
+        buf.scatter_(1, idx[:, None], value)
+    else:
+        buf.scatter_(1, idx[:, None], value[:, None])
+
+
+def _put_where(t: torch.Tensor, idx: torch.Tensor, value: torch.Tensor, rows: torch.Tensor) -> None:
+    """t[r, idx[r]] = value[r] where rows[r] (in place; for small or rare updates)."""
     old = t.gather(1, idx[:, None]).squeeze(1)
     t.scatter_(1, idx[:, None], torch.where(rows, value, old)[:, None])
 
@@ -151,7 +176,8 @@ class CorouteEnv:
             uav_airborne=rep(batch.uav_airborne0), uav_landed=torch.zeros(S, U, dtype=torch.bool, device=dev),
             uav_flown=torch.zeros(S, U, dtype=torch.bool, device=dev),
             uav_ugv=torch.full((S, U), -1, dtype=torch.long, device=dev), uav_valid=rep(batch.uav_valid),
-            ugv_pos=ugv_pos, ugv_clock=rep(batch.ugv_clock0), ugv_valid=rep(batch.ugv_valid),
+            ugv_pos=ugv_pos, ugv_clock=rep(batch.ugv_clock0), ugv_node=rep(batch.ugv_near_node0),
+            ugv_valid=rep(batch.ugv_valid),
             phase=torch.zeros(S, dtype=torch.long, device=dev),
             active_uav=torch.full((S,), -1, dtype=torch.long, device=dev),
             active_ugv=torch.full((S,), -1, dtype=torch.long, device=dev),
@@ -164,60 +190,63 @@ class CorouteEnv:
             row_home=batch.home_energy[inst], row_ground=batch.is_ground[inst],
             row_battery=batch.battery_j[inst], row_recharge=batch.recharge_s[inst],
             open_count=(~batch.visited0).sum(1)[inst],
-            samples=samples, steps=0, log_actor=[], log_action=[], log_partner=[],
+            samples=samples, steps=0, log_actor=[], log_action=[], log_partner=[], bufs={},
         )
+        for name in ("visited", "uav_pos", "uav_clock", "uav_battery", "uav_airborne", "uav_landed",
+                     "uav_flown", "uav_ugv", "ugv_pos", "ugv_clock", "ugv_node"):
+            s._buffer(name, getattr(s, name))
         self._advance(s)
         return s
 
     # ---- step -------------------------------------------------------------------------------
     def step(self, s: EnvState, action: torch.Tensor) -> EnvState:
         b = s.batch
-        N, U = b.num_nodes, b.num_uavs
+        N, U, V = b.num_nodes, b.num_uavs, b.num_ugvs
+        bufs = s.bufs
         action = action.to(s.inst.device).long().reshape(-1)
         live = ~s.done
-        allowed = _take(s.mask, action.clamp(0, 2 * N - 1)) & (action >= 0) & (action < 2 * N)
-        if bool((live & ~allowed).any()):
-            bad = int(torch.nonzero(live & ~allowed)[0])
-            raise ValueError(f"row {bad}: action {int(action[bad])} is masked (not allowed)")
-        node = torch.where(action >= N, action - N, action)
+        clamped = action.clamp(0, 2 * N - 1)
+        bad = live & ~(_take(s.mask, clamped) & (clamped == action))
+        if bool(bad.any()):
+            r = int(torch.nonzero(bad)[0])
+            raise ValueError(f"row {r}: action {int(action[r])} is not allowed (masked)")
         is_land = action >= N
+        node = action - N * is_land.long()
         uav_rows = live & (s.phase == 0)
-        ugv_rows = live & (s.phase == 1)
-        actor = torch.full_like(action, -1)
-        partner = torch.full_like(action, -1)
 
-        # --- the active UAV visits or lands at `node`
+        # --- the active UAV visits or lands at `node` (rows without one write to the spare column)
         a = s.active_uav.clamp(min=0)
+        ia = torch.where(uav_rows, a, U)
         pos = _take(s.uav_pos, a)
         land_t = _take(s.uav_clock, a) + b.fly_time[s.inst, pos, node]
-        _put(s.uav_clock, a, land_t, uav_rows)
-        _put(s.uav_battery, a, _take(s.uav_battery, a) - b.energy[s.inst, pos, node], uav_rows)
-        _put(s.uav_pos, a, node, uav_rows)
-        _put(s.uav_airborne, a, torch.ones_like(uav_rows), uav_rows)
+        _put(bufs["uav_clock"], ia, land_t)
+        _put(bufs["uav_battery"], ia, _take(s.uav_battery, a) - b.energy[s.inst, pos, node])
+        _put(bufs["uav_pos"], ia, node)
+        _put(bufs["uav_airborne"], ia, True)
         s.open_count -= (uav_rows & ~_take(s.visited, node)).long()
-        _put(s.visited, node, torch.ones_like(uav_rows), uav_rows)
+        _put(bufs["visited"], torch.where(uav_rows, node, N), True)
         landing_rows = uav_rows & is_land
-        actor = torch.where(uav_rows, a, actor)
+        actor = torch.where(uav_rows, a, -1)
         if self.agent_selection == "sortie":
-            _put(s.uav_landed, a, torch.ones_like(uav_rows), landing_rows)
-            _put(s.uav_flown, a, torch.ones_like(uav_rows), landing_rows)
-            s.active_uav = torch.where(landing_rows, torch.full_like(a, -1), s.active_uav)
-        else:  # mf: the landing is served now by the UGV the assignment rule picks
-            v = self._pick_ugv_for_landing(s, node, land_t)
-            self._recharge(s, a, v, node, landing_rows)
-            partner = torch.where(landing_rows, v, partner)
-
-        # --- the active UGV goes to landing point `node` and recharges the UAV waiting there
-        if self.agent_selection == "sortie":
+            il = torch.where(landing_rows, a, U)
+            _put(bufs["uav_landed"], il, True)
+            _put(bufs["uav_flown"], il, True)
+            s.active_uav = torch.where(landing_rows, -1, s.active_uav)
+            # --- the active UGV goes to landing point `node` and recharges the UAV waiting there
+            ugv_rows = live & (s.phase == 1)
             v = s.active_ugv.clamp(min=0)
             waiting = s.uav_landed & (s.uav_ugv == v[:, None]) & (s.uav_pos == node[:, None])
             k = torch.where(waiting, s.uav_clock, INF).argmin(1)  # the earlier landing first
             self._recharge(s, k, v, node, ugv_rows)
             actor = torch.where(ugv_rows, U + v, actor)
-            partner = torch.where(ugv_rows, k, partner)
+            partner = torch.where(ugv_rows, k, -1)
+        else:  # mf: the landing is served now by the UGV the assignment rule picks
+            v = self._pick_ugv_for_landing(s, node, land_t)
+            self._recharge(s, a, v, node, landing_rows)
+            partner = torch.where(landing_rows, v, -1)
 
         s.log_actor.append(actor)
-        s.log_action.append(torch.where(live, action, torch.full_like(action, -1)))
+        s.log_action.append(torch.where(live, action, -1))
         s.log_partner.append(partner)
         s.row_steps += live.long()
         s.steps += 1
@@ -227,16 +256,19 @@ class CorouteEnv:
     def _recharge(self, s: EnvState, k, v, node, rows) -> None:
         """UGV v drives to ground `node` and recharges UAV k there, in the rows `rows`."""
         b = s.batch
+        bufs = s.bufs
         arrive = _take(s.ugv_clock, v) + b.road_time[s.inst, _take(s.ugv_pos, v), node]
         end = torch.maximum(arrive, _take(s.uav_clock, k)) + s.row_recharge
-        _put(s.ugv_clock, v, end, rows)
-        _put(s.ugv_pos, v, node, rows)
-        _put(s.uav_clock, k, end, rows)
-        _put(s.uav_battery, k, s.row_battery, rows)
-        false = torch.zeros_like(rows)
-        _put(s.uav_airborne, k, false, rows)
-        _put(s.uav_landed, k, false, rows)
-        _put(s.uav_ugv, k, torch.full_like(k, -1), rows)
+        iv = torch.where(rows, v, b.num_ugvs)
+        ik = torch.where(rows, k, b.num_uavs)
+        _put(bufs["ugv_clock"], iv, end)
+        _put(bufs["ugv_pos"], iv, node)
+        _put(bufs["ugv_node"], iv, node)
+        _put(bufs["uav_clock"], ik, end)
+        _put(bufs["uav_battery"], ik, s.row_battery)
+        _put(bufs["uav_airborne"], ik, False)
+        _put(bufs["uav_landed"], ik, False)
+        _put(bufs["uav_ugv"], ik, -1)
 
     # ---- UAV-to-UGV assignment --------------------------------------------------------------
     def _pick_ugv_for_landing(self, s: EnvState, node, land_t) -> torch.Tensor:
@@ -256,7 +288,7 @@ class CorouteEnv:
             # to its landing point (not the authors' code, which hands every UAV to one UGV)
             drive = b.road_time[s.inst[:, None, None], s.ugv_pos[:, :, None], s.uav_pos[:, None, :]]  # [S, V, U]
             choice = torch.where(s.ugv_valid[:, :, None], drive, INF).argmin(1)
-            s.uav_ugv = torch.where(landed, choice, s.uav_ugv)
+            s.uav_ugv.copy_(torch.where(landed, choice, s.uav_ugv))
             return
         # "earliest": in landing order, each UAV goes to the UGV that could start its recharge first,
         # given the recharges already given to that UGV (balances load; ties: the less busy UGV)
@@ -269,9 +301,9 @@ class CorouteEnv:
             drive = b.road_time[s.inst[:, None], where_at, g[:, None]]
             start = torch.where(s.ugv_valid, torch.maximum(free + drive, t[:, None]), INF)
             v = _argmin_tie_less_busy(start, free)
-            _put(s.uav_ugv, k, v, ok)
-            _put(free, v, _take(start, v) + s.row_recharge, ok)
-            _put(where_at, v, g, ok)
+            _put_where(s.uav_ugv, k, v, ok)
+            _put_where(free, v, _take(start, v) + s.row_recharge, ok)
+            _put_where(where_at, v, g, ok)
 
     # ---- agent selection and masks -----------------------------------------------------------
     def _advance(self, s: EnvState) -> None:
@@ -350,7 +382,7 @@ class CorouteEnv:
         # a UAV full on the ground (not airborne) must visit if it can, else relocate elsewhere
         fresh = ~_take(s.uav_airborne, a)
         land_ok &= ~(fresh & can_visit)[:, None]
-        _put(land_ok, pos, torch.zeros_like(fresh), fresh)  # no "recharge" where it already stands full
+        _put_where(land_ok, pos, torch.zeros_like(fresh), fresh)  # no "recharge" where it already stands full
         relocating = uav_phase & fresh & ~can_visit
         if bool(relocating.any()):
             # ground points from which a full battery serves some unvisited point: one batched
@@ -368,10 +400,11 @@ class CorouteEnv:
             where_ = torch.where(waiting, s.uav_pos, N)
             landing = torch.zeros(S, N + 1, dtype=torch.bool, device=s.inst.device)
             landing.scatter_(1, where_, True)
-            first = torch.full((S, N + 1), INF, dtype=torch.float64, device=s.inst.device)
-            first.scatter_reduce_(1, where_, torch.where(waiting, s.uav_clock, INF), "amin")
+            # include_self=False: a point nobody lands at keeps 0, others get the earliest landing
+            first = torch.zeros(S, N + 1, dtype=torch.float64, device=s.inst.device)
+            first.scatter_reduce_(1, where_, s.uav_clock, "amin", include_self=False)
             s.landing = landing[:, :N]
-            s.landing_time = first[:, :N].nan_to_num(posinf=0.0)
+            s.landing_time = first[:, :N]
             land_ok = land_ok | s.landing
         else:
             s.landing = torch.zeros(S, N, dtype=torch.bool, device=s.inst.device)
@@ -382,35 +415,24 @@ class CorouteEnv:
 
     # ---- observation ------------------------------------------------------------------------
     def observe(self, s: EnvState) -> dict:
-        b = s.batch
-        N = b.num_nodes
+        """The policy's view. Core keys (the agreed interface) are float32 in hours / fractions;
+        the extra keys are the state's own tensors (no copies; do not modify them)."""
         f32 = torch.float32
         uav_phase = s.phase == 0
         a, v = s.active_uav.clamp(min=0), s.active_ugv.clamp(min=0)
-        ugv_node = self._ugv_task_node(s)
-        cur = torch.where(uav_phase, _take(s.uav_pos, a), _take(ugv_node, v))
-        fuel_all = s.uav_battery / s.row_battery[:, None]
-        fuel = torch.where(uav_phase, _take(fuel_all, a), torch.ones_like(s.row_battery))
+        cur = torch.where(uav_phase, _take(s.uav_pos, a), _take(s.ugv_node, v))
+        fuel = torch.where(uav_phase, _take(s.uav_battery, a) / s.row_battery, 1.0)
         clock = torch.where(uav_phase, _take(s.uav_clock, a), _take(s.ugv_clock, v)) / HOUR
         return {
             "mask": s.mask, "instance_index": s.inst, "visited": s.visited, "phase": s.phase,
             "cur_node": cur, "fuel": fuel.to(f32), "clock": clock.to(f32), "done": s.done,
             "landing": s.landing, "landing_time": (s.landing_time / HOUR).to(f32),
-            # the other agents, for richer contexts
-            "active_uav": s.active_uav, "active_ugv": s.active_ugv,
-            "uav_node": s.uav_pos, "uav_fuel": fuel_all.to(f32), "uav_clock": (s.uav_clock / HOUR).to(f32),
-            "uav_landed": s.uav_landed, "uav_valid": s.uav_valid,
-            "ugv_node": ugv_node, "ugv_clock": (s.ugv_clock / HOUR).to(f32), "ugv_valid": s.ugv_valid,
-            "num_nodes": N,
+            # everything else, raw (SI units): other agents' positions, clocks and batteries
+            "active_uav": s.active_uav, "active_ugv": s.active_ugv, "uav_node": s.uav_pos,
+            "uav_clock_s": s.uav_clock, "uav_battery_j": s.uav_battery, "uav_landed": s.uav_landed,
+            "uav_valid": s.uav_valid, "ugv_node": s.ugv_node, "ugv_clock_s": s.ugv_clock,
+            "ugv_valid": s.ugv_valid, "battery_full_j": s.row_battery,
         }
-
-    @staticmethod
-    def _ugv_task_node(s: EnvState) -> torch.Tensor:
-        """[S, V] task node of each UGV (its start's nearest ground task while it has not moved)."""
-        N = s.batch.num_nodes
-        at_start = s.ugv_pos >= N
-        start_node = s.batch.ugv_near_node0[s.inst[:, None], (s.ugv_pos - N).clamp(min=0)]
-        return torch.where(at_start, start_node, s.ugv_pos)
 
     @staticmethod
     def all_done(s: EnvState) -> bool:
