@@ -72,7 +72,7 @@ PARAMS = {
     "uav_power_w": (198.599, ("UAV power draw in flight W (scenario only)", D, True, 1.0, 1e6)),
     "recharge_s": (900.0, ("recharge duration s (scenario only)", D, True, 0.0, 1e6)),
     "uav_altitude": (50.0, ("z of UAV poses between take-off and landing (display only)", D, False, 0.0, 10000.0)),
-    "status_period": (1.0, ("seconds between periodic status messages", D, False, 0.05, 60.0)),
+    "status_period": (1.0, ("seconds between periodic status messages", D, True, 0.05, 60.0)),
     "state_file": ("", ("persist the mission here on every change and resume from it at start; empty: off", S, True)),
     "lost_timeout": (0.0, ("wall seconds without fleet state for an agent before it is marked lost (0: off)",
                            D, False, 0.0, 3600.0)),
