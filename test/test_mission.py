@@ -27,7 +27,7 @@ def snapshot(m):
     return json.dumps({k: v for k, v in d.items()}, sort_keys=True)
 
 
-def play(m, script=(), until=math.inf):
+def play(m, script=(), until=math.inf, silent=(), lost_at=None):
     """Run the fleet to the end; `script`: [(sim time, "tasks"|"team", text)] submitted at the first
     recharge event at or after that time, folded in there as the planner node does."""
     cur = m.current
@@ -36,6 +36,13 @@ def play(m, script=(), until=math.inf):
     replans = []
     while True:
         evs = f.advance(until)
+        for e in evs:
+            if e.type in ("visit", "recharge_start") and e.agent not in silent:
+                m.report_visit(e.data["point"])
+        if lost_at is not None and f.t >= lost_at:
+            for a in silent:
+                m.mark_lost(a, "silent")
+            lost_at = None
         acks = [e for e in evs if e.needs_ack]
         if not acks:
             break
@@ -187,3 +194,21 @@ def test_mission_model_round_trips():
     assert m2.to_dict() == d
     assert m2.current.number == m.current.number
     assert abs(m2.current.mission_time_s - m.current.mission_time_s) < 1e-6
+
+
+def test_lost_uav_tasks_are_planned_again():
+    m = new_model(aerial=20, ground=6, uavs=2, ugvs=1, seed=2)
+    t1 = m.current.mission_time_s
+    f, replans = play(m, silent=("uav1",), lost_at=0.3 * t1)
+    assert len(replans) == 1 and "uav1" not in m.team.uavs and "uav1" in m.lost
+    ex = f.executed()
+    assert simulate(f.instance, ex).feasible
+    by_uav1 = {s.point for s in ex.uavs["uav1"] if s.action == "visit"}
+    by_others = {s.point for u, steps in ex.uavs.items() if u != "uav1" for s in steps if s.action == "visit"}
+    # what uav1 did was never reported, so the others fly all of it again after it was lost
+    aerial = {t.id for t in f.instance.tasks if not t.is_ground}
+    assert aerial <= by_others
+    assert by_uav1 & aerial and (by_uav1 & aerial) <= by_others
+    assert any("marked lost" in n for n in m.notes)
+    # the last UAV is never dropped
+    assert not m.mark_lost("uav0", "silent")

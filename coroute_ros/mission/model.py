@@ -85,6 +85,7 @@ class MissionModel:
         self.last_refusal: dict | None = None
         self.notes: list = []
         self.reported_visited: set = {base.depot}
+        self.lost: set = set()  # agents marked lost (silent too long): removed, their unreported visits redone
 
     # ---- the mission once queued changes are in ---------------------------------------------
     def _projected(self):
@@ -233,6 +234,23 @@ class MissionModel:
         with self.lock:
             self._refuse(topic, InputError(fld, reason))
 
+    def mark_lost(self, name: str, reason: str) -> bool:
+        """Queue the removal of an agent that went silent; its committed but unreported visits will be
+        planned again. False (and a note) when it cannot leave: the last UAV or UGV, or not in the team."""
+        with self.lock:
+            _, uavs, ugvs = self._projected()
+            if name in self.lost or (name not in uavs and name not in ugvs):
+                return False
+            kind = "uavs" if name in uavs else "ugvs"
+            if (uavs if kind == "uavs" else ugvs) == [name]:
+                self.notes.append(f"{name} is {reason}, but it is the last {kind[:-1].upper()}; kept in the team")
+                self.lost.add(name)
+                return False
+            self.lost.add(name)
+            self.notes.append(f"{name} is {reason}: marked lost, its tasks are reassigned at the next recharge event")
+            self._queue("team", TeamMessage("remove", **{kind: (name,)}))
+            return True
+
     # ---- planning ---------------------------------------------------------------------------
     def initial_job(self) -> Job:
         with self.lock:
@@ -266,6 +284,11 @@ class MissionModel:
             done = set()
             for a, steps in {**cur.plan.uavs, **cur.plan.ugvs}.items():
                 done.update(s.point for s in steps[:counts.get(a, 0)])
+            # visits a lost agent was committed to count only if the fleet reported them
+            trusted = set(self.reported_visited) | {self.base.depot}
+            for a, steps in {**cur.plan.uavs, **cur.plan.ugvs}.items():
+                if a not in self.lost:
+                    trusted.update(s.point for s in steps[:counts.get(a, 0)])
             for tid in removals:
                 if tid in done:
                     notes.append(f"task {tid} was already committed when its removal was folded in; kept")
@@ -280,6 +303,8 @@ class MissionModel:
             full = self._whole_instance(task_list, joined, team)
             state, visited = state_after(full, cur.plan, cur.timelines, counts, horizon_s, uavs, ugvs,
                                          {a: t for a, t in joined.items() if a not in cur.plan.uavs and a not in cur.plan.ugvs})
+            if self.lost:
+                visited = visited & trusted
             plan_inst = self.base.with_state(MissionState(state.time_s, frozenset(visited & set(tasks)),
                                                           state.uavs, state.ugvs), team=team, tasks=task_list)
             retired = set(self.retired) | (set(self.team.uavs) - set(uavs)) | (set(self.team.ugvs) - set(ugvs))
@@ -371,7 +396,8 @@ class MissionModel:
                 "team": self.team.to_dict(),
                 "joined": self.joined, "retired": sorted(self.retired),
                 "all_uavs": self.all_uavs, "all_ugvs": self.all_ugvs,
-                "reported_visited": sorted(self.reported_visited),
+                "reported_visited": sorted(self.reported_visited), "lost": sorted(self.lost),
+                "notes": self.notes[-20:],
                 "revision": None if cur is None else {
                     "number": cur.number, "effective_s": cur.effective_s, "committed": cur.committed,
                     "instance": cur.instance.to_dict(), "plan": cur.plan.to_dict(), "method": cur.method,
@@ -390,6 +416,8 @@ class MissionModel:
         m.retired = set(d["retired"])
         m.all_uavs, m.all_ugvs = list(d["all_uavs"]), list(d["all_ugvs"])
         m.reported_visited = set(d["reported_visited"])
+        m.lost = set(d.get("lost", []))
+        m.notes = list(d.get("notes", []))
         r = d.get("revision")
         if r is not None:
             inst = Instance.from_dict(r["instance"])

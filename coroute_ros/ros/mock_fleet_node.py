@@ -146,7 +146,10 @@ class MockFleetNode(Node):
             else:
                 target = min(target, self.hold["t"])
         events = self.fleet.advance(target)
+        silent = self._silent()
         for ev in events:
+            if ev.agent in silent:
+                continue
             self._publish_event(ev)
             if ev.needs_ack:
                 self._last_ack_type = ev.type
@@ -154,6 +157,9 @@ class MockFleetNode(Node):
         self._publish_streams()
 
     _last_ack_type = None
+
+    def _silent(self) -> set:
+        return {s.strip() for s in self.get_parameter("silent").value.split(",") if s.strip()}
 
     def _publish_event(self, ev):
         self.seq += 1
@@ -167,7 +173,7 @@ class MockFleetNode(Node):
         f = self.fleet
         t = f.t
         self.pub_clock.publish(Clock(clock=C.stamp(t)))
-        silent = {s.strip() for s in self.get_parameter("silent").value.split(",") if s.strip()}
+        silent = self._silent()
         frame = self.get_parameter("frame_id").value
         alt = self.get_parameter("uav_altitude").value
         cap = f.params.uav_battery_j

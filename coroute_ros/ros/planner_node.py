@@ -98,6 +98,7 @@ class PlannerNode(Node):
         self.complete = False
         self.last_accepted = None
         self.last_error = None
+        self._last_seen = {}  # agent -> wall time it was last in /coroute/fleet/state
         self._jobs = queue.Queue()
         self._pub_lock = threading.Lock()
         self._paths = {}
@@ -119,8 +120,11 @@ class PlannerNode(Node):
             self.planning = True
             self._jobs.put(("initial", 0.0, None))
         else:
-            self.get_logger().info(f"resumed revision {self.model.current.number} from {self.state_file}")
+            self.get_logger().info(f"resumed revision {self.model.current.number} from {self.state_file} "
+                                   f"({len(self.model.pending)} change(s) queued)")
+            self.latencies = [round(r.latency_s, 4) for r in self.model.history]
             self._publish_plan(self.model.current)
+            self._release()  # a fleet holding for a replan that died with the old process carries on
         self._publish_status()
 
     # ---- set-up ---------------------------------------------------------------------------
@@ -175,8 +179,26 @@ class PlannerNode(Node):
             d = json.loads(msg.data)
             self.sim_t = float(d.get("t", self.sim_t))
             self.fleet_state = d
+            now = time.monotonic()
+            for name in d.get("agents", {}):
+                self._last_seen[name] = now
+            if d.get("complete"):
+                self.complete = True
         except (ValueError, TypeError, AttributeError):
             pass
+
+    def _check_lost(self):
+        timeout = float(self.get_parameter("lost_timeout").value)
+        if timeout <= 0 or not self.fleet_state or self.complete:
+            return
+        now = time.monotonic()
+        for name in list(self.model.team.uavs) + list(self.model.team.ugvs):
+            seen = self._last_seen.setdefault(name, now)
+            if now - seen > timeout and name not in self.model.lost:
+                if self.model.mark_lost(name, f"silent for {now - seen:.1f} s"):
+                    self.get_logger().warning(f"{name} silent for {now - seen:.1f} s: marked lost, its tasks "
+                                              "will be reassigned at the next recharge event")
+                    self._save()
 
     def _on_event(self, msg):
         try:
@@ -264,6 +286,9 @@ class PlannerNode(Node):
         self.get_logger().info(f"revision {rev.number} ({used}, {latency * 1000:.0f} ms"
                                f"{', ' + reason if reason else ''}): predicted mission "
                                f"{rev.mission_time_s / 60:.1f} min")
+        now = time.monotonic()
+        for name in list(rev.instance.team.uavs) + list(rev.instance.team.ugvs):
+            self._last_seen.setdefault(name, now)
         self._publish_plan(rev)
         self._save()
 
@@ -339,6 +364,7 @@ class PlannerNode(Node):
                 "last_refusal": m.last_refusal,
                 "last_accepted": self.last_accepted,
                 "notes": m.notes[-5:],
+                "lost": sorted(m.lost),
                 "error": self.last_error,
                 "mission_complete": self.complete,
             }
@@ -354,6 +380,7 @@ class PlannerNode(Node):
                                "last_replan_latency_s", "method_in_use")}, self.sim_t))
 
     def _periodic(self):
+        self._check_lost()
         self._publish_status()
 
     def _save(self):
