@@ -112,7 +112,7 @@ def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve=T
     sol, sinfo = best
     plan = build(inst, groups, sol).to_plan(sinfo)
     plan.planner["variants"] = tried
-    if improve and inst.state is None:
+    if improve:
         plan = _improve(inst, groups, sol, plan, t0 + limit, seed)
     result = simulate(inst, plan)
     return plan if result.feasible else None
@@ -120,7 +120,7 @@ def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve=T
 
 def _improve(inst, groups, sol, plan, deadline, seed):
     """Plan-level local search (improve.py) on every UGV group, critical group first."""
-    b0 = PlanBuilder(inst)
+    b0 = _prelude_builder(inst, sol)
     rng = np.random.default_rng(seed)
     timers = {g: GroupTimer(inst, b0, g, uavs) for g, uavs in groups.items()}
     parts = {g: {"seqs": sol["seqs"][g], "routes": [[[list(s) for s in r] for r in rk] for rk in sol["routes"][g]],
@@ -133,7 +133,7 @@ def _improve(inst, groups, sol, plan, deadline, seed):
         slot = now + max(0.0, deadline - now) / (len(order) - i) * (1.5 if i == 0 and len(order) > 1 else 1.0)
         improve_group(timers[g], parts[g], min(slot, deadline), rng)
     new_sol = {"seqs": {g: parts[g]["seqs"] for g in groups}, "routes": {g: parts[g]["routes"] for g in groups},
-               "required": {g: parts[g]["required"] for g in groups}}
+               "required": {g: parts[g]["required"] for g in groups}, "prelude": sol.get("prelude", [])}
     b = build(inst, groups, new_sol)
     if not b.all_visited():
         return plan
@@ -176,6 +176,7 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
     stop_list = list(stops)
     work = [_work_estimate(inst, s, [t for t in assigned[s] if t != s]) for s in stop_list]
     road = inst.roads.distances
+    prelude = _land_airborne(b, groups)
     starts = [b.ugvs[g].node for g in ugv_names]
     routes = route_ugvs(road, starts, [inst.tasks[s].road_node for s in stop_list], work,
                         [len(groups[g]) for g in ugv_names], inst.params.ugv_speed,
@@ -188,7 +189,7 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
     p = inst.params
     fallbacks = 0
     sol = {"seqs": {g: [] for g in ugv_names}, "routes": {g: [] for g in ugv_names},
-           "required": {g: [] for g in ugv_names}}
+           "required": {g: [] for g in ugv_names}, "prelude": prelude}
     for g in ugv_names:
         uavs = groups[g]
         for k, s in enumerate(seqs[g]):
@@ -229,9 +230,31 @@ def _finish(b: PlanBuilder, groups) -> bool:
     return b.all_visited()
 
 
+def _land_airborne(b: PlanBuilder, groups) -> list:
+    """From a mid-mission state: UAVs in the air (or partly drained) first land at the ground point
+    nearest them, where their UGV comes to recharge them (always reachable: the instance check
+    guarantees it), in landing order. Returns the (uav, ugv, point) recharges made."""
+    done = []
+    v = b.inst.params.uav_speed
+    for g, uavs in groups.items():
+        flying = [u for u in uavs if b.uavs[u].needs_landing]
+        land = {u: b.nearest_ground(b.uavs[u].pos) for u in flying}
+        for u in sorted(flying, key=lambda u: b.uavs[u].t + b.fly[b.uavs[u].pos, land[u]] / v):
+            b.recharge(u, g, land[u])
+            done.append((u, g, land[u]))
+    return done
+
+
+def _prelude_builder(inst: Instance, sol) -> PlanBuilder:
+    b = PlanBuilder(inst)
+    for u, g, point in sol.get("prelude", []):
+        b.recharge(u, g, point)
+    return b
+
+
 def build(inst: Instance, groups, sol) -> PlanBuilder:
     """Replay a solution (per UGV: stops in order, per stop the UAVs' sorties) with PlanBuilder."""
-    b = PlanBuilder(inst)
+    b = _prelude_builder(inst, sol)
     for g, uavs in groups.items():
         for s, routes_v in zip(sol["seqs"][g], sol["routes"][g]):
             _apply(b, g, uavs, routes_v, s)

@@ -27,6 +27,8 @@ from .tsp import _metaheuristic
 E_SCALE = 100  # energy in centimetres of flight
 T_SCALE = 10  # time in 0.1 s
 SYMMETRY = True
+COPY_FACTOR = 1.0
+FIRST = "PARALLEL_CHEAPEST_INSERTION"
 DISJ = False  # the disjunctive over optional copies stalls the search (all copies stay active); queueing is left to PlanBuilder
 
 
@@ -52,7 +54,13 @@ def solve_evrptw(dist: np.ndarray, tasks, dest: int, t_r: float, vehicles: list,
     V = len(vehicles)
     if not tasks and not require_dest and not any(v.must_land for v in vehicles):
         return [[] for _ in vehicles]
-    k_copies = max(1, min(len(tasks) + V, len(tasks) + 2)) if tasks else V
+    if tasks:
+        # enough copies for the star-flight lower bound on sorties plus slack; fewer copies keep
+        # the search fast (the caller falls back to star sorties if the VRP finds nothing)
+        star = 2.0 * float(dist[tasks, dest].sum())
+        k_copies = min(len(tasks) + V, int(math.ceil(star / range_m * COPY_FACTOR)) + V + 1)
+    else:
+        k_copies = V
     # node layout: starts (V), end, tasks, recharge copies
     end = V
     first_task = V + 1
@@ -128,7 +136,7 @@ def solve_evrptw(dist: np.ndarray, tasks, dest: int, t_r: float, vehicles: list,
         solver.Add(solver.DisjunctiveConstraint(intervals, "one_uav_at_a_time"))
 
     params = pywrapcp.DefaultRoutingSearchParameters()
-    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PARALLEL_CHEAPEST_INSERTION
+    params.first_solution_strategy = getattr(routing_enums_pb2.FirstSolutionStrategy, FIRST)
     params.local_search_metaheuristic = _metaheuristic(metaheuristic)
     params.time_limit.FromMilliseconds(max(20, int(time_limit * 1000)))
     solution = routing.SolveWithParameters(params)
