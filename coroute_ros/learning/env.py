@@ -5,21 +5,28 @@ Interface (what policy / decoding / train / planner code against):
     env = CorouteEnv(agent_selection="sortie" | "mf", assignment="proximity" | "earliest",
                      penalty_s=800 * 60)
     env.num_actions(batch) -> 2N      # 0..N-1 visit node i ; N..2N-1 recharge at ground node i
-    env.max_steps(batch) -> int        # a rollout is done after at most this many steps
+    env.max_steps(batch) -> int        # 5N + 4U + 4: every row is done after at most this many steps
     state = env.reset(batch, samples=1)   # S = B * samples rows; row r is instance r // samples
     obs = env.observe(state)           # dict, see `observe`
-    state = env.step(state, action)    # action LongTensor [S]; done rows ignore it.
+    state = env.step(state, action)    # action LongTensor [S]; done rows ignore it; a masked action
+                                       #   of a live row raises ValueError.
                                        #   NOTE: updates `state` in place and returns it
                                        #   (state.clone() first to keep the old one)
-    env.all_done(state) -> bool ; state.done [S] bool ; state.failed [S] bool
+    env.all_done(state) -> bool ; state.done [S] bool ; state.failed [S] bool (stuck or too long)
     env.cost(state) -> [S] float64 s   # mission time (+ penalty_s if failed or unfinished)
     env.mission_time(state) -> [S]     # the same without the penalty
-    env.to_plans(batch, state, rows) -> list[Plan]     # coroute.plan/1, mission_time_s set
+    env.to_plans(batch, state, rows) -> list[Plan]     # coroute.plan/1, mission_time_s set, planner {}
     env.to_instance_with_state(batch, state, row) -> Instance   # mid-mission export (replanning, tests)
-    random_policy(obs, generator) / nearest_policy(batch, obs)  # baselines and test drivers
+    random_policy(obs, generator) / nearest_policy(batch, obs) / run_policy(env, batch, samples, fn)
 
-Additions to the agreed interface (small): `assignment="earliest"` (a second UAV-to-UGV rule),
-`state.failed`, `mission_time`, `to_instance_with_state`, `state.clone()`, the two policies.
+observe() keys: the agreed ones ("mask" [S,2N] bool, "instance_index", "visited" [S,N], "phase",
+"cur_node", "fuel" f32, "clock" f32 hours, "landing" [S,N] bool, "landing_time" [S,N] f32 hours)
+plus "done" and raw state views in SI units: "active_uav", "active_ugv", "uav_node", "uav_clock_s",
+"uav_battery_j", "uav_landed", "uav_valid", "ugv_node", "ugv_clock_s", "ugv_valid", "battery_full_j".
+
+Changes to the agreed interface (small, additive): `assignment="earliest"`, `state.failed`,
+`mission_time`, `to_instance_with_state`, `state.clone()`, the three policy helpers, the extra
+observation keys, and `InstanceBatch.instance(row)` / `.source_index` (rows of a repeated batch).
 
 Rules are PROBLEM.md's, times as `simulation/simulator.py` computes them: a recharge starts at
 max(UAV landing, UGV arrival) where the UGV leaves its previous point at the end of its previous
@@ -32,6 +39,11 @@ recharge; it lasts recharge_s and refills the battery. Agent selection:
   recharge the UAV waiting there; two waiting at g: the earlier landing first). Then the next round.
 * "mf" (Fan et al.): every step the next UAV in turn (row step mod #UAVs, skipping UAVs without work)
   takes one action; a landing is served at once by the UGV that `assignment` picks.
+
+Assignment rules: "proximity" (the paper's text): a landed UAV goes to the UGV whose current
+position is nearest by road to its landing point (each UAV on its own; the authors' code instead
+gives every UAV to one UGV). "earliest": in landing order, to the UGV that can start that recharge
+first given the recharges already assigned to it (ties: the less busy UGV), which balances load.
 
 Masks (True = allowed): a visit needs the point unvisited and enough battery to reach it and then
 the ground point nearest to it; a landing needs a ground point within the battery. A UAV that is
@@ -274,36 +286,39 @@ class CorouteEnv:
     def _pick_ugv_for_landing(self, s: EnvState, node, land_t) -> torch.Tensor:
         """mf: the UGV that serves a landing at `node` at time `land_t`, by the assignment rule."""
         drive = s.batch.road_time[s.inst[:, None], s.ugv_pos, node[:, None]]  # [S, V]
-        if self.assignment == "proximity":
-            return torch.where(s.ugv_valid, drive, INF).argmin(1)
+        if self.assignment == "proximity":  # nearest by road; ties: the less busy UGV
+            return _argmin_tie_less_busy(torch.where(s.ugv_valid, drive, INF), s.ugv_clock)
         start = torch.where(s.ugv_valid, torch.maximum(s.ugv_clock + drive, land_t[:, None]), INF)
         return _argmin_tie_less_busy(start, s.ugv_clock)
 
     def _assign(self, s: EnvState, rows) -> None:
-        """Sortie mode, entering the UGV phase: give every landed UAV a UGV."""
+        """Sortie mode, entering the UGV phase: give every landed UAV a UGV, one UAV at a time in
+        landing order (a loop over the few UAV slots, vectorised over rows)."""
         b = s.batch
         landed = s.uav_landed & rows[:, None]
-        if self.assignment == "proximity":
-            # the paper's text: each UAV goes to the UGV whose current position is closest (by road)
-            # to its landing point (not the authors' code, which hands every UAV to one UGV)
-            drive = b.road_time[s.inst[:, None, None], s.ugv_pos[:, :, None], s.uav_pos[:, None, :]]  # [S, V, U]
-            choice = torch.where(s.ugv_valid[:, :, None], drive, INF).argmin(1)
-            s.uav_ugv.copy_(torch.where(landed, choice, s.uav_ugv))
-            return
-        # "earliest": in landing order, each UAV goes to the UGV that could start its recharge first,
-        # given the recharges already given to that UGV (balances load; ties: the less busy UGV)
         order = torch.where(landed, s.uav_clock, INF).argsort(1)
-        free, where_at = s.ugv_clock.clone(), s.ugv_pos.clone()
+        free, where_at = s.ugv_clock.clone(), s.ugv_pos.clone()  # "earliest": the UGVs' plans so far
+        load = torch.zeros_like(s.ugv_clock)  # "proximity": UAVs given to each UGV so far
         for r in range(b.num_uavs):
             k = order[:, r]
             ok = _take(landed, k)
             g, t = _take(s.uav_pos, k), _take(s.uav_clock, k)
-            drive = b.road_time[s.inst[:, None], where_at, g[:, None]]
-            start = torch.where(s.ugv_valid, torch.maximum(free + drive, t[:, None]), INF)
-            v = _argmin_tie_less_busy(start, free)
+            if self.assignment == "proximity":
+                # the paper's text: the UGV whose current position is nearest (by road) to the landing
+                # point; ties (e.g. every UGV still at the depot) go to the UGV given fewer UAVs, then
+                # the less busy one; the authors' code instead hands every UAV to one UGV
+                drive = b.road_time[s.inst[:, None], s.ugv_pos, g[:, None]]
+                v = _argmin_tie_less_busy(torch.where(s.ugv_valid, drive, INF), load * 1e7 + s.ugv_clock)
+                _put_where(load, v, _take(load, v) + 1, ok)
+            else:
+                # "earliest": the UGV that could start this recharge first, given the recharges already
+                # given to it (balances load; ties: the less busy UGV)
+                drive = b.road_time[s.inst[:, None], where_at, g[:, None]]
+                start = torch.where(s.ugv_valid, torch.maximum(free + drive, t[:, None]), INF)
+                v = _argmin_tie_less_busy(start, free)
+                _put_where(free, v, _take(start, v) + s.row_recharge, ok)
+                _put_where(where_at, v, g, ok)
             _put_where(s.uav_ugv, k, v, ok)
-            _put_where(free, v, _take(start, v) + s.row_recharge, ok)
-            _put_where(where_at, v, g, ok)
 
     # ---- agent selection and masks -----------------------------------------------------------
     def _advance(self, s: EnvState) -> None:
@@ -515,7 +530,7 @@ class CorouteEnv:
 def _argmin_tie_less_busy(start: torch.Tensor, busy: torch.Tensor) -> torch.Tensor:
     """argmin over dim 1 of `start`; among (near-)ties the smallest `busy`."""
     best = start.min(1, keepdim=True).values
-    tie = start <= best + 1e-9
+    tie = start <= best + 1e-6
     return torch.where(tie, busy, INF).argmin(1)
 
 
@@ -551,3 +566,63 @@ def run_policy(env: CorouteEnv, batch: InstanceBatch, samples: int, policy) -> E
             break
         s = env.step(s, policy(env.observe(s)))
     return s
+
+
+# ---- measurements: python -m coroute_ros.learning.env {bench,assign} ------------------------------
+def _bench(samples: int = 1024, repeats: int = 3) -> None:
+    """Env-only time per step (random policy, whose time is excluded) for one instance x `samples`."""
+    import time
+
+    for aerial, ground in ((15, 5), (75, 25)):
+        for selection in ("sortie", "mf"):
+            batch = InstanceBatch.random(1, aerial, ground, 1, 1, torch.Generator().manual_seed(0))
+            env = CorouteEnv(selection)
+            gen = torch.Generator().manual_seed(0)
+            best = None
+            for _ in range(repeats):
+                env_wall = env_cpu = 0.0
+                s = env.reset(batch, samples)
+                while not env.all_done(s):
+                    action = random_policy(env.observe(s), gen)
+                    w, c = time.perf_counter(), time.process_time()
+                    s = env.step(s, action)
+                    env.observe(s)
+                    env_wall += time.perf_counter() - w
+                    env_cpu += time.process_time() - c
+                if best is None or env_cpu < best[1]:
+                    best = (env_wall, env_cpu, s.steps)
+            wall, cpu, steps = best
+            print(f"U{aerial}G{ground} 1-1 {selection:6s} S={samples}: {steps} steps, env {wall:.3f} s wall "
+                  f"({wall / steps * 1e3:.2f} ms/step), {cpu:.3f} s cpu ({cpu / steps * 1e3:.2f} ms/step)")
+
+
+def _compare_assignments(instances: int = 100, samples: int = 32) -> None:
+    """Mean mission time (min) of each assignment rule under the random and the nearest policy."""
+    teams = ((2, 2), (4, 2), (5, 3), (6, 4))
+    sizes = ((15, 5), (45, 15))
+    print(f"{instances} instances each; random: mean and best of {samples} samples; nearest: one greedy rollout")
+    for selection in ("sortie", "mf"):
+        for aerial, ground in sizes:
+            for uavs, ugvs in teams:
+                batch = InstanceBatch.random(instances, aerial, ground, uavs, ugvs, torch.Generator().manual_seed(1))
+                row = []
+                for rule in CorouteEnv.ASSIGNMENTS:
+                    env = CorouteEnv(selection, rule)
+                    gen = torch.Generator().manual_seed(2)
+                    s = run_policy(env, batch, samples, lambda o: random_policy(o, gen))
+                    c = env.cost(s).view(instances, samples) / 60
+                    s1 = run_policy(env, batch, 1, lambda o: nearest_policy(batch, o))
+                    c1 = env.cost(s1) / 60
+                    row.append(f"{rule}: random {c.mean():7.1f} best {c.min(1).values.mean():6.1f} "
+                               f"nearest {c1.mean():6.1f}")
+                print(f"{selection:6s} U{aerial}G{ground} {uavs}-{ugvs}  " + " | ".join(row))
+
+
+if __name__ == "__main__":
+    import sys
+
+    torch.set_num_threads(int(sys.argv[2]) if len(sys.argv) > 2 else 1)
+    if len(sys.argv) > 1 and sys.argv[1] == "assign":
+        _compare_assignments()
+    else:
+        _bench()
