@@ -38,7 +38,7 @@ from .tsp import _metaheuristic, route_ugvs
 
 METAHEURISTICS = ("gls", "ts", "sa")
 DEFAULT_TIME_LIMIT_S = 10.0
-VRP_SHARE = 0.6  # of the time limit for the inner VRPs; the rest for the plan-level local search
+VRP_SHARE = 0.4  # of the time limit for the inner VRPs; the rest for the plan-level local search
 COVER_MARGIN_M = 0.5  # coverage radius = half range minus this (integer rounding in the VRP)
 
 
