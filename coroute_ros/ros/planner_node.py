@@ -265,14 +265,18 @@ class PlannerNode(Node):
         plan, used = self._run_planner(job.instance)
         latency = time.perf_counter() - t0
         try:
-            rev = self.model.accept(job, plan, latency, used)
+            with self.model.lock:  # persisted before anyone can see the new revision
+                rev = self.model.accept(job, plan, latency, used)
+                self._save()
         except InputError as e:
             if used != FALLBACK:
                 self.get_logger().warning(f"{used} plan refused ({e}); trying {FALLBACK}")
                 plan = registry.get_planner(FALLBACK)(job.instance)
                 latency = time.perf_counter() - t0
                 try:
-                    rev = self.model.accept(job, plan, latency, FALLBACK)
+                    with self.model.lock:
+                        rev = self.model.accept(job, plan, latency, FALLBACK)
+                        self._save()
                     self.fallback_reason = f"{used} plan refused: {e}"
                 except InputError as e2:
                     self.model.replan_failed(job, str(e2))
@@ -290,7 +294,6 @@ class PlannerNode(Node):
         for name in list(rev.instance.team.uavs) + list(rev.instance.team.ugvs):
             self._last_seen.setdefault(name, now)
         self._publish_plan(rev)
-        self._save()
 
     def _next_rev(self):
         cur = self.model.current
@@ -367,6 +370,7 @@ class PlannerNode(Node):
                 "lost": sorted(m.lost),
                 "error": self.last_error,
                 "mission_complete": self.complete,
+                "pid": os.getpid(),
             }
         return d
 
