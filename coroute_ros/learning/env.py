@@ -91,9 +91,10 @@ class EnvState:
     row_steps: torch.Tensor  # [S] steps taken by each row (mf turn order)
     mask: torch.Tensor  # [S, 2N] allowed actions now
     landing: torch.Tensor  # [S, N] UGV phase: where the active UGV's UAVs wait
-    landing_time: torch.Tensor  # [S, N] s, earliest landing there (0 elsewhere)
+    landing_time_h: torch.Tensor  # [S, N] float32 hours, earliest landing there (0 elsewhere)
     stuck: torch.Tensor = None  # [S] the active agent has no allowed action (the row then fails)
     open_count: torch.Tensor = None  # [S] unvisited task points
+    unvisited: torch.Tensor = None  # [S, N] ~visited, kept alongside (saves an [S, N] op a step)
     row_home: torch.Tensor = None  # [S, N] J to the nearest ground point (per-row copy of a [B, N] table)
     row_ground: torch.Tensor = None  # [S, N] is_ground
     row_battery: torch.Tensor = None  # [S] J, full battery
@@ -197,14 +198,15 @@ class CorouteEnv:
             row_steps=torch.zeros(S, dtype=torch.long, device=dev),
             mask=torch.zeros(S, 2 * N, dtype=torch.bool, device=dev),
             landing=torch.zeros(S, N, dtype=torch.bool, device=dev),
-            landing_time=torch.zeros(S, N, dtype=torch.float64, device=dev),
+            landing_time_h=torch.zeros(S, N, dtype=torch.float32, device=dev),
+            unvisited=~rep(batch.visited0),
             # per-row copies of small per-instance vectors used at every step (S*N, not S*N*N)
             row_home=batch.home_energy[inst], row_ground=batch.is_ground[inst],
             row_battery=batch.battery_j[inst], row_recharge=batch.recharge_s[inst],
             open_count=(~batch.visited0).sum(1)[inst],
             samples=samples, steps=0, log_actor=[], log_action=[], log_partner=[], bufs={},
         )
-        for name in ("visited", "uav_pos", "uav_clock", "uav_battery", "uav_airborne", "uav_landed",
+        for name in ("visited", "unvisited", "uav_pos", "uav_clock", "uav_battery", "uav_airborne", "uav_landed",
                      "uav_flown", "uav_ugv", "ugv_pos", "ugv_clock", "ugv_node"):
             s._buffer(name, getattr(s, name))
         self._advance(s)
@@ -230,13 +232,16 @@ class CorouteEnv:
         a = s.active_uav.clamp(min=0)
         ia = torch.where(uav_rows, a, U)
         pos = _take(s.uav_pos, a)
-        land_t = _take(s.uav_clock, a) + b.fly_time[s.inst, pos, node]
+        leg = (s.inst * N + pos) * N + node  # flat index into the [B, N, N] tables
+        land_t = _take(s.uav_clock, a) + b.fly_time.view(-1)[leg]
         _put(bufs["uav_clock"], ia, land_t)
-        _put(bufs["uav_battery"], ia, _take(s.uav_battery, a) - b.energy[s.inst, pos, node])
+        _put(bufs["uav_battery"], ia, _take(s.uav_battery, a) - b.energy.view(-1)[leg])
         _put(bufs["uav_pos"], ia, node)
         _put(bufs["uav_airborne"], ia, True)
         s.open_count -= (uav_rows & ~_take(s.visited, node)).long()
-        _put(bufs["visited"], torch.where(uav_rows, node, N), True)
+        iv = torch.where(uav_rows, node, N)
+        _put(bufs["visited"], iv, True)
+        _put(bufs["unvisited"], iv, False)
         landing_rows = uav_rows & is_land
         actor = torch.where(uav_rows, a, -1)
         if self.agent_selection == "sortie":
@@ -269,7 +274,8 @@ class CorouteEnv:
         """UGV v drives to ground `node` and recharges UAV k there, in the rows `rows`."""
         b = s.batch
         bufs = s.bufs
-        arrive = _take(s.ugv_clock, v) + b.road_time[s.inst, _take(s.ugv_pos, v), node]
+        road_leg = (s.inst * (b.num_nodes + b.num_ugvs) + _take(s.ugv_pos, v)) * b.num_nodes + node
+        arrive = _take(s.ugv_clock, v) + b.road_time.view(-1)[road_leg]
         end = torch.maximum(arrive, _take(s.uav_clock, k)) + s.row_recharge
         iv = torch.where(rows, v, b.num_ugvs)
         ik = torch.where(rows, k, b.num_uavs)
@@ -388,25 +394,30 @@ class CorouteEnv:
         S = s.inst.numel()
         a = s.active_uav.clamp(min=0)
         pos, battery = _take(s.uav_pos, a), _take(s.uav_battery, a)
-        energy = b.energy[s.inst, pos]  # [S, N]: one row of the instance's matrix, not a copy per sample
-        reach = (battery + MASK_SLACK_J)[:, None]
+        energy = b.energy.view(-1, N).index_select(0, s.inst * N + pos)  # [S, N]: the instance's row
         uav_phase = ~s.done & (s.phase == 0)
-        visit_ok = (energy + s.row_home <= reach) & ~s.visited & uav_phase[:, None]
-        land_ok = (energy <= reach) & s.row_ground & uav_phase[:, None]
+        # rows not in the UAV phase get a negative reach, so one comparison masks them too
+        reach = torch.where(uav_phase, battery + MASK_SLACK_J, -1.0)[:, None]
+        visit_ok = (energy + s.row_home <= reach) & s.unvisited
+        land_ok = (energy <= reach) & s.row_ground
         can_visit = visit_ok.any(1)
         # a UAV full on the ground (not airborne) must visit if it can, else relocate elsewhere
         fresh = ~_take(s.uav_airborne, a)
         land_ok &= ~(fresh & can_visit)[:, None]
         _put_where(land_ok, pos, torch.zeros_like(fresh), fresh)  # no "recharge" where it already stands full
+        # an airborne UAV may always land at the ground point nearest to it: the visit mask keeps it
+        # in reach, and a mid-mission start is validated to reach it (within the simulator's slack)
+        _put_where(land_ok, b.nearest_ground.view(-1)[s.inst * N + pos], uav_phase, uav_phase & ~fresh)
         relocating = uav_phase & fresh & ~can_visit
+        s.stuck = torch.zeros_like(relocating)
         if bool(relocating.any()):
             # ground points from which a full battery serves some unvisited point: one batched
             # matmul [B, samples, N] x [B, N, N] (rows are grouped by instance, see reset)
-            open_ = (~s.visited).to(torch.float32).view(b.size, s.samples, N)
+            open_ = s.unvisited.to(torch.float32).view(b.size, s.samples, N)
             useful = (torch.bmm(open_, b.serves.transpose(1, 2)).view(S, N) > 0) & land_ok
             use = (relocating & useful.any(1))[:, None]
             land_ok = (use & useful) | (~use & land_ok)
-        s.stuck = uav_phase & ~can_visit & ~land_ok.any(1)
+            s.stuck = relocating & ~land_ok.any(1)  # only a relocating UAV can be left without a move
 
         # UGV phase: landing points of the active UGV's waiting UAVs (scatter into a spare column N)
         ugv_phase = ~s.done & (s.phase == 1)
@@ -416,14 +427,14 @@ class CorouteEnv:
             landing = torch.zeros(S, N + 1, dtype=torch.bool, device=s.inst.device)
             landing.scatter_(1, where_, True)
             # include_self=False: a point nobody lands at keeps 0, others get the earliest landing
-            first = torch.zeros(S, N + 1, dtype=torch.float64, device=s.inst.device)
-            first.scatter_reduce_(1, where_, s.uav_clock, "amin", include_self=False)
+            first = torch.zeros(S, N + 1, dtype=torch.float32, device=s.inst.device)
+            first.scatter_reduce_(1, where_, (s.uav_clock / HOUR).to(torch.float32), "amin", include_self=False)
             s.landing = landing[:, :N]
-            s.landing_time = first[:, :N]
+            s.landing_time_h = first[:, :N]
             land_ok = land_ok | s.landing
         else:
             s.landing = torch.zeros(S, N, dtype=torch.bool, device=s.inst.device)
-            s.landing_time = torch.zeros(S, N, dtype=torch.float64, device=s.inst.device)
+            s.landing_time_h = torch.zeros(S, N, dtype=torch.float32, device=s.inst.device)
         # a done row gets exactly one allowed (ignored) action so sampling never sees all -inf
         visit_ok[:, 0] |= s.done
         s.mask = torch.cat([visit_ok, land_ok], 1)
@@ -441,7 +452,7 @@ class CorouteEnv:
         return {
             "mask": s.mask, "instance_index": s.inst, "visited": s.visited, "phase": s.phase,
             "cur_node": cur, "fuel": fuel.to(f32), "clock": clock.to(f32), "done": s.done,
-            "landing": s.landing, "landing_time": (s.landing_time / HOUR).to(f32),
+            "landing": s.landing, "landing_time": s.landing_time_h,
             # everything else, raw (SI units): other agents' positions, clocks and batteries
             "active_uav": s.active_uav, "active_ugv": s.active_ugv, "uav_node": s.uav_pos,
             "uav_clock_s": s.uav_clock, "uav_battery_j": s.uav_battery, "uav_landed": s.uav_landed,
@@ -552,7 +563,7 @@ def nearest_policy(batch: InstanceBatch, obs: dict) -> torch.Tensor:
     land_key = torch.where(mask[:, N:], t, INF)
     has_visit = mask[:, :N].any(1)
     uav_action = torch.where(has_visit, visit_key.argmin(1), N + land_key.argmin(1))
-    ugv_key = torch.where(mask[:, N:], obs["landing_time"].double(), INF)
+    ugv_key = torch.where(mask[:, N:], obs["landing_time"], INF)
     ugv_action = N + ugv_key.argmin(1)
     action = torch.where(obs["phase"] == 0, uav_action, ugv_action)
     return torch.where(obs["done"], mask.float().argmax(1), action)

@@ -42,6 +42,7 @@ class InstanceBatch:
     fly_time: torch.Tensor  # [B, N, N] s
     energy: torch.Tensor  # [B, N, N] J
     home_energy: torch.Tensor  # [B, N] J to the nearest ground point (FAR for padding)
+    nearest_ground: torch.Tensor  # [B, N] long: the ground point nearest to each node (home_energy's)
     serves: torch.Tensor  # [B, N, N] float32 1/0: from ground g a full battery reaches j and a ground point after
     road_time: torch.Tensor  # [B, N+V, N] s from a ground point / UGV start to a ground point (FAR otherwise)
     battery_j: torch.Tensor  # [B]
@@ -152,6 +153,7 @@ class InstanceBatch:
                 t["road_time"][b, N + v, ground] = np.where(np.isfinite(from_start), from_start, FAR)
                 t["ugv_near_node0"][b, v] = ground[int(np.argmin(from_start))]
         tensors = {k: torch.as_tensor(v, device=device) for k, v in t.items()}
+        tensors["nearest_ground"] = _nearest_ground(tensors["energy"], tensors["is_ground"])
         tensors["serves"] = _serves(tensors["energy"], tensors["home_energy"], tensors["is_ground"],
                                     tensors["node_valid"], tensors["battery_j"])
         return cls(instances, tensors)
@@ -222,6 +224,7 @@ class InstanceBatch:
             # kept so to_instances() can rebuild exact Instance objects
             "_road_nodes": ground_nodes, "_xy": xy, "_depot": depot,
         }
+        tensors["nearest_ground"] = _nearest_ground(energy, is_ground)
         tensors["serves"] = _serves(energy, tensors["home_energy"], is_ground, tensors["node_valid"],
                                     tensors["battery_j"])
         out = cls([None] * B, tensors)
@@ -250,6 +253,10 @@ class InstanceBatch:
             tasks += [Task(f"a{i}", AERIAL, float(x), float(y)) for i, (x, y) in enumerate(xy[row, ground:])]
             self.instances[s] = Instance(f"U{aerial}G{ground}-{dist}-rand{s}", params, roads, tasks,
                                          f"g{int(depot[row])}", team_names(uavs, ugvs))
+
+
+def _nearest_ground(energy, is_ground) -> torch.Tensor:
+    return torch.where(is_ground[:, None, :], energy, float("inf")).argmin(-1)
 
 
 def _serves(energy, home, is_ground, valid, battery) -> torch.Tensor:
