@@ -69,7 +69,8 @@ def mission(tmp_path_factory):
         node.create_subscription(PathMsg, C.path_topic(agent), lambda m, a=agent: paths.setdefault(a, m), C.LATCHED)
     res = {"out": out, "refusals": [], "paths": paths}
     try:
-        assert node.wait_for(lambda: C.PLAN in node.last and node.wait_planner(0.0), 40.0), "no plan from the planner"
+        assert node.wait_for(lambda: C.PLAN in node.last and (node.status or {}).get("revision") == 1
+                             and node.wait_planner(0.0), 40.0), "no plan from the planner"
         assert node.wait_for(lambda: len(paths) == 3, 10.0), "paths missing"
         first = node.last[C.PLAN]
         res["first_plan"] = first
@@ -140,7 +141,7 @@ def test_bad_messages_are_refused_with_a_reason_and_change_nothing(mission):
         assert accepted is False, text
         assert reason in detail["reason"] or reason in detail["field"], (text, detail)
         for key, (before, after) in pairs.items():
-            assert before == after, (text, key)
+            assert before == after, (text, key, before, after)
 
 
 def test_changes_are_folded_in_and_everything_visited(mission):
