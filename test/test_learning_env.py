@@ -128,6 +128,29 @@ def test_masked_action_is_refused_and_done_rows_ignore_actions():
     assert torch.equal(env.cost(s), before)
 
 
+@pytest.mark.parametrize("two_ground_points", [False, True])
+def test_hopeless_rows_end_failed_instead_of_looping(two_ground_points):
+    """An aerial point out of reach (an unvalidated instance): with one ground point the UAV has no
+    move and the row fails at once; with two it may relocate back and forth, and the row fails at
+    max_steps. Either way it is done and penalised."""
+    roads = RoadNetwork(np.array([[0.0, 0.0], [3000.0, 0.0]]), [(0, 1)])
+    tasks = [Task("g0", GROUND, 0.0, 0.0, 0), Task("a0", AERIAL, 0.0, 20000.0)]
+    if two_ground_points:
+        tasks.append(Task("g1", GROUND, 3000.0, 0.0, 1))
+    inst = Instance("hopeless", VehicleParams(), roads, tasks, "g0", team_names(1, 1))
+    batch = InstanceBatch.from_instances([inst])
+    env = CorouteEnv()
+    g = torch.Generator().manual_seed(0)
+    s = env.reset(batch, 4)
+    steps = 0
+    while not env.all_done(s):
+        s = env.step(s, random_policy(env.observe(s), g))
+        steps += 1
+    assert steps <= env.max_steps(batch) and (steps > 0) == two_ground_points
+    assert s.failed.all()
+    assert (env.cost(s) >= env.mission_time(s) + 48000.0 - 1e-6).all()
+
+
 def test_unfinished_rows_are_penalised():
     batch = InstanceBatch.from_instances([line_instance()])
     env = CorouteEnv(penalty_s=800 * 60)
@@ -215,7 +238,7 @@ def test_proximity_assignment_uses_each_ugv_and_only_assigned_landings():
 
 # ---- agreement with the simulator --------------------------------------------------------------
 SIZES = [(0, 3), (15, 5), (45, 15), (60, 20), (75, 25)]
-TEAMS = [(1, 1), (2, 1), (2, 2), (4, 2), (5, 3), (6, 4)]
+TEAMS = [(1, 1), (2, 1), (2, 2), (4, 2), (5, 3), (6, 4), (1, 3)]
 
 
 def mixed_instances(seed: int) -> list:
@@ -341,3 +364,22 @@ def test_random_batch_is_seeded_and_spread_like_the_generator():
     t = a.fly_time[:, 5:, :5].min(-1).values.mean().item() * 10.0
     ref = np.mean([generate(15, 5, seed=s).flight_distances[5:, :5].min(1).mean() for s in range(200)])
     assert abs(t - ref) / ref < 0.05
+
+
+def test_repeated_batch_rows_map_back_to_their_instances():
+    """The decoder's augmentation repeats every [B, ...] tensor of a batch (shallow copy); plans of
+    such a batch must still name the right instance (through `source_index`)."""
+    import copy
+
+    insts = [generate(15, 5, 2, 1, seed=21), generate(30, 10, 3, 2, seed=22)]
+    for batch in (InstanceBatch.from_instances(insts), InstanceBatch.random(2, 15, 5, 2, 1, torch.Generator().manual_seed(2))):
+        rep = copy.copy(batch)
+        for name, value in vars(batch).items():
+            if isinstance(value, torch.Tensor) and value.dim() >= 1 and value.shape[0] == batch.size:
+                setattr(rep, name, value.repeat_interleave(3, 0))
+        env = CorouteEnv()
+        g = torch.Generator().manual_seed(3)
+        s = run_policy(env, rep, 4, lambda o: random_policy(o, g))
+        assert s.inst.numel() == 24
+        check_agreement(env, rep, s)
+        assert [rep.instance(r).name for r in range(6)] == [batch.instance(r // 3).name for r in range(6)]
