@@ -333,8 +333,8 @@ class CorouteEnv:
         open_tasks = s.open_count > 0
         if self.agent_selection == "sortie":
             self._select_uav(s, open_tasks)
-            self._select_ugv(s)
-            self._select_uav(s, open_tasks)  # rows whose UGV phase just ended start the next round
+            if self._select_ugv(s):
+                self._select_uav(s, open_tasks)  # rows whose UGV phase just ended start the next round
         else:
             work = s.uav_valid & (s.uav_airborne | open_tasks[:, None])
             n_uav = s.uav_valid.sum(1).clamp(min=1)
@@ -367,10 +367,11 @@ class CorouteEnv:
             s.phase = torch.where(to_ugv, torch.ones_like(s.phase), s.phase)
             s.active_ugv = torch.where(to_ugv, torch.full_like(s.active_ugv, -1), s.active_ugv)
 
-    def _select_ugv(self, s: EnvState) -> None:
+    def _select_ugv(self, s: EnvState) -> bool:
+        """Keep or pick the active UGV of UGV-phase rows; True if some row starts a new round."""
         rows = ~s.done & (s.phase == 1)
         if not bool(rows.any()):
-            return
+            return False
         V = s.ugv_valid.shape[1]
         owner = s.uav_ugv[:, :, None] == torch.arange(V, device=s.inst.device)  # [S, U, V]
         has_work = (owner & s.uav_landed[:, :, None]).any(1)  # [S, V]
@@ -384,6 +385,7 @@ class CorouteEnv:
         s.active_ugv = torch.where(new_round, torch.full_like(s.active_ugv, -1), s.active_ugv)
         s.active_uav = torch.where(new_round, torch.full_like(s.active_uav, -1), s.active_uav)
         s.uav_flown &= ~new_round[:, None]
+        return bool(new_round.any())
 
     def _compute_mask(self, s: EnvState) -> None:
         """s.mask [S, 2N] for the active agent of every row; boolean algebra rather than torch.where
