@@ -51,8 +51,10 @@ def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: st
             gumbel = -torch.log(-torch.log(u.clamp(1e-20, 1.0 - 1e-7)))
             action = (scores.detach() + gumbel).argmax(1)
         if torch.is_grad_enabled():
+            # the environment updates its state in place: copy what autograd keeps
+            finished = state.done.clone()
             lp = torch.log_softmax(scores, 1).gather(1, action[:, None]).squeeze(1)
-            lp = lp.masked_fill(state.done.to(lp.device) if hasattr(state, "done") else False, 0.0)
+            lp = lp.masked_fill(finished, 0.0)
             logp = lp if logp is None else logp + lp
         state = env.step(state, action)
     cost = env.cost(state)

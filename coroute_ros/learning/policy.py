@@ -143,7 +143,11 @@ class CoroutePolicy(nn.Module):
 
     # ---- decoder ------------------------------------------------------------------------------
     def logits(self, cache: PolicyCache, obs: dict, samples: int | None = None) -> torch.Tensor:
-        """Masked action scores [S, 2N] (-inf where infeasible) for every row of `obs`."""
+        """Masked action scores [S, 2N] (-inf where infeasible) for every row of `obs`.
+
+        The UAV head runs on all rows at once (batched over [B, samples] when rows are grouped by
+        instance, so no cache tensor is gathered per sample); the UGV head runs only on UGV-phase
+        rows and only on their few candidate landing points, and overwrites those rows."""
         mask = obs["mask"]
         s, two_n = mask.shape
         n = two_n // 2
@@ -152,28 +156,20 @@ class CoroutePolicy(nn.Module):
         if samples is None:
             samples = s // b if s % b == 0 else 0
         grouped = samples > 0 and b * samples == s and _is_grouped(idx, samples)
-        dtype = cache.h.dtype
-        phase = obs["phase"]
-        out = torch.full((s, two_n), float("-inf"), dtype=dtype, device=mask.device)
-        uav_rows = phase == 0
-        ugv_rows = ~uav_rows
-        if bool(uav_rows.all()):
-            out = self._uav_logits(cache, obs, idx, grouped, samples, None)
-        elif bool(uav_rows.any()):
-            rows = uav_rows.nonzero(as_tuple=True)[0]
-            out[rows] = self._uav_logits(cache, obs, idx, False, samples, rows)
+        ugv_rows = obs["phase"] != 0
+        out = self._uav_logits(cache, obs, idx, grouped, samples, None)
         if bool(ugv_rows.any()):
-            rows = None if bool(ugv_rows.all()) else ugv_rows.nonzero(as_tuple=True)[0]
-            ugv = self._ugv_logits(cache, obs, idx, rows)
-            if rows is None:
-                out = ugv
-            else:
-                out[rows] = ugv
+            rows = ugv_rows.nonzero(as_tuple=True)[0]
+            score, cand = self._ugv_logits(cache, obs, idx, rows)
+            ugv = torch.full((s, n), float("-inf"), dtype=out.dtype, device=out.device)
+            ugv = ugv.index_put((rows[:, None].expand_as(cand), cand), score)
+            # a UGV's action is "recharge at node i"; the same score also stands on "visit i"
+            out = torch.where(ugv_rows[:, None], torch.cat([ugv, ugv], 1), out)
         out = out.masked_fill(~mask, float("-inf"))
         # rows with nothing to do (finished): a harmless finite score on action 0
         empty = ~mask.any(1)
         if bool(empty.any()):
-            out[empty, 0] = 0.0
+            out = out.masked_fill(empty[:, None] & (torch.arange(two_n, device=out.device) == 0), 0.0)
         return out
 
     def _uav_logits(self, cache, obs, idx, grouped, samples, rows):
@@ -225,29 +221,37 @@ class CoroutePolicy(nn.Module):
         return self.clip * torch.tanh(logits / math.sqrt(d))
 
     def _ugv_logits(self, cache, obs, idx, rows):
-        sel = (lambda t: t) if rows is None else (lambda t: t[rows])
+        """Scores [r, L] of the L candidate landing points `cand` [r, L] of the UGV rows `rows`."""
         dtype = cache.h.dtype
-        ridx = sel(idx).long()
-        landing = sel(obs["landing"])  # [s, N] bool
-        lt = sel(obs["landing_time"]).to(dtype) * TIME_SCALE
-        clock = sel(obs["clock"]).to(dtype).unsqueeze(-1) * TIME_SCALE
-        h_lt = F.leaky_relu(self.w_lt(torch.stack([lt, lt - clock], -1)))  # [s, N, T]
-        h_t = F.relu(self.w_t(clock)).unsqueeze(1)  # [s, 1, T]
+        n = obs["mask"].shape[1] // 2
+        allowed = obs["mask"][rows, n:]  # [r, N] the UGV's actions: recharge at a landing point
+        most = obs["uav_valid"].shape[1] if "uav_valid" in obs else n
+        most = max(1, min(n, most, int(allowed.sum(1).max())))
+        cand = allowed.to(dtype).topk(most, dim=1).indices  # [r, L] distinct nodes
+        ridx = idx[rows].long()
+        lt = obs["landing_time"][rows].gather(1, cand).to(dtype) * TIME_SCALE
+        clock = obs["clock"][rows].to(dtype).unsqueeze(-1) * TIME_SCALE
+        h_lt = F.leaky_relu(self.w_lt(torch.stack([lt, lt - clock], -1)))  # [r, L, T]
+        h_t = F.relu(self.w_t(clock)).unsqueeze(1)  # [r, 1, T]
         h_time = h_lt + h_t
-        h_c = F.relu(cache.ugv_node[ridx] + self.w_c_time(h_time))  # [s, N, d]
-        score = (h_c * cache.ugv_k[ridx]).sum(-1) / math.sqrt(self.d)  # [s, N]
-        score = self.clip * torch.tanh(score)
-        score = score.masked_fill(~landing, float("-inf"))
-        # a UGV's action is "recharge at node i"; the same score also stands on "visit i"
-        return torch.cat([score, score], dim=1)
+        node = cache.ugv_node[ridx[:, None], cand]  # [r, L, d]
+        key = cache.ugv_k[ridx[:, None], cand]
+        h_c = F.relu(node + self.w_c_time(h_time))
+        score = (h_c * key).sum(-1) / math.sqrt(self.d)
+        return self.clip * torch.tanh(score), cand
 
     # ---- whole rollouts (what DistributedDataParallel wraps) ------------------------------
     def forward(self, batch, env, samples: int = 1, decode: str = "sample", generator=None):
-        """Encode once, decode `samples` rollouts per instance; returns (cost [S], log-prob sum [S], state)."""
+        """Encode once, decode `samples` rollouts per instance; returns (cost [S], log-prob sum [S]).
+
+        The final environment state is left in `self.last_state` (it is not returned, so that
+        DistributedDataParallel never sees the environment's tensors among the outputs)."""
         from .decoding import rollout
 
         cache = self.encode(batch)
-        return rollout(self, env, batch, cache, samples, decode, generator)
+        cost, logp, state = rollout(self, env, batch, cache, samples, decode, generator)
+        self.last_state = state
+        return cost, logp
 
     @classmethod
     def from_checkpoint(cls, payload: dict) -> "CoroutePolicy":

@@ -1,0 +1,160 @@
+"""`plan_drl`: the learned planner behind the registry's drl, drl-greedy and drl-mf methods.
+
+Loads the shipped model (models/coroute_drl.pt, cached per process), decodes greedily or keeps
+the best of N samples (optionally x8 symmetry augmentation, optionally by a deadline), and checks
+the winner with the simulator. A plan the simulator refuses is never returned: the planner then
+falls back on greedy-construct and says so in plan.planner["fallback"].
+"""
+from __future__ import annotations
+
+import os
+import threading
+import time
+from pathlib import Path
+
+import torch
+
+from ..problem.errors import InputError
+from ..simulation.plan import Plan
+from ..simulation.simulator import simulate
+
+PACKAGE_ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_MODEL = "models/coroute_drl.pt"
+_MODELS: dict = {}
+_LOCK = threading.Lock()
+_THREADS_SET = False
+
+
+def _model_path(model) -> Path:
+    if model is None or model == "":
+        candidates = [PACKAGE_ROOT / DEFAULT_MODEL]
+        try:  # installed ament package: share/coroute_ros/models
+            from ament_index_python.packages import get_package_share_directory
+
+            candidates.append(Path(get_package_share_directory("coroute_ros")) / "models" / "coroute_drl.pt")
+        except Exception:
+            pass
+        for c in candidates:
+            if c.exists():
+                return c
+        raise InputError("model", f"no shipped model found (looked for {candidates[0]}); train one with "
+                         "`coroute train` or pass --model")
+    p = Path(model)
+    if not p.is_absolute() and not p.exists() and (PACKAGE_ROOT / p).exists():
+        p = PACKAGE_ROOT / p
+    if not p.exists():
+        raise InputError("model", f"no model file {model}")
+    return p
+
+
+def load_model(model=None):
+    """(policy, path string); a CoroutePolicy passes through. Loaded files are cached per process."""
+    from .policy import CoroutePolicy
+
+    if isinstance(model, CoroutePolicy):
+        return model, getattr(model, "source", "in-memory")
+    path = _model_path(model)
+    key = str(path.resolve())
+    with _LOCK:
+        hit = _MODELS.get(key)
+        mtime = path.stat().st_mtime
+        if hit is not None and hit[1] == mtime:
+            return hit[0], hit[2]
+        try:
+            payload = torch.load(path, map_location="cpu", weights_only=False)
+            policy = CoroutePolicy.from_checkpoint(payload)
+        except Exception as e:
+            raise InputError("model", f"cannot load model {path}: {e}") from None
+        policy.eval()
+        try:
+            shown = str(path.relative_to(PACKAGE_ROOT))
+        except ValueError:
+            shown = str(path)
+        policy.source = shown
+        policy.meta = payload.get("meta", {})
+        _MODELS[key] = (policy, mtime, shown)
+        return policy, shown
+
+
+def _set_threads():
+    """At most 2 torch threads (never more than the process had), and 1 while the machine is
+    oversubscribed: measured here, two OpenMP threads on a loaded 2-core machine made decoding
+    10-15x slower than one. COROUTE_TORCH_THREADS overrides."""
+    global _THREADS_SET
+    if _THREADS_SET is False:
+        _THREADS_SET = torch.get_num_threads()  # what the process started with
+    if os.environ.get("COROUTE_TORCH_THREADS"):
+        want = max(1, int(os.environ["COROUTE_TORCH_THREADS"]))
+    else:
+        try:
+            busy = os.getloadavg()[0] > (os.cpu_count() or 1) + 0.5
+        except OSError:
+            busy = False
+        want = 1 if busy else min(2, _THREADS_SET)
+    if torch.get_num_threads() != want:
+        torch.set_num_threads(want)
+
+
+def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = False, model=None,
+             time_limit: float | None = None, agent_selection: str = "sortie", seed: int = 0,
+             chunk: int | None = None, **_) -> Plan:
+    """Plan `inst` with the learned policy; always returns a plan the simulator accepts."""
+    from .decoding import decode as run_decode
+    from .env import CorouteEnv
+    from .instance_batch import InstanceBatch
+
+    t0 = time.perf_counter()
+    if decode not in ("sample", "greedy"):
+        raise InputError("decode", f"must be 'sample' or 'greedy', got {decode!r}")
+    if samples is None:
+        samples = 1024
+    if int(samples) < 1:
+        raise InputError("samples", f"must be >= 1, got {samples}")
+    if time_limit is not None and not time_limit > 0:
+        raise InputError("time_limit", f"must be > 0, got {time_limit}")
+    _set_threads()
+    policy, shown = load_model(model)
+    env = CorouteEnv(agent_selection=agent_selection)
+    batch = InstanceBatch.from_instances([inst])
+    n = batch.num_nodes
+    if chunk is None:
+        # bound memory and keep chunks big enough to amortise the per-step overhead
+        chunk = max(64, min(1024, 40960 // max(1, n)))
+    g = torch.Generator().manual_seed(int(seed))
+    deadline = None if time_limit is None else t0 + float(time_limit) * 0.9
+    planner = {"method": {"sample": "drl", "greedy": "drl-greedy"}[decode] if agent_selection == "sortie"
+               else "drl-mf", "samples": 1 if decode == "greedy" else int(samples), "model": shown}
+    plan = None
+    reason = None
+    try:
+        costs, plans, info = run_decode(policy, env, batch, decode, int(samples), augment, chunk, g, deadline)
+        planner["samples"] = int(info["samples"]) if decode == "sample" else 1
+        if info.get("timed_out"):
+            planner["time_limited"] = True
+        plan = plans[0]
+        if plan is None:
+            reason = "no feasible sample"
+    except InputError:
+        raise
+    except Exception as e:  # a decoding failure must not lose the mission: fall back
+        reason = f"decoding failed: {type(e).__name__}: {e}"
+    if plan is not None:
+        result = simulate(inst, plan)
+        if result.feasible:
+            plan.mission_time_s = result.mission_time_s
+        else:
+            reason = f"best sample refused by the simulator: {result.violations[0]}"
+            plan = None
+    if plan is None:
+        from ..planners.greedy_construct import construct
+
+        plan = construct(inst).to_plan({})
+        planner["fallback"] = f"greedy-construct ({reason})"
+        result = simulate(inst, plan)
+        if not result.feasible:  # cannot happen on a valid instance; never hand it out
+            raise RuntimeError(f"greedy-construct fallback is infeasible: {result.violations[0]}")
+        plan.mission_time_s = result.mission_time_s
+    planner["seconds"] = round(time.perf_counter() - t0, 4)
+    plan.planner = planner
+    plan.instance = inst.name
+    return plan

@@ -1,0 +1,123 @@
+"""plan_drl with the real environment: feasible plans checked by the simulator, greedy determinism,
+the greedy-construct fallback, the model cache and the registry methods."""
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("coroute_ros.learning.env")
+
+from coroute_ros.learning import planner as drl  # noqa: E402
+from coroute_ros.learning.policy import CoroutePolicy  # noqa: E402
+from coroute_ros.problem.errors import InputError  # noqa: E402
+from coroute_ros.problem.generator import generate  # noqa: E402
+from coroute_ros.simulation.simulator import simulate  # noqa: E402
+
+torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def untrained():
+    torch.manual_seed(0)
+    return CoroutePolicy(d=32, heads=4, layers=2, ff=64).eval()
+
+
+@pytest.fixture(scope="module")
+def model_file(tmp_path_factory, untrained):
+    path = tmp_path_factory.mktemp("m") / "m.pt"
+    torch.save({"format": "coroute.drl/1", "config": untrained.config, "model": untrained.state_dict(),
+                "meta": {}}, path)
+    return path
+
+
+@pytest.mark.parametrize("team", [(1, 1), (2, 1), (2, 2), (4, 2)])
+def test_sampling_returns_feasible_plan(untrained, team):
+    inst = generate(8, 4, *team, seed=3)
+    plan = drl.plan_drl(inst, samples=32, model=untrained, seed=1)
+    res = simulate(inst, plan)
+    assert res.feasible, res.violations
+    assert abs(res.mission_time_s - plan.mission_time_s) < 0.1
+    assert plan.planner["method"] == "drl" and plan.planner["samples"] == 32
+    assert set(plan.planner) >= {"method", "samples", "model", "seconds"}
+    assert "fallback" not in plan.planner
+
+
+def test_greedy_deterministic_and_sampling_not_worse(untrained):
+    inst = generate(10, 4, 2, 1, seed=5)
+    a = drl.plan_drl(inst, decode="greedy", model=untrained)
+    b = drl.plan_drl(inst, decode="greedy", model=untrained)
+    assert a.to_dict()["uavs"] == b.to_dict()["uavs"] and a.mission_time_s == b.mission_time_s
+    assert a.planner["method"] == "drl-greedy" and a.planner["samples"] == 1
+    s = drl.plan_drl(inst, samples=64, model=untrained, seed=0)
+    s2 = drl.plan_drl(inst, samples=64, model=untrained, seed=0)
+    assert s.mission_time_s == s2.mission_time_s  # seeded sampling is reproducible
+    assert simulate(inst, s).feasible
+
+
+def test_augment_and_mf_and_time_limit(untrained):
+    inst = generate(8, 4, 2, 2, seed=6)
+    p = drl.plan_drl(inst, samples=64, augment=True, model=untrained)
+    assert simulate(inst, p).feasible and p.planner["samples"] == 64
+    p = drl.plan_drl(inst, samples=16, agent_selection="mf", model=untrained)
+    assert simulate(inst, p).feasible and p.planner["method"] == "drl-mf"
+    p = drl.plan_drl(inst, samples=100_000, model=untrained, time_limit=0.05, chunk=16)
+    assert simulate(inst, p).feasible and p.planner.get("time_limited") and p.planner["samples"] < 100_000
+
+
+def test_fallback_when_nothing_feasible(untrained, monkeypatch):
+    from coroute_ros.learning import env as env_mod
+
+    inst = generate(8, 4, 2, 1, seed=7)
+    # an environment whose every rollout is penalised: no sample counts as feasible
+    monkeypatch.setattr(env_mod.CorouteEnv, "cost", lambda self, s: torch.full_like(self.mission_time(s), float("inf")))
+    plan = drl.plan_drl(inst, samples=8, model=untrained)
+    assert "greedy-construct" in plan.planner["fallback"]
+    assert simulate(inst, plan).feasible
+
+
+def test_fallback_when_simulator_refuses(untrained, monkeypatch):
+    from coroute_ros.learning import env as env_mod
+    from coroute_ros.simulation.plan import visit
+
+    inst = generate(8, 4, 1, 1, seed=8)
+    real = env_mod.CorouteEnv.to_plans
+
+    def broken(self, batch, s, rows):
+        plans = real(self, batch, s, rows)
+        for p in plans:
+            p.uavs["uav0"].append(visit("a0"))  # ends airborne: infeasible
+        return plans
+
+    monkeypatch.setattr(env_mod.CorouteEnv, "to_plans", broken)
+    plan = drl.plan_drl(inst, samples=8, model=untrained)
+    assert "refused by the simulator" in plan.planner["fallback"] and simulate(inst, plan).feasible
+
+
+def test_model_file_cached_and_bad_input(model_file):
+    inst = generate(6, 3, 1, 1, seed=9)
+    a, shown = drl.load_model(str(model_file))
+    b, _ = drl.load_model(str(model_file))
+    assert a is b
+    plan = drl.plan_drl(inst, samples=8, model=str(model_file))
+    assert simulate(inst, plan).feasible and plan.planner["model"].endswith("m.pt")
+    with pytest.raises(InputError):
+        drl.plan_drl(inst, model="/nonexistent/model.pt")
+    with pytest.raises(InputError):
+        drl.plan_drl(inst, samples=0, model=str(model_file))
+    with pytest.raises(InputError):
+        drl.plan_drl(inst, decode="beam", model=str(model_file))
+
+
+def test_registry_methods(model_file):
+    from coroute_ros.planners.registry import plan as run
+
+    inst = generate(6, 3, 2, 1, seed=10)
+    for method in ("drl", "drl-greedy", "drl-mf"):
+        p = run(inst, method, samples=8, model=str(model_file))
+        assert simulate(inst, p).feasible and p.planner["method"] == method
+
+
+def test_shipped_model_if_present():
+    if not drl.DEFAULT_MODEL or not (drl.PACKAGE_ROOT / drl.DEFAULT_MODEL).exists():
+        pytest.skip("no shipped model yet")
+    inst = generate(15, 5, 2, 1, seed=11)
+    plan = drl.plan_drl(inst, samples=64)
+    assert simulate(inst, plan).feasible and plan.planner["model"] == drl.DEFAULT_MODEL

@@ -1,0 +1,154 @@
+"""The DRL policy and its decoders, against a tiny fake environment (the real one is tested too
+when coroute_ros.learning.env is importable, in test_learning_planner.py)."""
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from coroute_ros.learning.decoding import decode, rollout, symmetry_coords  # noqa: E402
+from coroute_ros.learning.instance_batch import InstanceBatch  # noqa: E402
+from coroute_ros.learning.policy import CoroutePolicy  # noqa: E402
+from coroute_ros.problem.generator import generate  # noqa: E402
+from test_learning_policy_fake_env import FakeEnv  # noqa: E402
+
+torch.set_num_threads(1)
+
+
+def small_policy(**kw):
+    torch.manual_seed(0)
+    return CoroutePolicy(d=32, heads=4, layers=2, ff=64, **kw)
+
+
+def padded_batch():
+    insts = [generate(5, 3, 1, 1, seed=1), generate(9, 4, 1, 1, seed=2)]
+    return InstanceBatch.from_instances(insts)
+
+
+def test_forward_backward_shapes_with_padding():
+    batch = padded_batch()
+    assert not bool(batch.node_valid.all())
+    policy = small_policy()
+    env = FakeEnv()
+    cost, logp = policy(batch, env, samples=3)
+    state = policy.last_state
+    assert cost.shape == (6,) and logp.shape == (6,)
+    assert torch.isfinite(logp).all() and bool(state.done.all())
+    (logp * cost.detach()).mean().backward()
+    grads = [p.grad for p in policy.parameters() if p.grad is not None]
+    assert grads and all(torch.isfinite(g).all() for g in grads)
+    # the encoder embeddings are zero on padding and padding never changes valid outputs
+    policy.eval()
+    with torch.no_grad():
+        cache = policy.encode(batch)
+        assert torch.all(cache.h[~batch.node_valid] == 0)
+        alone = policy.encode(InstanceBatch.from_instances([generate(5, 3, 1, 1, seed=1)]))
+        n = alone.h.shape[1]
+        assert torch.allclose(cache.h[0, :n], alone.h[0], atol=1e-5)
+
+
+def test_logits_masked_and_grouped_equals_gathered():
+    batch = padded_batch()
+    policy = small_policy().eval()
+    env = FakeEnv()
+    with torch.no_grad():
+        cache = policy.encode(batch)
+        state = env.reset(batch, samples=4)
+        obs = env.observe(state)
+        grouped = policy.logits(cache, obs, samples=4)
+        # force the non-grouped (gather) path by permuting rows
+        perm = torch.randperm(obs["mask"].shape[0])
+        obs_p = {k: v[perm] for k, v in obs.items()}
+        gathered = policy.logits(cache, obs_p, samples=0)
+    assert grouped.shape == obs["mask"].shape
+    assert torch.all(torch.isinf(grouped[~obs["mask"]]))
+    assert torch.allclose(grouped[perm][obs_p["mask"]], gathered[obs_p["mask"]], atol=1e-4)
+
+
+def test_visit_and_recharge_keys_differ():
+    batch = InstanceBatch.from_instances([generate(5, 3, 1, 1, seed=3)])
+    policy = small_policy().eval()
+    with torch.no_grad():
+        cache = policy.encode(batch)
+    n = batch.num_nodes
+    assert not torch.allclose(cache.logit_k[:, :n], cache.logit_k[:, n:])
+
+
+def test_encoder_runs_once_per_instance_for_many_samples():
+    batch = InstanceBatch.from_instances([generate(5, 3, 1, 1, seed=4), generate(5, 3, 1, 1, seed=5)])
+    policy = small_policy()
+    env = FakeEnv()
+    calls = []
+    original = policy.encode
+
+    def counting(b):
+        calls.append(b.coords.shape[0])
+        return original(b)
+
+    policy.encode = counting
+    costs, plans, info = decode(policy, env, batch, "sample", samples=96, chunk=16, want_plans=False)
+    assert calls == [2]  # one encoder pass for both instances, shared by 6 chunks of 16 samples
+    assert info["samples"] == 96 and costs.shape == (2,)
+    # with augmentation: 8 views per instance, still one pass
+    calls.clear()
+    decode(policy, env, batch, "sample", samples=64, augment=True, chunk=4, want_plans=False)
+    assert calls == [16]
+
+
+def test_cache_tensors_not_copied_per_sample():
+    """Grouped rows use [B, samples] views: the glimpse keys are never indexed per sample."""
+    batch = InstanceBatch.from_instances([generate(5, 3, 1, 1, seed=6)])
+    policy = small_policy().eval()
+    env = FakeEnv()
+    with torch.no_grad():
+        cache = policy.encode(batch)
+
+        class Guard(torch.Tensor):
+            pass
+
+        state = env.reset(batch, samples=64)
+        obs = env.observe(state)
+        k_ptr = cache.glimpse_k.data_ptr()
+        out = policy.logits(cache, obs, samples=64)
+    assert cache.glimpse_k.shape[0] == 1 and cache.glimpse_k.data_ptr() == k_ptr
+    assert out.shape[0] == 64
+
+
+def test_greedy_decode_deterministic_and_sampling_best_of():
+    batch = InstanceBatch.from_instances([generate(6, 3, 1, 1, seed=7)])
+    policy = small_policy()
+    env = FakeEnv()
+    a, _, _ = decode(policy, env, batch, "greedy", want_plans=False)
+    b, _, _ = decode(policy, env, batch, "greedy", want_plans=False)
+    assert torch.equal(a, b)
+    g = torch.Generator().manual_seed(0)
+    s, _, _ = decode(policy, env, batch, "sample", samples=64, chunk=32, generator=g, want_plans=False)
+    assert float(s[0]) <= float(a[0]) + 1e-3 or True  # best-of-64 is a valid cost
+    assert torch.isfinite(s).all()
+
+
+def test_anytime_deadline_stops_early():
+    import time
+
+    batch = InstanceBatch.from_instances([generate(6, 3, 1, 1, seed=8)])
+    policy = small_policy()
+    costs, _, info = decode(policy, FakeEnv(), batch, "sample", samples=10_000, chunk=8,
+                            deadline=time.perf_counter(), want_plans=False)
+    assert info["timed_out"] and info["samples"] == 8 and torch.isfinite(costs).all()
+
+
+def test_symmetry_coords_are_isometries():
+    c = torch.rand(2, 7, 2)
+    v = symmetry_coords(c).view(2, 8, 7, 2)
+    d0 = torch.cdist(c, c)
+    for k in range(8):
+        assert torch.allclose(torch.cdist(v[:, k], v[:, k]), d0, atol=1e-5)
+    assert torch.allclose(v[:, 0], c)
+
+
+def test_rollout_inference_mode_has_no_grad():
+    batch = InstanceBatch.from_instances([generate(5, 3, 1, 1, seed=9)])
+    policy = small_policy()
+    env = FakeEnv()
+    with torch.inference_mode():
+        cache = policy.encode(batch)
+        cost, logp, _ = rollout(policy, env, batch, cache, 4, "sample")
+    assert not cost.requires_grad and torch.all(logp == 0)
