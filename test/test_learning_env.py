@@ -383,3 +383,18 @@ def test_repeated_batch_rows_map_back_to_their_instances():
         assert s.inst.numel() == 24
         check_agreement(env, rep, s)
         assert [rep.instance(r).name for r in range(6)] == [batch.instance(r // 3).name for r in range(6)]
+
+
+def test_clone_is_independent():
+    batch = InstanceBatch.random(2, 15, 5, 2, 1, torch.Generator().manual_seed(6))
+    env = CorouteEnv()
+    g = torch.Generator().manual_seed(6)
+    s = env.reset(batch, 3)
+    for _ in range(5):
+        s = env.step(s, random_policy(env.observe(s), g))
+    c = s.clone()
+    before = (s.uav_clock.clone(), s.visited.clone(), len(s.log_actor))
+    while not env.all_done(c):
+        c = env.step(c, random_policy(env.observe(c), g))
+    assert torch.equal(s.uav_clock, before[0]) and torch.equal(s.visited, before[1]) and len(s.log_actor) == before[2]
+    check_agreement(env, batch, c)

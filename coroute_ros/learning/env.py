@@ -59,7 +59,7 @@ from dataclasses import dataclass, fields
 import torch
 
 from ..simulation.plan import Plan, recharge, visit
-from .instance_batch import FAR, InstanceBatch
+from .instance_batch import InstanceBatch
 
 HOUR = 3600.0
 MASK_SLACK_J = 0.9e-6  # inside the simulator's 1e-6 J battery slack, so every allowed leg passes it
@@ -233,9 +233,9 @@ class CorouteEnv:
         ia = torch.where(uav_rows, a, U)
         pos = _take(s.uav_pos, a)
         leg = (s.inst * N + pos) * N + node  # flat index into the [B, N, N] tables
-        land_t = _take(s.uav_clock, a) + b.fly_time.view(-1)[leg]
+        land_t = _take(s.uav_clock, a) + b.fly_time.reshape(-1)[leg]
         _put(bufs["uav_clock"], ia, land_t)
-        _put(bufs["uav_battery"], ia, _take(s.uav_battery, a) - b.energy.view(-1)[leg])
+        _put(bufs["uav_battery"], ia, _take(s.uav_battery, a) - b.energy.reshape(-1)[leg])
         _put(bufs["uav_pos"], ia, node)
         _put(bufs["uav_airborne"], ia, True)
         s.open_count -= (uav_rows & ~_take(s.visited, node)).long()
@@ -275,7 +275,7 @@ class CorouteEnv:
         b = s.batch
         bufs = s.bufs
         road_leg = (s.inst * (b.num_nodes + b.num_ugvs) + _take(s.ugv_pos, v)) * b.num_nodes + node
-        arrive = _take(s.ugv_clock, v) + b.road_time.view(-1)[road_leg]
+        arrive = _take(s.ugv_clock, v) + b.road_time.reshape(-1)[road_leg]
         end = torch.maximum(arrive, _take(s.uav_clock, k)) + s.row_recharge
         iv = torch.where(rows, v, b.num_ugvs)
         ik = torch.where(rows, k, b.num_uavs)
@@ -396,7 +396,7 @@ class CorouteEnv:
         S = s.inst.numel()
         a = s.active_uav.clamp(min=0)
         pos, battery = _take(s.uav_pos, a), _take(s.uav_battery, a)
-        energy = b.energy.view(-1, N).index_select(0, s.inst * N + pos)  # [S, N]: the instance's row
+        energy = b.energy.reshape(-1, N).index_select(0, s.inst * N + pos)  # [S, N]: the instance's row
         uav_phase = ~s.done & (s.phase == 0)
         # rows not in the UAV phase get a negative reach, so one comparison masks them too
         reach = torch.where(uav_phase, battery + MASK_SLACK_J, -1.0)[:, None]
@@ -409,7 +409,7 @@ class CorouteEnv:
         _put_where(land_ok, pos, torch.zeros_like(fresh), fresh)  # no "recharge" where it already stands full
         # an airborne UAV may always land at the ground point nearest to it: the visit mask keeps it
         # in reach, and a mid-mission start is validated to reach it (within the simulator's slack)
-        _put_where(land_ok, b.nearest_ground.view(-1)[s.inst * N + pos], uav_phase, uav_phase & ~fresh)
+        _put_where(land_ok, b.nearest_ground.reshape(-1)[s.inst * N + pos], uav_phase, uav_phase & ~fresh)
         relocating = uav_phase & fresh & ~can_visit
         s.stuck = torch.zeros_like(relocating)
         if bool(relocating.any()):
