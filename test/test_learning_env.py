@@ -356,13 +356,14 @@ def test_random_batch_matches_its_instances():
         assert inst.counts == (20, 6)
 
 
-def test_random_batch_is_seeded_and_spread_like_the_generator():
-    a = InstanceBatch.random(200, 15, 5, 1, 1, torch.Generator().manual_seed(9))
-    b = InstanceBatch.random(200, 15, 5, 1, 1, torch.Generator().manual_seed(9))
+@pytest.mark.parametrize("dist", ["uniform", "gaussian", "rayleigh"])
+def test_random_batch_is_seeded_and_spread_like_the_generator(dist):
+    a = InstanceBatch.random(200, 15, 5, 1, 1, torch.Generator().manual_seed(9), dist=dist)
+    b = InstanceBatch.random(200, 15, 5, 1, 1, torch.Generator().manual_seed(9), dist=dist)
     assert torch.equal(a.coords, b.coords)
     # mean distance from an aerial point to its nearest ground point, vs the numpy generator
     t = a.fly_time[:, 5:, :5].min(-1).values.mean().item() * 10.0
-    ref = np.mean([generate(15, 5, seed=s).flight_distances[5:, :5].min(1).mean() for s in range(200)])
+    ref = np.mean([generate(15, 5, dist=dist, seed=s).flight_distances[5:, :5].min(1).mean() for s in range(200)])
     assert abs(t - ref) / ref < 0.05
 
 
