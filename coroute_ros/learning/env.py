@@ -40,10 +40,12 @@ recharge; it lasts recharge_s and refills the battery. Agent selection:
 * "mf" (Fan et al.): every step the next UAV in turn (row step mod #UAVs, skipping UAVs without work)
   takes one action; a landing is served at once by the UGV that `assignment` picks.
 
-Assignment rules: "proximity" (the paper's text): a landed UAV goes to the UGV whose current
-position is nearest by road to its landing point (each UAV on its own; the authors' code instead
-gives every UAV to one UGV). "earliest": in landing order, to the UGV that can start that recharge
-first given the recharges already assigned to it (ties: the less busy UGV), which balances load.
+Assignment rules (decided when the UAV lands; UGVs do not move during the UAV phase):
+"proximity" (the paper's text): the UGV whose current position is nearest by road to the landing
+point (ties, e.g. all UGVs at the depot: fewer UAVs this round, then less busy; the authors' code
+instead gives every UAV to one UGV). "earliest": the UGV that can start that recharge first after
+the recharges already given to it this round (ties: the less busy UGV), which balances the load.
+In "mf" the same rules pick the UGV that serves the landing at once.
 
 Masks (True = allowed): a visit needs the point unvisited and enough battery to reach it and then
 the ground point nearest to it; a landing needs a ground point within the battery. A UAV that is
@@ -77,12 +79,17 @@ class EnvState:
     uav_airborne: torch.Tensor  # [S, U] flew since its last recharge: must land before it is done
     uav_landed: torch.Tensor  # [S, U] sortie mode: landed, waiting for its UGV
     uav_flown: torch.Tensor  # [S, U] sortie mode: flew a sortie this round
-    uav_ugv: torch.Tensor  # [S, U] assigned UGV while landed (-1 none)
+    uav_ugv: torch.Tensor  # [S, U] assigned UGV while landed (-1 none), set at the landing
     uav_valid: torch.Tensor  # [S, U]
     ugv_pos: torch.Tensor  # [S, V] node, or N + v for "still at its start road node"
     ugv_clock: torch.Tensor  # [S, V] s: end of its last recharge
     ugv_node: torch.Tensor  # [S, V] task node of its last recharge (at the start: nearest ground task)
     ugv_valid: torch.Tensor  # [S, V]
+    # sortie mode, this round's assignment so far: UAVs given to each UGV, and (for "earliest") the
+    # end time and place of the recharges given to it
+    plan_load: torch.Tensor  # [S, V] float
+    plan_free: torch.Tensor  # [S, V] s
+    plan_pos: torch.Tensor  # [S, V] node (or N + v)
     phase: torch.Tensor  # [S] 0 UAV acts, 1 UGV acts
     active_uav: torch.Tensor  # [S] (-1 none)
     active_ugv: torch.Tensor  # [S] (-1 none)
@@ -190,7 +197,8 @@ class CorouteEnv:
             uav_flown=torch.zeros(S, U, dtype=torch.bool, device=dev),
             uav_ugv=torch.full((S, U), -1, dtype=torch.long, device=dev), uav_valid=rep(batch.uav_valid),
             ugv_pos=ugv_pos, ugv_clock=rep(batch.ugv_clock0), ugv_node=rep(batch.ugv_near_node0),
-            ugv_valid=rep(batch.ugv_valid),
+            ugv_valid=rep(batch.ugv_valid), plan_load=torch.zeros(S, V, dtype=torch.float64, device=dev),
+            plan_free=rep(batch.ugv_clock0), plan_pos=ugv_pos.clone(),
             phase=torch.zeros(S, dtype=torch.long, device=dev),
             active_uav=torch.full((S,), -1, dtype=torch.long, device=dev),
             active_ugv=torch.full((S,), -1, dtype=torch.long, device=dev),
@@ -207,7 +215,7 @@ class CorouteEnv:
             samples=samples, steps=0, log_actor=[], log_action=[], log_partner=[], bufs={},
         )
         for name in ("visited", "unvisited", "uav_pos", "uav_clock", "uav_battery", "uav_airborne", "uav_landed",
-                     "uav_flown", "uav_ugv", "ugv_pos", "ugv_clock", "ugv_node"):
+                     "uav_flown", "uav_ugv", "ugv_pos", "ugv_clock", "ugv_node", "plan_load", "plan_free", "plan_pos"):
             s._buffer(name, getattr(s, name))
         self._advance(s)
         return s
@@ -248,6 +256,7 @@ class CorouteEnv:
             il = torch.where(landing_rows, a, U)
             _put(bufs["uav_landed"], il, True)
             _put(bufs["uav_flown"], il, True)
+            _put(bufs["uav_ugv"], il, self._assign_landing(s, node, land_t, landing_rows))
             s.active_uav = torch.where(landing_rows, -1, s.active_uav)
             # --- the active UGV goes to landing point `node` and recharges the UAV waiting there
             ugv_rows = live & (s.phase == 1)
@@ -297,34 +306,30 @@ class CorouteEnv:
         start = torch.where(s.ugv_valid, torch.maximum(s.ugv_clock + drive, land_t[:, None]), INF)
         return _argmin_tie_less_busy(start, s.ugv_clock)
 
-    def _assign(self, s: EnvState, rows) -> None:
-        """Sortie mode, entering the UGV phase: give every landed UAV a UGV, one UAV at a time in
-        landing order (a loop over the few UAV slots, vectorised over rows)."""
+    def _assign_landing(self, s: EnvState, node, land_t, rows) -> torch.Tensor:
+        """Sortie mode: the UGV that will recharge a UAV landing at `node` at `land_t` ([S]), decided
+        at the landing (UGVs do not move during the UAV phase, so this equals deciding when the phase
+        ends, in landing-decision order) and recorded in this round's plan_* for the rows `rows`."""
         b = s.batch
-        landed = s.uav_landed & rows[:, None]
-        order = torch.where(landed, s.uav_clock, INF).argsort(1)
-        free, where_at = s.ugv_clock.clone(), s.ugv_pos.clone()  # "earliest": the UGVs' plans so far
-        load = torch.zeros_like(s.ugv_clock)  # "proximity": UAVs given to each UGV so far
-        for r in range(b.num_uavs):
-            k = order[:, r]
-            ok = _take(landed, k)
-            g, t = _take(s.uav_pos, k), _take(s.uav_clock, k)
-            if self.assignment == "proximity":
-                # the paper's text: the UGV whose current position is nearest (by road) to the landing
-                # point; ties (e.g. every UGV still at the depot) go to the UGV given fewer UAVs, then
-                # the less busy one; the authors' code instead hands every UAV to one UGV
-                drive = b.road_time[s.inst[:, None], s.ugv_pos, g[:, None]]
-                v = _argmin_tie_less_busy(torch.where(s.ugv_valid, drive, INF), load * 1e7 + s.ugv_clock)
-                _put_where(load, v, _take(load, v) + 1, ok)
-            else:
-                # "earliest": the UGV that could start this recharge first, given the recharges already
-                # given to it (balances load; ties: the less busy UGV)
-                drive = b.road_time[s.inst[:, None], where_at, g[:, None]]
-                start = torch.where(s.ugv_valid, torch.maximum(free + drive, t[:, None]), INF)
-                v = _argmin_tie_less_busy(start, free)
-                _put_where(free, v, _take(start, v) + s.row_recharge, ok)
-                _put_where(where_at, v, g, ok)
-            _put_where(s.uav_ugv, k, v, ok)
+        V = b.num_ugvs
+        bufs = s.bufs
+        if self.assignment == "proximity":
+            # the paper's text: the UGV whose current position is nearest (by road) to the landing
+            # point; ties (e.g. every UGV still at the depot) go to the UGV given fewer UAVs this
+            # round, then the less busy one. (The authors' code hands every UAV to one UGV.)
+            drive = b.road_time[s.inst[:, None], s.ugv_pos, node[:, None]]  # [S, V]
+            v = _argmin_tie_less_busy(torch.where(s.ugv_valid, drive, INF), s.plan_load * 1e7 + s.ugv_clock)
+            _put(bufs["plan_load"], torch.where(rows, v, V), _take(s.plan_load, v) + 1)
+            return v
+        # "earliest": the UGV that could start this recharge first, after the recharges already given
+        # to it this round (balances load; ties: the less busy UGV)
+        drive = b.road_time[s.inst[:, None], s.plan_pos, node[:, None]]
+        start = torch.where(s.ugv_valid, torch.maximum(s.plan_free + drive, land_t[:, None]), INF)
+        v = _argmin_tie_less_busy(start, s.plan_free)
+        iv = torch.where(rows, v, V)
+        _put(bufs["plan_free"], iv, _take(start, v) + s.row_recharge)
+        _put(bufs["plan_pos"], iv, node)
+        return v
 
     # ---- agent selection and masks -----------------------------------------------------------
     def _advance(self, s: EnvState) -> None:
@@ -363,7 +368,6 @@ class CorouteEnv:
         to_ugv = pick & ~has & s.uav_landed.any(1)
         s.done |= pick & ~has & ~s.uav_landed.any(1)
         if bool(to_ugv.any()):
-            self._assign(s, to_ugv)
             s.phase = torch.where(to_ugv, torch.ones_like(s.phase), s.phase)
             s.active_ugv = torch.where(to_ugv, torch.full_like(s.active_ugv, -1), s.active_ugv)
 
@@ -385,7 +389,14 @@ class CorouteEnv:
         s.active_ugv = torch.where(new_round, torch.full_like(s.active_ugv, -1), s.active_ugv)
         s.active_uav = torch.where(new_round, torch.full_like(s.active_uav, -1), s.active_uav)
         s.uav_flown &= ~new_round[:, None]
-        return bool(new_round.any())
+        if not bool(new_round.any()):
+            return False
+        # a new round: assignments start from where the UGVs are now
+        fresh = new_round[:, None]
+        s.plan_load.mul_(~fresh)
+        s.plan_free.copy_(torch.where(fresh, s.ugv_clock, s.plan_free))
+        s.plan_pos.copy_(torch.where(fresh, s.ugv_pos, s.plan_pos))
+        return True
 
     def _compute_mask(self, s: EnvState) -> None:
         """s.mask [S, 2N] for the active agent of every row; boolean algebra rather than torch.where
