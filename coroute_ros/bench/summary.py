@@ -75,7 +75,7 @@ def _fmt(x, nd=1):
     return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{nd}f}"
 
 
-def markdown(stats: dict, include_paper: bool = True, title: str | None = None) -> str:
+def markdown(stats: dict, include_paper: bool = True, title: str | None = None, level: int = 2) -> str:
     groups = defaultdict(dict)
     for config, s in stats.items():
         groups[s["group"]][s["team"]] = (config, s)
@@ -83,7 +83,7 @@ def markdown(stats: dict, include_paper: bool = True, title: str | None = None) 
     for group in sorted(groups, key=lambda g: (int(g.split("G")[0][1:]), g)):
         teams = sorted(groups[group], key=_team_key)
         ns = sorted({groups[group][t][1]["n"] for t in teams})
-        lines.append(f"## {group} (N = {', '.join(map(str, ns))} instances per team)")
+        lines.append(f"{'#' * level} {group} (N = {', '.join(map(str, ns))} instances per team)")
         lines.append("")
         head = "| Method | " + " | ".join(f"{t} Obj. (min) | {t} Gap % | {t} Time (s) | {t} Win %" for t in teams) + " |"
         lines += [head, "|" + "---|" * (1 + 4 * len(teams))]
