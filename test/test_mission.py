@@ -27,7 +27,7 @@ def snapshot(m):
     return json.dumps({k: v for k, v in d.items()}, sort_keys=True)
 
 
-def play(m, script=(), until=math.inf, silent=(), lost_at=None):
+def play(m, script=(), until=math.inf, silent=(), lost_at=None, late=False):
     """Run the fleet to the end; `script`: [(sim time, "tasks"|"team", text)] submitted at the first
     recharge event at or after that time, folded in there as the planner node does."""
     cur = m.current
@@ -54,7 +54,10 @@ def play(m, script=(), until=math.inf, silent=(), lost_at=None):
             horizon = e.data["end_s"] if e.type == "recharge_start" else e.t
             job = m.prepare(horizon)
             rev = m.accept(job, plan_greedy_construct(job.instance), 0.0, "greedy-construct")
-            f.load(rev.instance, rev.plan, rev.effective_s, rev.committed, rev.number)
+            if late:  # the plan arrives only once the fleet holds at the horizon, as with a slow planner
+                while f.t < horizon:
+                    f.advance(horizon, before=True)
+            assert not f.load(rev.instance, rev.plan, rev.effective_s, rev.committed, rev.number)
             replans.append(rev)
             continue
         if e.type == "routes_done":
@@ -131,7 +134,7 @@ def test_added_task_is_visited_and_whole_mission_checks():
     m = new_model()
     t1 = m.current.mission_time_s
     new = {"id": "n0", "kind": "aerial", "x": 7000.0, "y": 9500.0}
-    f, replans = play(m, [(0.3 * t1, "tasks", json.dumps({"op": "add", "tasks": [new]}))])
+    f, replans = play(m, [(0.3 * t1, "tasks", json.dumps({"op": "add", "tasks": [new]}))], late=True)
     assert len(replans) == 1 and replans[0].new_tasks == ("n0",)
     assert replans[0].effective_s > 0.3 * t1
     ex = f.executed()
@@ -148,12 +151,13 @@ def test_added_task_is_visited_and_whole_mission_checks():
         assert {**newp.uavs, **newp.ugvs}[a][:k] == steps
 
 
-def test_team_changes_remove_uav_add_ugv_and_uavs():
+@pytest.mark.parametrize("late", [False, True])
+def test_team_changes_remove_uav_add_ugv_and_uavs(late):
     m = new_model(aerial=20, ground=6, uavs=2, ugvs=1, seed=2)
     t1 = m.current.mission_time_s
     script = [(0.25 * t1, "team", json.dumps({"op": "remove", "uavs": ["uav1"]})),
               (0.45 * t1, "team", json.dumps({"op": "add", "uavs": ["uav2", "uav3"], "ugvs": ["ugv1"]}))]
-    f, replans = play(m, script)
+    f, replans = play(m, script, late=late)
     assert len(replans) == 2
     ex = f.executed()
     res = simulate(f.instance, ex)

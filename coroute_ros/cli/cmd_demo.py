@@ -11,13 +11,15 @@ def register(sub):
     p = sub.add_parser("demo", help="play the paper's case study: mock fleet + planner over DDS (ROS 2)")
     p.add_argument("--out", default="demo_out", help="folder for logs, executed mission, summary and figure")
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the demo (default: from the pid)")
-    p.add_argument("--speedup", type=float, default=400.0, help="simulated seconds per wall second (default 400)")
+    p.add_argument("--speedup", type=float, default=None,
+                   help="simulated seconds per wall second (default: the first plan plays in about a minute)")
     p.add_argument("--method", default="drl", help="planning method (default drl; greedy-construct if unavailable)")
     p.add_argument("--samples", type=int, default=1024)
     p.add_argument("--budget", type=float, default=2.0, help="replan time budget, wall seconds")
     p.add_argument("--seed", type=int, default=0, help="scenario seed (U45G15-uniform-sSEED)")
     p.add_argument("--timeout", type=float, default=115.0, help="give up after this many wall seconds")
-    p.add_argument("--quiet", action="store_true")
+    p.add_argument("--model", default="", help="drl model file (default: the shipped one)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines, only the summary")
     p.set_defaults(func=run)
 
 
@@ -25,11 +27,11 @@ def run(args) -> int:
     domain = args.domain_id if args.domain_id is not None else 1 + os.getpid() % 100
     if not 0 <= domain <= 232:
         raise InputError("--domain-id", f"must be 0..232, got {domain}")
-    if not args.speedup > 0:
+    if args.speedup is not None and not args.speedup > 0:
         raise InputError("--speedup", "must be > 0")
     from ..planners.registry import available_methods
     if args.method not in available_methods():
         raise InputError("--method", f"unknown method {args.method!r}; choose from {', '.join(available_methods())}")
     from ..ros.demo import run_demo
     return run_demo(Path(args.out), domain, args.speedup, args.method, args.samples, args.seed, args.timeout,
-                    args.budget, args.quiet)
+                    args.budget, args.quiet, args.model)

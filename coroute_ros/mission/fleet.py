@@ -21,6 +21,7 @@ from ..problem.instance import Instance
 from ..simulation.plan import RECHARGE, VISIT, Plan, Step
 
 SLACK_J = 1e-6
+HOLD_EPS_S = 1e-3  # = mission.commit.EPS_S: a step starting this close to a horizon is not committed
 IDLE, FLYING, DRIVING, WAITING, RECHARGING = "idle", "flying", "driving", "waiting", "recharging"
 
 
@@ -75,12 +76,28 @@ class Fleet:
 
     # ---- plans ----------------------------------------------------------------------------
     def load(self, instance: Instance, plan: Plan, effective_s: float, committed: dict, revision: int | None = None):
-        """Follow a new whole-mission plan from now on; returns a list of problems (also violations)."""
+        """Follow a new whole-mission plan from now on. A revision that would change what an agent has
+        done or is doing is refused as a whole (the old plan goes on); returns the problems found."""
         problems = []
-        p = instance.params
+        routes = {}
         for name in instance.team.uavs + instance.team.ugvs:
             kind = "uav" if name in instance.team.uavs else "ugv"
             route = list((plan.uavs if kind == "uav" else plan.ugvs).get(name, []))
+            routes[name] = (kind, route)
+            a = self.agents.get(name)
+            if a is not None:
+                done = a.k + (0 if a.mode == IDLE else 1)
+                if [_key(s) for s in route[:done]] != [_key(s) for s in a.route[:done]]:
+                    problems.append(self._violate(a, "plan_rewrites_history",
+                                                  f"revision {revision} changes steps {name} has done or is doing "
+                                                  f"(step {a.k}, {a.mode}); revision refused"))
+        for name, a in self.agents.items():
+            if name not in routes:
+                problems.append(self._violate(a, "agent_dropped", f"revision {revision} has no route for {name}; "
+                                              "revision refused"))
+        if problems and self.instance is not None:
+            return problems
+        for name, (kind, route) in routes.items():
             a = self.agents.get(name)
             if a is None:
                 if kind == "uav":
@@ -93,23 +110,15 @@ class Fleet:
                     x, y = instance.roads.nodes[s.at_node]
                     a = Agent(name, kind, float(x), float(y), s.ready_s, node=s.at_node)
                 self.agents[name] = a
-                if s.ready_s > self.t + 1e-9 or self.instance is not None:
+                if self.instance is not None:
                     self._pending_events.append(Event(max(self.t, s.ready_s), "joined", name, {"kind": kind}))
-            done = a.k + (0 if a.mode == IDLE else 1)
-            if [(_key(s)) for s in route[:done]] != [_key(s) for s in a.route[:done]]:
-                problems.append(self._violate(a, "plan_rewrites_history",
-                                              f"revision {revision} changes steps {name} has done or is doing"))
-                continue
             a.route = route
             a.floor_from = committed.get(name, 0)
             a.floor_s = effective_s
-        for name, a in self.agents.items():
-            if name not in instance.team.uavs and name not in instance.team.ugvs:
-                problems.append(self._violate(a, "agent_dropped", f"revision {revision} has no route for {name}"))
         self.instance, self.plan = instance, plan
+        self.params = instance.params
         self._routes_done_sent = False
         self.revision = revision if revision is not None else self.revision + 1
-        self.params = p
         return problems
 
     # ---- time -------------------------------------------------------------------------------
@@ -136,16 +145,19 @@ class Fleet:
     def done(self) -> bool:
         return all(a.mode == IDLE and a.k >= len(a.route) for a in self.agents.values() if a.active)
 
-    def advance(self, t_target: float) -> list:
-        """Run events up to `t_target`; stops early right after an event that needs an ack
-        (recharge_start, routes_done). Returns the events in time order."""
+    def advance(self, t_target: float, before: bool = False) -> list:
+        """Run events up to `t_target` (with `before`: only those earlier than t_target - HOLD_EPS_S,
+        as when holding at a replanning horizon: nothing starts at the horizon under the old plan);
+        stops early right after an event that needs an ack (recharge_start, routes_done).
+        Returns the events in time order."""
         out = []
+        limit = t_target - HOLD_EPS_S if before else t_target + 1e-12
         while True:
             if self._pending_events:
                 out.extend(self._pending_events)
                 self._pending_events = []
             nxt = self.next_event_time()
-            if nxt is None or nxt > t_target + 1e-12:
+            if nxt is None or nxt > limit or (before and nxt >= limit):
                 if nxt is None and not self._routes_done_sent:
                     self._routes_done_sent = True
                     if not self.done():

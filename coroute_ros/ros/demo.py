@@ -47,7 +47,7 @@ def new_task_points(inst, count: int, seed: int) -> list:
 
 
 def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: int, seed: int,
-             timeout: float, budget: float, quiet: bool = False) -> int:
+             timeout: float, budget: float, quiet: bool = False, model: str = "") -> int:
     out.mkdir(parents=True, exist_ok=True)
     env = C.local_env(domain_id)
     os.environ.update({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": str(domain_id)})
@@ -57,12 +57,9 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
     py = sys.executable
     t_wall0 = time.monotonic()
     fleet_log, planner_log = open(out / "fleet.log", "w"), open(out / "planner.log", "w")
-    fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args", "-p", f"speedup:={float(speedup)}",
-                              "-p", f"out_dir:={out}", "-p", "exit_on_complete:=true"],
-                             env=env, stdout=fleet_log, stderr=subprocess.STDOUT)
     planner = subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args", "-p", f"instance_file:={inst_path}",
                                 "-p", f"method:={method}", "-p", f"samples:={int(samples)}",
-                                "-p", f"replan_time_budget:={float(budget)}"],
+                                "-p", f"replan_time_budget:={float(budget)}"] + (["-p", f"model:={model}"] if model else []),
                                env=env, stdout=planner_log, stderr=subprocess.STDOUT)
     import rclpy
 
@@ -72,15 +69,32 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
     rclpy.init(args=[])
     node = Client("coroute_demo", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE))
     code = 1
+    fleet = None
     try:
+        # the fleet starts once the first plan is known, fast enough to play the mission in about a minute
+        if not node.wait_for(lambda: C.PLAN in node.last or planner.poll() is not None, min(60.0, timeout / 2)):
+            print("demo: the planner published no plan in time (see planner.log)", file=sys.stderr)
+            return 1
+        if C.PLAN not in node.last:
+            print(f"demo: the planner exited ({planner.poll()}); see {out / 'planner.log'}", file=sys.stderr)
+            return 1
+        if speedup is None:
+            speedup = min(3000.0, max(100.0, node.last[C.PLAN]["mission_time_s"] * 1.3 / 65.0))
+        fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args",
+                                  "-p", f"speedup:={float(speedup)}", "-p", f"out_dir:={out}",
+                                  "-p", "exit_on_complete:=true"],
+                                 env=env, stdout=fleet_log, stderr=subprocess.STDOUT)
+        if not quiet:
+            print(f"demo: mock fleet at {speedup:.0f}x (domain {domain_id}, logs in {out})", file=sys.stderr)
         code = _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner)
     finally:
         node.destroy_node()
         rclpy.shutdown()
-        for p in (planner, fleet):
+        procs = [p for p in (planner, fleet) if p is not None]
+        for p in procs:
             if p.poll() is None:
                 p.terminate()
-        for p in (planner, fleet):
+        for p in procs:
             try:
                 p.wait(5)
             except subprocess.TimeoutExpired:
@@ -92,10 +106,10 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
 
 def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner) -> int:
     tty = sys.stderr.isatty() and not quiet
-    say = (lambda s: print(s, file=sys.stderr, flush=True)) if not quiet else (lambda s: None)
-    if not node.wait_for(lambda: C.PLAN in node.last, 30.0):
-        say("demo: the planner published no plan within 30 s (see planner.log)")
-        return 1
+
+    def say(s, progress=False):
+        if not (quiet and progress):
+            print(s, file=sys.stderr, flush=True)
     first = node.last[C.PLAN]
     t1 = first["mission_time_s"]
     say(f"demo: revision 1 by {first['method']}: {len(inst.team.uavs)} UAV-{len(inst.team.ugvs)} UGV on {inst.name}, "
@@ -119,7 +133,7 @@ def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner) 
             topic, _, text, what = script.pop(0)
             verdict = node.send(topic, text, 5.0)
             ok = verdict["accepted"]
-            say(f"\ndemo: at {t / 60:.1f} min sent {what}: "
+            say(("\n" if tty else "") + f"demo: at {t / 60:.1f} min sent {what}: "
                 + ("queued" if ok else f"REFUSED {verdict['detail']}"))
             sent_rev = rev + 1
         if C.EXECUTED in node.last:
@@ -131,7 +145,7 @@ def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner) 
             if tty:
                 print("\r" + msg[:150].ljust(150), end="", file=sys.stderr, flush=True)
             else:
-                say(msg)
+                say(msg, progress=True)
         if fleet.poll() not in (None, 0) or planner.poll() is not None:
             say(f"\ndemo: a node exited early (fleet {fleet.poll()}, planner {planner.poll()}); see logs in {out}")
             return 1

@@ -138,14 +138,15 @@ class MockFleetNode(Node):
                 self._finish()
                 return
         target = self.fleet.t + dt * self.get_parameter("speedup").value
+        before = False
         if self.hold is not None:
-            if self.fleet.t >= self.hold["t"] - 1e-9 and now > self.hold["deadline"]:
-                self.get_logger().error(f"BROKEN PROMISE: revision {self.hold['revision']} did not arrive; "
-                                        "carrying on with the old plan")
+            if now > self.hold["deadline"]:
+                self.get_logger().error(f"BROKEN PROMISE: revision {self.hold['revision']} did not arrive in "
+                                        f"{self.get_parameter('hold_timeout').value:.0f} s; carrying on with the old plan")
                 self.hold = None
-            else:
-                target = min(target, self.hold["t"])
-        events = self.fleet.advance(target)
+            elif target >= self.hold["t"]:
+                target, before = self.hold["t"], True
+        events = self.fleet.advance(target, before)
         silent = self._silent()
         for ev in events:
             if ev.agent in silent:
