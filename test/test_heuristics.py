@@ -180,3 +180,17 @@ def test_bilevel_replans_from_a_mid_mission_state(seed, cut, uavs, ugvs):
     assert result.feasible, (plan.planner, result.violations[:3])
     assert result.mission_time_s >= t_cut
     assert "fallback" not in plan.planner, plan.planner
+
+
+def test_coroute_plan_runs_the_bilevel_methods(tmp_path, capsys):
+    from coroute_ros.cli.main import main
+    from coroute_ros.problem.instance import Instance
+    from coroute_ros.simulation.plan import Plan
+
+    inst_path, plan_path = tmp_path / "i.json", tmp_path / "p.json"
+    generate(10, 4, 2, 1, seed=9).save(inst_path)
+    assert main(["plan", str(inst_path), "--method", "bilevel-sa", "--time-limit", "0.5", "-o", str(plan_path)]) == 0
+    assert "bilevel-sa mission time" in capsys.readouterr().out
+    assert main(["check", str(inst_path), str(plan_path)]) == 0
+    plan = Plan.load(plan_path)
+    assert simulate(Instance.load(inst_path), plan).feasible
