@@ -101,6 +101,12 @@ def mission(tmp_path_factory):
                 if not script or script[0][0] != frac:
                     sent_rev = rev + 1
         node.spin_for(0.5)
+        # the command line, against the same (still running) planner
+        cli = [sys.executable, "-m", "coroute_ros.cli.main"]
+        res["cli"] = [subprocess.run(cli + args + ["--domain-id", str(DOMAIN), "--timeout", "15"], cwd=ROOT, env=env,
+                                     capture_output=True, text=True, timeout=60)
+                      for args in (["status", "--json"], ["tasks", "add", "--aerial", "far", "90000", "90000"],
+                                   ["team", "set", "--uavs", "uav0", "--ugvs", ""])]
         res.update(verdicts=verdicts, executed=node.last.get(C.EXECUTED), status=node.status,
                    plans=node.received.get(C.PLAN, []))
     finally:
@@ -170,3 +176,11 @@ def test_executed_mission_passes_coroute_check(mission):
                         str(out / "executed_plan.json")], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "feasible" in r.stdout
+
+
+def test_command_line_talks_to_the_planner(mission):
+    status, far, team = mission["cli"]
+    assert status.returncode == 0, status.stderr
+    assert json.loads(status.stdout.splitlines()[-1])["mission_complete"] is True
+    assert far.returncode == 1 and "refused" in far.stdout and "reach" in far.stdout, far.stdout + far.stderr
+    assert team.returncode == 1 and "no UGV" in team.stdout, team.stdout + team.stderr

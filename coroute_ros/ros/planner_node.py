@@ -98,6 +98,8 @@ class PlannerNode(Node):
         self.complete = False
         self.last_accepted = None
         self.last_error = None
+        self._markers_visited = -1
+        self.horizon_s = None  # horizon of the replan under way
         self._last_seen = {}  # agent -> wall time it was last in /coroute/fleet/state
         self._jobs = queue.Queue()
         self._pub_lock = threading.Lock()
@@ -229,6 +231,7 @@ class PlannerNode(Node):
             else:
                 hold = float(ev["t"])
             self.planning = True
+            self.horizon_s = hold
             self._jobs.put(("replan", hold, f"{ev['type']} of {ev.get('agent')} at {ev['t'] / 60:.1f} min"))
         reply = {"event": seq, "hold_s": hold, "revision": None if hold is None else cur.number + 1,
                  "complete": ev["type"] == "routes_done" and hold is None and not self.planning}
@@ -359,6 +362,7 @@ class PlannerNode(Node):
                 "team": m.team.to_dict(),
                 "replans": max(0, len(m.history) - 1),
                 "planning": self.planning,
+                "replan_horizon_s": self.horizon_s if self.planning else None,
                 "last_replan_latency_s": self.latencies[-1] if self.latencies else None,
                 "latencies_s": list(self.latencies),
                 "method": self.get_parameter("method").value,
@@ -386,6 +390,14 @@ class PlannerNode(Node):
     def _periodic(self):
         self._check_lost()
         self._publish_status()
+        cur = self.model.current
+        n = len(self.model.reported_visited)
+        if cur is not None and n != self._markers_visited and not self.planning:
+            self._markers_visited = n  # fade visited points
+            with self._pub_lock:
+                self.pub_markers.publish(C.markers(cur.instance, cur.plan, cur.timelines,
+                                                   set(self.model.reported_visited), self.frame_id,
+                                                   float(self.get_parameter("uav_altitude").value), self.sim_t))
 
     def _save(self):
         if not self.state_file:
