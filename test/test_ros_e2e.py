@@ -75,6 +75,19 @@ def mission(tmp_path_factory):
         first = node.last[C.PLAN]
         res["first_plan"] = first
         t1 = first["mission_time_s"]
+        # parameters: descriptors with ranges, read-only where a live change makes no sense
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+
+        pc = AsyncParameterClient(node, "coroute_planner")
+        assert pc.wait_for_services(10.0)
+        outcomes = []
+        for name, value in (("samples", 256), ("samples", 0), ("method", "nope"), ("frame_id", "odom"),
+                            ("replan_time_budget", 1.5), ("method", "greedy-construct")):
+            fut = pc.set_parameters([Parameter(name, value=value)])
+            rclpy.spin_until_future_complete(node, fut, timeout_sec=10.0)
+            outcomes.append((name, value, fut.result().results[0].successful))
+        res["params"] = outcomes
         # bad messages: each refused with a reason, nothing else changes
         for topic, text, reason in _bad_messages((90000.0, 90000.0)):
             before = dict(node.status)
@@ -184,3 +197,9 @@ def test_command_line_talks_to_the_planner(mission):
     assert json.loads(status.stdout.splitlines()[-1])["mission_complete"] is True
     assert far.returncode == 1 and "refused" in far.stdout and "reach" in far.stdout, far.stdout + far.stderr
     assert team.returncode == 1 and "no UGV" in team.stdout, team.stdout + team.stderr
+
+
+def test_parameters_have_ranges_and_read_only_ones(mission):
+    assert mission["params"] == [("samples", 256, True), ("samples", 0, False), ("method", "nope", False),
+                                 ("frame_id", "odom", False), ("replan_time_budget", 1.5, True),
+                                 ("method", "greedy-construct", True)]
