@@ -60,6 +60,7 @@ def register(sub):
     p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu, cuda, cuda:1 ...")
     p.add_argument("--threads", type=int, default=2, help="torch CPU threads per process")
     p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt if it exists")
+    p.add_argument("--init", default=None, metavar="MODEL", help="warm start from a model or checkpoint file")
     p.add_argument("--no-progress", action="store_true", help="no tqdm bar")
     p.add_argument("--export", default=None, metavar="CKPT", help="write CKPT's weights as a shipped model and exit")
     p.add_argument("--to", default="models/coroute_drl.pt", help="with --export: the model file")
@@ -102,7 +103,9 @@ def run(args) -> int:
                       size_weights=sw, teams=teams, team_weights=tw, warmup_steps=args.warmup_steps,
                       dist=args.dist, agent_selection=args.agent_selection, val_per_config=args.val_per_config,
                       ckpt_minutes=args.ckpt_minutes, seed=args.seed, device=args.device, threads=args.threads,
-                      resume=args.resume, progress=not args.no_progress)
+                      resume=args.resume, init=args.init, progress=not args.no_progress)
+    if args.init and not Path(args.init).exists():
+        raise InputError("--init", f"no model file {args.init}")
     result = train(cfg)
     import os
 

@@ -74,13 +74,22 @@ class EncoderLayer(nn.Module):
 
 @dataclass
 class PolicyCache:
-    """Per-instance decoder inputs, computed once by `CoroutePolicy.encode`."""
+    """Per-instance decoder inputs, computed once by `CoroutePolicy.encode`.
+
+    The UAV context and the glimpse query are linear in (graph mean, visited fraction, unvisited
+    mean, current-node embedding, fuel, clock), so the projections W_q W_* are applied to the
+    node embeddings here, once per instance, instead of to every sample's context at every step;
+    likewise the glimpse output and logit query projections are folded into the logit keys.
+    The result equals the unfused computation (same parameters, same gradients)."""
     h: torch.Tensor  # [B, N, d] final node embeddings (zeros on padding)
     node_valid: torch.Tensor  # [B, N]
-    graph: torch.Tensor  # [B, d] mean_i h_i W_g (the paper's graph term, embedding part)
+    graph_q: torch.Tensor  # [B, d] W_q (mean_i h_i W_g + b_g)
+    open_q: torch.Tensor  # [B, N, d] W_q W_open h_i (averaged over unvisited nodes per sample)
+    cur_q: torch.Tensor  # [B, N, d] W_q W_c h_i (taken at the current node)
+    vec_q: torch.Tensor  # [3, d] W_q applied to the visited-fraction, fuel and clock weights
     glimpse_k: torch.Tensor  # [B, H, N, dk]
     glimpse_v: torch.Tensor  # [B, H, N, dk]
-    logit_k: torch.Tensor  # [B, 2N, d] visit keys then recharge keys
+    logit_k: torch.Tensor  # [B, 2N, d] visit keys then recharge keys, times W_lq W_go
     ugv_node: torch.Tensor  # [B, N, d] h_i part of Cat(h_i, h_time) W_c
     ugv_k: torch.Tensor  # [B, N, d] keys the UGV context is multiplied with
 
@@ -134,11 +143,17 @@ class CoroutePolicy(nn.Module):
         b, n, d = h.shape
         count = valid.sum(1, keepdim=True).clamp(min=1).to(h.dtype)
         mean_h = h.sum(1) / count
+        wq = self.glimpse_q.weight  # [d, d]: q = ctx wq^T
         graph = mean_h @ self.w_graph.weight[:, :d].T + self.w_graph.bias
+        graph_q = graph @ wq.T
+        open_q = h @ (wq @ self.w_open.weight).T
+        cur_q = h @ (wq @ self.w_cur.weight[:, :d]).T
+        vec_q = torch.stack([self.w_graph.weight[:, d], self.w_cur.weight[:, d], self.w_clock.weight[:, 0]]) @ wq.T
         gk, gv = self.glimpse_kv(h).view(b, n, 2, self.heads, d // self.heads).permute(2, 0, 3, 1, 4)
         kv = self.logit_k(h)
-        logit_k = torch.cat([kv, kv + self.recharge_offset(h)], dim=1)
-        return PolicyCache(h, valid, graph, gk.contiguous(), gv.contiguous(), logit_k,
+        keys = torch.cat([kv, kv + self.recharge_offset(h)], dim=1)
+        logit_k = keys @ (self.logit_q.weight @ self.glimpse_out.weight)
+        return PolicyCache(h, valid, graph_q, open_q, cur_q, vec_q, gk.contiguous(), gv.contiguous(), logit_k,
                            self.w_c_node(h), self.ugv_key(h))
 
     # ---- decoder ------------------------------------------------------------------------------
@@ -189,35 +204,31 @@ class CoroutePolicy(nn.Module):
         count = valid.sum(1, keepdim=True).clamp(min=1).to(visited.dtype)
         open_ = valid.to(visited.dtype) - vis_valid
         open_count = open_.sum(1, keepdim=True).clamp(min=1)
-        h_cur = cache.h[ridx, cur]  # [s, d]
         node_ok = mask[:, :n] | mask[:, n:]
         node_ok = torch.where(node_ok.any(1, keepdim=True), node_ok, valid)
         if grouped:
             b = cache.batch
-            # mean over unvisited nodes: [B, samples, N] @ [B, N, d]
-            open_mean = torch.bmm(open_.view(b, samples, n), cache.h).view(s, d) / open_count
-            graph = cache.graph.repeat_interleave(samples, 0)
+            # mean over unvisited nodes, projected: [B, samples, N] @ [B, N, d]
+            open_q = torch.bmm(open_.view(b, samples, n), cache.open_q).view(s, d) / open_count
+            graph_q = cache.graph_q.repeat_interleave(samples, 0)
         else:
-            open_mean = torch.einsum("sn,snd->sd", open_, cache.h[ridx]) / open_count
-            graph = cache.graph[ridx]
+            open_q = torch.einsum("sn,snd->sd", open_, cache.open_q[ridx]) / open_count
+            graph_q = cache.graph_q[ridx]
         frac = vis_valid.sum(1, keepdim=True) / count
-        ctx = (graph + frac * self.w_graph.weight[:, d] + self.w_open(open_mean)
-               + self.w_cur(torch.cat([h_cur, fuel], -1)) + self.w_clock(clock))
-        q = self.glimpse_q(ctx)  # [s, d]
+        q = (graph_q + open_q + cache.cur_q[ridx, cur]
+             + torch.cat([frac, fuel, clock], 1) @ cache.vec_q)  # [s, d] = W_q ctx
         if grouped:
             b = cache.batch
             qh = q.view(b, samples, hds, dk).transpose(1, 2)  # [B, H, samples, dk]
             am = node_ok.view(b, samples, n).unsqueeze(1)  # [B, 1, samples, N]
             g = F.scaled_dot_product_attention(qh, cache.glimpse_k, cache.glimpse_v, attn_mask=am)
-            g = g.transpose(1, 2).reshape(s, d)
-            g = self.logit_q(self.glimpse_out(g))
-            logits = torch.bmm(g.view(b, samples, d), cache.logit_k.transpose(1, 2)).view(s, 2 * n)
+            g = g.transpose(1, 2).reshape(b, samples, d)
+            logits = torch.bmm(g, cache.logit_k.transpose(1, 2)).view(s, 2 * n)
         else:
             qh = q.view(s, hds, 1, dk)
             g = F.scaled_dot_product_attention(qh, cache.glimpse_k[ridx], cache.glimpse_v[ridx],
                                                attn_mask=node_ok[:, None, None, :])
-            g = self.logit_q(self.glimpse_out(g.reshape(s, d)))
-            logits = torch.einsum("sd,snd->sn", g, cache.logit_k[ridx])
+            logits = torch.einsum("sd,snd->sn", g.reshape(s, d), cache.logit_k[ridx])
         return self.clip * torch.tanh(logits / math.sqrt(d))
 
     def _ugv_logits(self, cache, obs, idx, rows):

@@ -69,6 +69,7 @@ class TrainConfig:
     device: str = "auto"
     threads: int = 2
     resume: bool = False
+    init: str | None = None  # warm start: weights of a model/checkpoint file (ignored when resuming)
     progress: bool = True
     model: dict = field(default_factory=dict)  # CoroutePolicy kwargs
 
@@ -175,7 +176,10 @@ class Trainer:
             env = CorouteEnv(agent_selection=cfg.agent_selection, assignment=cfg.assignment)
         self.env = env
         torch.manual_seed(cfg.seed)
-        self.policy = CoroutePolicy(**cfg.model).to(self.device)
+        model_cfg = dict(cfg.model)
+        if cfg.init and not (cfg.resume and (Path(cfg.out) / "last.pt").exists()):
+            model_cfg = torch.load(cfg.init, map_location="cpu", weights_only=False).get("config", model_cfg)
+        self.policy = CoroutePolicy(**model_cfg).to(self.device)
         self.baseline = None
         if cfg.baseline == "rollout":
             self.baseline = copy.deepcopy(self.policy).eval()
@@ -197,6 +201,11 @@ class Trainer:
                              device_ids=[self.device.index] if self.device.type == "cuda" else None)
         if cfg.resume and (self.out / "last.pt").exists():
             self.load(self.out / "last.pt")
+        elif cfg.init:
+            ck = torch.load(cfg.init, map_location="cpu", weights_only=False)
+            self.policy.load_state_dict(ck["model"])
+            if self.baseline is not None:
+                self.baseline.load_state_dict(ck["model"])
         self._val = None
         self._stop = False
 
