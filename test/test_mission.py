@@ -216,3 +216,20 @@ def test_lost_uav_tasks_are_planned_again():
     assert any("marked lost" in n for n in m.notes)
     # the last UAV is never dropped
     assert not m.mark_lost("uav0", "silent")
+
+
+def test_idle_agent_resumed_late_is_planned_realistically():
+    """A task added near the end, when some agents are done: they leave at the horizon, the planner
+    predicts exactly what the fleet then does, and the executed plan still checks (without a time
+    claim, which coroute.plan/1 cannot state for an idle wait)."""
+    m = new_model(aerial=30, ground=10, uavs=3, ugvs=2, seed=2)
+    t1 = m.current.mission_time_s
+    new = {"id": "n0", "kind": "aerial", "x": 7000.0, "y": 9500.0}
+    f, replans = play(m, [(0.9 * t1, "tasks", json.dumps({"op": "add", "tasks": [new]}))], late=True)
+    assert any("idle" in n for n in m.notes)
+    ex = f.executed_for_check()
+    assert ex.mission_time_s is None and "no wait step" in ex.planner["note"]
+    res = simulate(f.instance, ex)
+    assert res.feasible, res.violations
+    assert "n0" in f.visited() and not f.violations
+    assert abs(ex.planner["measured_mission_time_s"] - m.current.mission_time_s) < 0.1

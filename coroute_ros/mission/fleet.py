@@ -326,8 +326,24 @@ class Fleet:
         ends = [0.0]
         for n, a in self.agents.items():
             ends.append(a.executed[-1]["end_s"] if a.executed else self._start_ready(n))
-        return Plan(self.instance.name, uavs, ugvs, max(ends), {"method": "executed", "revision": self.revision},
-                    timings)
+        plan = Plan(self.instance.name, uavs, ugvs, max(ends), {"method": "executed", "revision": self.revision,
+                                                                "measured_mission_time_s": max(ends)}, timings)
+        return plan
+
+    def executed_for_check(self) -> Plan:
+        """`executed()` with its mission time claimed only where the plan format can state it: an agent
+        that waited idle before a later revision moved it again has no wait step in coroute.plan/1,
+        so the simulator recomputes it leaving earlier; then the claim is left out (and said why)."""
+        from ..simulation.simulator import simulate
+
+        plan = self.executed()
+        res = simulate(self.instance, plan, check_claim=False)
+        if res.feasible and abs(res.mission_time_s - plan.mission_time_s) > 0.1:
+            plan.planner["note"] = (f"measured {plan.mission_time_s:.1f} s, the simulator recomputes "
+                                    f"{res.mission_time_s:.1f} s: an agent waited idle before a replan moved it "
+                                    "again, and coroute.plan/1 has no wait step; mission_time_s left out")
+            plan.mission_time_s = None
+        return plan
 
     def _start_ready(self, name: str) -> float:
         inst = self.instance

@@ -343,14 +343,37 @@ class MissionModel:
             wres = simulate(whole_inst, whole)
             if not wres.feasible:
                 raise InputError("plan", f"the whole mission with the new plan is infeasible: {wres.violations[0]}")
-            if abs(wres.mission_time_s - res.mission_time_s) > 0.1:
-                raise InputError("plan", f"the new plan predicts {res.mission_time_s:.1f} s but the whole mission "
+            # the realistic timeline: committed prefixes as planned before, then the new plan from its state
+            if cur is None:
+                timelines = dict(wres.timelines)
+            else:
+                timelines = {a: list(cur.timelines.get(a, []))[:job.counts.get(a, 0)] + list(res.timelines.get(a, []))
+                             for a in list(whole_inst.team.uavs) + list(whole_inst.team.ugvs)}
+            mission = max([res.mission_time_s] + [tl[-1].end_s for tl in timelines.values() if tl])
+            idle = []
+            if cur is not None:  # an agent that sat idle and now moves again: the plan format has no wait step
+                for a, steps in {**plan.uavs, **plan.ugvs}.items():
+                    old = {**cur.plan.uavs, **cur.plan.ugvs}.get(a)
+                    if old is None or not steps or job.counts.get(a, 0) != len(old):
+                        continue
+                    tl = cur.timelines.get(a, [])
+                    if tl:
+                        free = tl[-1].end_s
+                    else:
+                        free = (cur.instance.uav_start(a) if a in cur.instance.team.uavs else cur.instance.ugv_start(a)).ready_s
+                    if free < job.horizon_s - 1e-3:
+                        idle.append(a)
+                        job.notes.append(f"{a} was idle from {free / 60:.1f} min and resumes at "
+                                         f"{job.horizon_s / 60:.1f} min (coroute.plan/1 has no wait step: a check of "
+                                         "the whole mission recomputes it leaving earlier)")
+            if not idle and abs(wres.mission_time_s - mission) > 0.1:
+                raise InputError("plan", f"the new plan predicts {mission:.1f} s but the whole mission "
                                  f"recomputes to {wres.mission_time_s:.1f} s")
-            whole.mission_time_s = wres.mission_time_s
-            whole.timings = {a: [t.as_dict() for t in tl] for a, tl in wres.timelines.items()}
+            whole.mission_time_s = wres.mission_time_s if not idle else None
+            whole.timings = {a: [t.as_dict() for t in tl] for a, tl in timelines.items()}
             old_ids = {t.id for t in self.tasks}
-            rev = Revision(job.revision, job.horizon_s, whole, whole_inst, dict(job.counts), wres.mission_time_s,
-                           wres.timelines, latency_s, method, tuple(t.id for t in job.tasks if t.id not in old_ids))
+            rev = Revision(job.revision, job.horizon_s, whole, whole_inst, dict(job.counts), mission,
+                           timelines, latency_s, method, tuple(t.id for t in job.tasks if t.id not in old_ids))
             # fold the changes in
             self.tasks = list(job.tasks)
             self.team = job.team

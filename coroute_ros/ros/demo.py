@@ -166,6 +166,7 @@ def _summary(node, out, t_wall0, say) -> int:
     inst = Instance.from_dict(ex["instance"])
     plan = _plan_with_timings(ex["plan"])
     res = simulate(inst, plan)
+    plan.mission_time_s = ex["mission_time_s"]  # for the figure: what the fleet measured
     st = node.status or {}
     revs = []
     for d in node.received.get(C.PLAN, []):
@@ -200,6 +201,9 @@ def _summary(node, out, t_wall0, say) -> int:
     say(f"tasks             {len(inst.tasks) - len(ex['unvisited'])}/{len(inst.tasks)} visited"
         + ("" if not ex["unvisited"] else f"; MISSING {ex['unvisited']}"))
     verdict = "feasible" if res.feasible else f"INFEASIBLE: {res.violations[0]}"
+    if res.feasible and abs(res.mission_time_s - ex["mission_time_s"]) > 0.1:
+        verdict += (f" (it recomputes {res.mission_time_s / 60:.1f} min: an agent waited idle before a replan, "
+                    "which coroute.plan/1 cannot state)")
     say(f"executed mission  {verdict} by the simulator (coroute check {out / 'executed_instance.json'} "
         f"{out / 'executed_plan.json'})")
     if ex["fleet_violations"]:

@@ -219,12 +219,15 @@ class MockFleetNode(Node):
             return
         self.complete = True
         f = self.fleet
-        executed = f.executed()
+        executed = f.executed_for_check()
         res = simulate(f.instance, executed)
+        measured = executed.planner["measured_mission_time_s"]
+        if executed.mission_time_s is None:
+            self.get_logger().warning(executed.planner["note"])
         visited = f.visited()
         missing = [t.id for t in f.instance.tasks if t.id not in visited]
         report = {"instance": f.instance.to_dict(), "plan": executed.to_dict(),
-                  "mission_time_s": executed.mission_time_s, "check_feasible": res.feasible,
+                  "mission_time_s": measured, "check_mission_time_s": res.mission_time_s, "check_feasible": res.feasible,
                   "check_violations": [str(v) for v in res.violations], "fleet_violations": f.violations,
                   "unvisited": missing, "revision": f.revision}
         out = self.get_parameter("out_dir").value
@@ -233,10 +236,10 @@ class MockFleetNode(Node):
             f.instance.save(Path(out) / "executed_instance.json")
             executed.save(Path(out) / "executed_plan.json")
         self.pub_exec.publish(C.string_msg(_finite(report)))
-        self._publish_event(Event(f.t, "mission_complete", "fleet", {"mission_time_s": executed.mission_time_s,
+        self._publish_event(Event(f.t, "mission_complete", "fleet", {"mission_time_s": measured,
                                                                      "check_feasible": res.feasible}))
         level = self.get_logger().info if res.feasible and not f.violations else self.get_logger().error
-        level(f"mission complete at {executed.mission_time_s / 60:.1f} min; executed mission "
+        level(f"mission complete at {measured / 60:.1f} min; executed mission "
               f"{'passes' if res.feasible else 'FAILS'} the simulator"
               + ("" if res.feasible else f": {res.violations[0]}"))
         if self.get_parameter("exit_on_complete").value:
