@@ -93,23 +93,78 @@ def test_encoder_runs_once_per_instance_for_many_samples():
     assert calls == [16]
 
 
-def test_cache_tensors_not_copied_per_sample():
-    """Grouped rows use [B, samples] views: the glimpse keys are never indexed per sample."""
+def test_cache_tensors_not_copied_per_sample(monkeypatch):
+    """Grouped rows use [B, samples] views: no [S, N, ...] gather of the per-instance cache."""
     batch = InstanceBatch.from_instances([generate(5, 3, 1, 1, seed=6)])
     policy = small_policy().eval()
     env = FakeEnv()
     with torch.no_grad():
         cache = policy.encode(batch)
-
-        class Guard(torch.Tensor):
-            pass
-
         state = env.reset(batch, samples=64)
         obs = env.observe(state)
-        k_ptr = cache.glimpse_k.data_ptr()
+        n = batch.num_nodes
+        seen = []
+        real_index = torch.Tensor.__getitem__
+
+        def spy(self, key):
+            out = real_index(self, key)
+            if self.dim() >= 3 and self.shape[0] == 1:  # a cache tensor [B, ...]
+                seen.append(tuple(out.shape))
+            return out
+
+        monkeypatch.setattr(torch.Tensor, "__getitem__", spy)
         out = policy.logits(cache, obs, samples=64)
-    assert cache.glimpse_k.shape[0] == 1 and cache.glimpse_k.data_ptr() == k_ptr
-    assert out.shape[0] == 64
+        monkeypatch.undo()
+    assert out.shape == (64, 2 * n)
+    # only [S, d] rows of the current node are taken from the cache, never [S, N, d] blocks
+    assert all(len(shape) <= 2 for shape in seen), seen
+
+
+def reference_uav_logits(policy, cache_h, obs, row):
+    """The paper's UAV decoder written out for one row, unfused (checks the cached/fused path)."""
+    import math
+
+    import torch.nn.functional as F
+
+    d, H = policy.d, policy.heads
+    h = cache_h  # [N, d]
+    n = h.shape[0]
+    visited = obs["visited"][row].float()
+    graph = (torch.cat([h, visited[:, None]], 1) @ policy.w_graph.weight.T + policy.w_graph.bias).mean(0)
+    open_ = 1 - visited
+    open_mean = (open_[:, None] * h).sum(0) / open_.sum().clamp(min=1)
+    cur = int(obs["cur_node"][row])
+    ctx = (graph + policy.w_open(open_mean)
+           + policy.w_cur(torch.cat([h[cur], obs["fuel"][row].float().view(1)]))
+           + policy.w_clock(obs["clock"][row].float().view(1) * 0.1))
+    q = policy.glimpse_q(ctx).view(H, 1, d // H)
+    k, v = policy.glimpse_kv(h).view(n, 2, H, d // H).permute(1, 2, 0, 3)
+    m = obs["mask"][row]
+    ok = m[:n] | m[n:]
+    g = F.scaled_dot_product_attention(q, k, v, attn_mask=ok.view(1, 1, n)).reshape(d)
+    g = policy.logit_q(policy.glimpse_out(g))
+    kv = policy.logit_k(h)
+    keys = torch.cat([kv, kv + policy.recharge_offset(h)], 0)
+    return policy.clip * torch.tanh(keys @ g / math.sqrt(d))
+
+
+def test_fused_decoder_matches_paper_formulas():
+    batch = InstanceBatch.from_instances([generate(6, 3, 1, 1, seed=12)])
+    policy = small_policy().eval()
+    env = FakeEnv()
+    with torch.no_grad():
+        cache = policy.encode(batch)
+        state = env.reset(batch, samples=5)
+        for _ in range(3):
+            obs = env.observe(state)
+            out = policy.logits(cache, obs, samples=5)
+            for r in range(5):
+                if int(obs["phase"][r]) != 0:
+                    continue
+                ref = reference_uav_logits(policy, cache.h[0], obs, r)
+                m = obs["mask"][r]
+                assert torch.allclose(out[r][m], ref[m], atol=1e-4)
+            state = env.step(state, out.argmax(1))
 
 
 def test_greedy_decode_deterministic_and_sampling_best_of():
@@ -121,7 +176,6 @@ def test_greedy_decode_deterministic_and_sampling_best_of():
     assert torch.equal(a, b)
     g = torch.Generator().manual_seed(0)
     s, _, _ = decode(policy, env, batch, "sample", samples=64, chunk=32, generator=g, want_plans=False)
-    assert float(s[0]) <= float(a[0]) + 1e-3 or True  # best-of-64 is a valid cost
     assert torch.isfinite(s).all()
 
 

@@ -92,6 +92,7 @@ class PolicyCache:
     logit_k: torch.Tensor  # [B, 2N, d] visit keys then recharge keys, times W_lq W_go
     ugv_node: torch.Tensor  # [B, N, d] h_i part of Cat(h_i, h_time) W_c
     ugv_k: torch.Tensor  # [B, N, d] keys the UGV context is multiplied with
+    all_valid: bool = False  # no padded nodes in the batch
 
     @property
     def batch(self) -> int:
@@ -154,7 +155,7 @@ class CoroutePolicy(nn.Module):
         keys = torch.cat([kv, kv + self.recharge_offset(h)], dim=1)
         logit_k = keys @ (self.logit_q.weight @ self.glimpse_out.weight)
         return PolicyCache(h, valid, graph_q, open_q, cur_q, vec_q, gk.contiguous(), gv.contiguous(), logit_k,
-                           self.w_c_node(h), self.ugv_key(h))
+                           self.w_c_node(h), self.ugv_key(h), bool(valid.all()))
 
     # ---- decoder ------------------------------------------------------------------------------
     def logits(self, cache: PolicyCache, obs: dict, samples: int | None = None) -> torch.Tensor:
@@ -199,13 +200,19 @@ class CoroutePolicy(nn.Module):
         ridx = sel(idx).long()
         s = mask.shape[0]
         n = mask.shape[1] // 2
-        valid = cache.node_valid[ridx]  # [s, N] bool (small)
-        vis_valid = visited * valid
-        count = valid.sum(1, keepdim=True).clamp(min=1).to(visited.dtype)
-        open_ = valid.to(visited.dtype) - vis_valid
-        open_count = open_.sum(1, keepdim=True).clamp(min=1)
         node_ok = mask[:, :n] | mask[:, n:]
-        node_ok = torch.where(node_ok.any(1, keepdim=True), node_ok, valid)
+        if cache.all_valid:  # no padding: skip the per-row validity tables
+            vis_valid = visited
+            count = torch.full((s, 1), float(n), dtype=visited.dtype, device=visited.device)
+            open_ = 1.0 - visited
+            node_ok = node_ok | ~node_ok.any(1, keepdim=True)
+        else:
+            valid = cache.node_valid[ridx]  # [s, N] bool (small)
+            vis_valid = visited * valid
+            count = valid.sum(1, keepdim=True).clamp(min=1).to(visited.dtype)
+            open_ = valid.to(visited.dtype) - vis_valid
+            node_ok = torch.where(node_ok.any(1, keepdim=True), node_ok, valid)
+        open_count = open_.sum(1, keepdim=True).clamp(min=1)
         if grouped:
             b = cache.batch
             # mean over unvisited nodes, projected: [B, samples, N] @ [B, N, d]
