@@ -233,3 +233,24 @@ def test_idle_agent_resumed_late_is_planned_realistically():
     assert res.feasible, res.violations
     assert "n0" in f.visited() and not f.violations
     assert abs(ex.planner["measured_mission_time_s"] - m.current.mission_time_s) < 0.1
+
+
+def test_ugv_removed_and_task_removed_mid_mission():
+    m = new_model(aerial=20, ground=6, uavs=2, ugvs=2, seed=3)
+    t1 = m.current.mission_time_s
+    cur = m.current
+    # the aerial task planned last is surely not visited at 20 %
+    last = max((t for a, tl in cur.timelines.items() if a.startswith("uav") for t in tl if t.action == "visit"),
+               key=lambda t: t.arrive_s).point
+    script = [(0.2 * t1, "tasks", json.dumps({"op": "remove", "ids": [last]})),
+              (0.2 * t1, "team", json.dumps({"op": "remove", "ugvs": ["ugv1"]}))]
+    f, replans = play(m, script, late=True)
+    assert len(replans) == 1
+    rev = replans[0]
+    ex = f.executed_for_check()
+    res = simulate(f.instance, ex)
+    assert res.feasible, res.violations
+    assert last not in {t.id for t in f.instance.tasks} and last not in f.visited()
+    assert len(ex.ugvs["ugv1"]) == rev.committed["ugv1"]
+    assert m.team.ugvs == ("ugv0",)
+    assert f.visited() >= {t.id for t in f.instance.tasks}
