@@ -41,6 +41,8 @@ recharge; it lasts recharge_s and refills the battery. Agent selection:
   takes one action; a landing is served at once by the UGV that `assignment` picks.
 
 Assignment rules (decided when the UAV lands; UGVs do not move during the UAV phase):
+"earliest" is the default: it beat "proximity" in every setting measured (mean mission time,
+100 instances, random and nearest policies; `python -m coroute_ros.learning.env assign`).
 "proximity" (the paper's text): the UGV whose current position is nearest by road to the landing
 point (ties, e.g. all UGVs at the depot: fewer UAVs this round, then less busy; the authors' code
 instead gives every UAV to one UGV). "earliest": the UGV that can start that recharge first after
@@ -159,7 +161,7 @@ class CorouteEnv:
     AGENT_SELECTIONS = ("sortie", "mf")
     ASSIGNMENTS = ("proximity", "earliest")
 
-    def __init__(self, agent_selection: str = "sortie", assignment: str = "proximity", penalty_s: float = 800 * 60):
+    def __init__(self, agent_selection: str = "sortie", assignment: str = "earliest", penalty_s: float = 800 * 60):
         if agent_selection not in self.AGENT_SELECTIONS:
             raise ValueError(f"agent_selection must be one of {self.AGENT_SELECTIONS}, got {agent_selection!r}")
         if assignment not in self.ASSIGNMENTS:
