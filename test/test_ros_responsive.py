@@ -1,0 +1,62 @@
+"""The planner node answers messages while a plan is being computed (planning is off the executor
+thread): a planner that blocks until released, in-process, over DDS on localhost."""
+import json
+import os
+import threading
+
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+
+def test_messages_are_answered_while_planning(monkeypatch):
+    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(1 + (os.getpid() * 7 + 37) % 100))
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from coroute_ros.planners import registry
+    from coroute_ros.planners.greedy_construct import plan_greedy_construct
+    from coroute_ros.ros.client import Client
+    from coroute_ros.ros.planner_node import PlannerNode
+
+    release, started = threading.Event(), threading.Event()
+
+    def slow(inst, **_):
+        started.set()
+        assert release.wait(30.0)
+        return plan_greedy_construct(inst)
+
+    monkeypatch.setattr(registry, "get_planner", lambda method: slow if method == "slow" else plan_greedy_construct)
+    monkeypatch.setattr(registry, "available_methods", lambda: ["slow", "greedy-construct"])
+    rclpy.init(args=[])
+    planner = client = ex = spin = None
+    try:
+        planner = PlannerNode([Parameter("method", value="slow"), Parameter("scenario", value="U15G5-uniform-s1")])
+        client = Client("coroute_test_responsive")
+        ex = SingleThreadedExecutor()
+        ex.add_node(planner)
+        spin = threading.Thread(target=ex.spin, daemon=True)
+        spin.start()
+        assert started.wait(30.0)
+        assert client.wait_for(lambda: client.pub_tasks.get_subscription_count() > 0 and client.status is not None, 20.0)
+        # while the plan is computed: a good message is queued, a bad one refused, and status says planning
+        ok = client.send("tasks", json.dumps({"op": "add", "tasks": [{"id": "n0", "kind": "aerial",
+                                                                      "x": 7200.0, "y": 9400.0}]}), 20.0)
+        bad = client.send("team", json.dumps({"op": "set", "uavs": [], "ugvs": ["ugv0"]}), 20.0)
+        assert ok["accepted"] is True and bad["accepted"] is False
+        assert bad["status"]["planning"] is True and bad["status"]["revision"] is None
+        assert bad["status"]["pending_changes"] == 1
+        release.set()
+        assert client.wait_for(lambda: client.status["revision"] == 1 and not client.status["planning"], 30.0)
+        assert client.status["method_in_use"] == "slow"
+    finally:
+        release.set()
+        if ex is not None:
+            ex.shutdown(5.0)
+        if spin is not None:
+            spin.join(5.0)
+        for n in (client, planner):
+            if n is not None:
+                n.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
