@@ -60,3 +60,68 @@ def test_messages_are_answered_while_planning(monkeypatch):
                 n.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+
+
+def test_replan_with_no_feasible_plan_is_refused_and_keeps_the_changes(monkeypatch):
+    """A recharge event with a change queued: the planner answers with a hold, every planner returns
+    an infeasible plan, so the old plan stays, the fleet is released, the change stays queued and
+    the status says why."""
+    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(1 + (os.getpid() * 7 + 53) % 100))
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import String
+
+    from coroute_ros.planners import registry
+    from coroute_ros.planners.greedy_construct import plan_greedy_construct
+    from coroute_ros.ros import common as C
+    from coroute_ros.ros.client import Client
+    from coroute_ros.ros.planner_node import PlannerNode
+    from coroute_ros.simulation.plan import Plan
+
+    broken = {"on": False}
+
+    def planner(inst, **_):
+        return Plan(inst.name, {}, {}) if broken["on"] else plan_greedy_construct(inst)
+
+    monkeypatch.setattr(registry, "get_planner", lambda method: planner)
+    rclpy.init(args=[])
+    node = client = ex = spin = None
+    try:
+        node = PlannerNode([Parameter("method", value="greedy-construct"),
+                            Parameter("scenario", value="U15G5-uniform-s1")])
+        client = Client("coroute_test_refused", follow=(C.STATUS, C.SYNC))
+        events = client.create_publisher(String, C.EVENTS, C.RELIABLE)
+        ex = SingleThreadedExecutor()
+        ex.add_node(node)
+        spin = threading.Thread(target=ex.spin, daemon=True)
+        spin.start()
+        assert client.wait_for(lambda: client.status["revision"] == 1 and client.pub_tasks.get_subscription_count() > 0
+                               and events.get_subscription_count() > 0, 20.0)
+        ok = client.send("tasks", json.dumps({"op": "add", "tasks": [{"id": "n0", "kind": "aerial",
+                                                                      "x": 7200.0, "y": 9400.0}]}), 20.0)
+        assert ok["accepted"]
+        broken["on"] = True
+        cur = node.model.current
+        uav, ugv = "uav0", "ugv0"
+        k = next(i for i, s in enumerate(cur.plan.uavs[uav]) if s.action == "recharge")
+        t = cur.timelines[uav][k]
+        events.publish(String(data=json.dumps({"seq": 7, "type": "recharge_start", "t": t.start_s, "agent": uav,
+                                               "ugv": ugv, "point": t.point, "end_s": t.end_s})))
+        assert client.wait_for(lambda: any(m.get("release") for m in client.received.get(C.SYNC, [])), 20.0)
+        acks = [m for m in client.received[C.SYNC] if m.get("event") == 7]
+        assert acks and acks[0]["hold_s"] == pytest.approx(t.end_s) and acks[0]["revision"] == 2
+        assert client.wait_for(lambda: not client.status["planning"] and client.status["last_refusal"]
+                               and client.status["last_refusal"]["topic"] == "replan", 20.0)
+        st = client.status
+        assert st["revision"] == 1 and st["pending_changes"] == 1
+        assert "infeasible" in st["last_refusal"]["reason"]
+    finally:
+        if ex is not None:
+            ex.shutdown(5.0)
+        if spin is not None:
+            spin.join(5.0)
+        for n in (client, node):
+            if n is not None:
+                n.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

@@ -104,6 +104,8 @@ class MockFleetNode(Node):
             return
         if d.get("release"):
             self.hold = None
+            if self.fleet is not None and self.fleet.done():
+                self.fleet._routes_done_sent = False  # ask again: the planner decides whether it is complete
             return
         if self.waiting_ack is not None and d.get("event") == self.waiting_ack[0]:
             self.waiting_ack = None

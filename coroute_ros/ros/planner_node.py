@@ -99,6 +99,7 @@ class PlannerNode(Node):
         self.last_accepted = None
         self.last_error = None
         self._markers_visited = -1
+        self._failed_at = None  # horizon of the last replan that failed (no retry there at the end)
         self.horizon_s = None  # horizon of the replan under way
         self._last_seen = {}  # agent -> wall time it was last in /coroute/fleet/state
         self._jobs = queue.Queue()
@@ -225,7 +226,8 @@ class PlannerNode(Node):
         seq = ev.get("seq")
         cur = self.model.current
         hold = None
-        if cur is not None and not self.planning and self.model.has_pending():
+        gave_up = ev["type"] == "routes_done" and self._failed_at is not None and abs(self._failed_at - ev["t"]) < 1e-6
+        if cur is not None and not self.planning and self.model.has_pending() and not gave_up:
             if ev["type"] == "recharge_start":
                 hold = float(ev.get("end_s", ev["t"] + self.model.base.params.recharge_s))
             else:
@@ -327,6 +329,7 @@ class PlannerNode(Node):
         return plan, used
 
     def _release(self):
+        self._failed_at = self.horizon_s
         cur = self.model.current
         self.pub_sync.publish(C.string_msg({"release": True, "revision": None if cur is None else cur.number}))
 
