@@ -66,6 +66,8 @@ def _draw(ax, inst: Instance, plan: Plan, from_s: float, new_tasks=(), title: st
             ax.plot(xs, ys, color=COLORS[i % len(COLORS)], lw=1.0 if is_uav else 3.5, alpha=0.85 if is_uav else 0.6,
                     label=name, zorder=2 if is_uav else 1.5)
     ax.set_title(title, fontsize=9)
+    ax.set_xlabel("x (km)", fontsize=7)
+    ax.set_ylabel("y (km)", fontsize=7)
     ax.set_aspect("equal")
     ax.tick_params(labelsize=7)
     ax.legend(fontsize=6, loc="lower left", ncol=2)
@@ -92,7 +94,8 @@ def mission_figure(revisions: list, executed: tuple | None, path) -> None:
     if executed:
         inst, plan = executed
         ax = axes.flat[len(revisions)]
-        _draw(ax, inst, plan, -1.0, (), f"executed: mission time {plan.mission_time_s / 60:.1f} min")
+        mt = plan.mission_time_s
+        _draw(ax, inst, plan, -1.0, (), "executed" + (f": mission time {mt / 60:.1f} min" if mt else ""))
     for ax in list(axes.flat)[panels:]:
         ax.axis("off")
     fig.tight_layout()
