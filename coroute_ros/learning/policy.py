@@ -35,6 +35,15 @@ import torch.nn.functional as F
 
 # UGV time features are in hours; missions run up to ~15 h, so scale them down a little.
 TIME_SCALE = 0.1
+HOUR_S = 3600.0
+FAR_H = 1000.0  # "unreachable" road / flight times, hours
+
+
+def _bias_mlp(k: int, out: int, hidden: int = 16) -> nn.Sequential:
+    mlp = nn.Sequential(nn.Linear(k, hidden), nn.ReLU(), nn.Linear(hidden, out))
+    nn.init.zeros_(mlp[2].weight)
+    nn.init.zeros_(mlp[2].bias)
+    return mlp
 
 
 class MaskedBatchNorm(nn.Module):
@@ -93,6 +102,10 @@ class PolicyCache:
     ugv_node: torch.Tensor  # [B, N, d] h_i part of Cat(h_i, h_time) W_c
     ugv_k: torch.Tensor  # [B, N, d] keys the UGV context is multiplied with
     all_valid: bool = False  # no padded nodes in the batch
+    fly_h: torch.Tensor | None = None  # [B, N, N] flight time, hours (dynamic features)
+    road_h: torch.Tensor | None = None  # [B, N, N] UGV road time between ground points, hours
+    home_f: torch.Tensor | None = None  # [B, N] battery fraction to the nearest ground point
+    endurance_h: torch.Tensor | None = None  # [B] hours of flight on a full battery
 
     @property
     def batch(self) -> int:
@@ -101,9 +114,9 @@ class PolicyCache:
 
 class CoroutePolicy(nn.Module):
     def __init__(self, d: int = 128, heads: int = 8, layers: int = 3, ff: int = 512, clip: float = 10.0,
-                 time_dim: int = 32):
+                 time_dim: int = 32, dynamic: bool = True):
         super().__init__()
-        self.config = dict(d=d, heads=heads, layers=layers, ff=ff, clip=clip, time_dim=time_dim)
+        self.config = dict(d=d, heads=heads, layers=layers, ff=ff, clip=clip, time_dim=time_dim, dynamic=dynamic)
         self.d, self.heads, self.clip = d, heads, clip
         self.embed = nn.Linear(3, d)
         self.layers = nn.ModuleList(EncoderLayer(d, heads, ff) for _ in range(layers))
@@ -125,6 +138,13 @@ class CoroutePolicy(nn.Module):
         self.w_c_node = nn.Linear(d, d)
         self.w_c_time = nn.Linear(time_dim, d, bias=False)
         self.ugv_key = nn.Linear(d, d, bias=False)
+        # extra (ours): per-action biases from dynamic features the attention cannot see cheaply:
+        # flight time, fuel left after the leg, the way home, and, for landings, when the nearest
+        # UGV can be there (wait). Zero-initialised, so a model trained without them is unchanged.
+        self.dynamic = dynamic
+        if dynamic:
+            self.node_bias = _bias_mlp(5, 2)  # -> (visit i, recharge at i)
+            self.ugv_bias = _bias_mlp(3, 1)
         self.encode_calls = 0  # instances encoded so far (tests check the cache is shared)
 
     # ---- encoder ------------------------------------------------------------------------------
@@ -138,7 +158,17 @@ class CoroutePolicy(nn.Module):
         for layer in self.layers:
             h = layer(h, valid, attn_mask)
         h = h * valid.unsqueeze(-1)
-        return self.precompute(h, valid)
+        cache = self.precompute(h, valid)
+        if self.dynamic and hasattr(batch, "fly_time") and hasattr(batch, "road_time"):
+            n = h.shape[1]
+            cache.fly_h = (batch.fly_time.to(h.dtype) / HOUR_S).clamp(max=FAR_H)
+            cache.road_h = (batch.road_time[:, :n, :].to(h.dtype) / HOUR_S).clamp(max=FAR_H)
+            cache.home_f = (batch.home_energy / batch.battery_j[:, None]).to(h.dtype).clamp(max=FAR_H)
+            # power = energy / flight time over real legs; endurance = battery / power
+            leg = (batch.fly_time > 0) & (batch.energy < 1e17) & valid[:, :, None] & valid[:, None, :]
+            power = (batch.energy * leg).sum((1, 2)) / (batch.fly_time * leg).sum((1, 2)).clamp(min=1e-9)
+            cache.endurance_h = (batch.battery_j / power.clamp(min=1e-9) / HOUR_S).to(h.dtype).clamp(1e-3, FAR_H)
+        return cache
 
     def precompute(self, h, valid) -> PolicyCache:
         b, n, d = h.shape
@@ -236,7 +266,33 @@ class CoroutePolicy(nn.Module):
             g = F.scaled_dot_product_attention(qh, cache.glimpse_k[ridx], cache.glimpse_v[ridx],
                                                attn_mask=node_ok[:, None, None, :])
             logits = torch.einsum("sd,snd->sn", g.reshape(s, d), cache.logit_k[ridx])
-        return self.clip * torch.tanh(logits / math.sqrt(d))
+        logits = logits / math.sqrt(d)
+        if self.dynamic and cache.fly_h is not None:
+            logits = logits + self._uav_bias(cache, obs, ridx, cur, fuel, n)
+        return self.clip * torch.tanh(logits)
+
+    def _uav_bias(self, cache, obs, ridx, cur, fuel, n):
+        """[s, 2N] additive scores from dynamic per-node features (see __init__)."""
+        fly = cache.fly_h[ridx, cur]  # [s, N] hours
+        clock = obs["clock"].to(fly.dtype).unsqueeze(-1)
+        endurance = cache.endurance_h[ridx].unsqueeze(-1)
+        fuel_after = fuel - fly / endurance
+        home = cache.home_f[ridx]
+        arrive = clock + fly
+        if "ugv_node" in obs and "ugv_clock" in obs:
+            unode = obs["ugv_node"].long()  # [s, V]
+            road = cache.road_h[ridx[:, None], unode]  # [s, V, N]
+            ready = obs["ugv_clock"].to(fly.dtype).unsqueeze(-1) + road
+            if "ugv_valid" in obs:
+                ready = ready.masked_fill(~obs["ugv_valid"].unsqueeze(-1), FAR_H)
+            ugv_at = ready.min(1).values  # [s, N] earliest a UGV can be at node i
+        else:
+            ugv_at = arrive
+        wait = (ugv_at - arrive).clamp(-5.0, 5.0)
+        delay = (torch.maximum(arrive, ugv_at) - clock).clamp(0.0, 10.0)
+        f = torch.stack([2.0 * fly, fuel_after.clamp(-2.0, 2.0), home.clamp(0.0, 2.0), wait, 0.5 * delay], -1)
+        out = self.node_bias(f)  # [s, N, 2]
+        return out.transpose(1, 2).reshape(out.shape[0], 2 * n)
 
     def _ugv_logits(self, cache, obs, idx, rows):
         """Scores [r, L] of the L candidate landing points `cand` [r, L] of the UGV rows `rows`."""
@@ -256,6 +312,15 @@ class CoroutePolicy(nn.Module):
         key = cache.ugv_k[ridx[:, None], cand]
         h_c = F.relu(node + self.w_c_time(h_time))
         score = (h_c * key).sum(-1) / math.sqrt(self.d)
+        if self.dynamic and cache.road_h is not None:
+            here = obs["cur_node"][rows].long()  # the UGV's node
+            drive = cache.road_h[ridx[:, None], here[:, None], cand]  # [r, L] hours
+            lt_h = lt / TIME_SCALE
+            clock_h = clock / TIME_SCALE
+            arrive = clock_h + drive
+            f = torch.stack([2.0 * drive.clamp(max=5.0), (arrive - lt_h).clamp(-5.0, 5.0),
+                             (lt_h - clock_h).clamp(-5.0, 5.0)], -1)
+            score = score + self.ugv_bias(f).squeeze(-1)
         return self.clip * torch.tanh(score), cand
 
     # ---- whole rollouts (what DistributedDataParallel wraps) ------------------------------
@@ -274,8 +339,15 @@ class CoroutePolicy(nn.Module):
     @classmethod
     def from_checkpoint(cls, payload: dict) -> "CoroutePolicy":
         model = cls(**payload.get("config", {}))
-        model.load_state_dict(payload["model"])
+        model.load_compatible(payload["model"])
         return model
+
+    def load_compatible(self, state: dict) -> None:
+        """load_state_dict, allowing only the zero-initialised dynamic heads to be missing."""
+        missing, unexpected = self.load_state_dict(state, strict=False)
+        bad = [k for k in missing if not k.startswith(("node_bias.", "ugv_bias."))]
+        if bad or unexpected:
+            raise RuntimeError(f"incompatible weights: missing {bad[:5]}, unexpected {unexpected[:5]}")
 
 
 def _is_grouped(idx: torch.Tensor, samples: int) -> bool:

@@ -203,9 +203,9 @@ class Trainer:
             self.load(self.out / "last.pt")
         elif cfg.init:
             ck = torch.load(cfg.init, map_location="cpu", weights_only=False)
-            self.policy.load_state_dict(ck["model"])
+            self.policy.load_compatible(ck["model"])
             if self.baseline is not None:
-                self.baseline.load_state_dict(ck["model"])
+                self.baseline.load_compatible(ck["model"])
         self._val = None
         self._stop = False
 
