@@ -55,6 +55,7 @@ def register(sub):
     p.add_argument("--agent-selection", choices=("sortie", "mf"), default="sortie")
     p.add_argument("--dist", choices=("uniform", "gaussian", "rayleigh"), default="uniform")
     p.add_argument("--val-per-config", type=int, default=16)
+    p.add_argument("--val-samples", type=int, default=16, help="also validate best-of-K sampling (0: greedy only)")
     p.add_argument("--ckpt-minutes", type=float, default=3.0)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu, cuda, cuda:1 ...")
@@ -102,6 +103,7 @@ def run(args) -> int:
                       batch_nodes=args.batch_nodes, lr=args.lr, lr_decay=args.lr_decay, sizes=sizes,
                       size_weights=sw, teams=teams, team_weights=tw, warmup_steps=args.warmup_steps,
                       dist=args.dist, agent_selection=args.agent_selection, val_per_config=args.val_per_config,
+                      val_samples=args.val_samples,
                       ckpt_minutes=args.ckpt_minutes, seed=args.seed, device=args.device, threads=args.threads,
                       resume=args.resume, init=args.init, progress=not args.no_progress)
     if args.init and not Path(args.init).exists():

@@ -43,6 +43,11 @@ def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: st
         if env.all_done(state):
             break
         obs = env.observe(state)
+        mask = obs["mask"]
+        if bool((mask.sum(1) <= 1).all()):
+            # every row has one allowed action (or is done): forced, log-probability 0, skip the policy
+            state = env.step(state, mask.to(torch.uint8).argmax(1))
+            continue
         scores = policy.logits(cache, obs, samples)
         if decode == "greedy":
             action = scores.argmax(1)

@@ -207,10 +207,8 @@ class CoroutePolicy(nn.Module):
         if bool(ugv_rows.any()):
             rows = ugv_rows.nonzero(as_tuple=True)[0]
             score, cand = self._ugv_logits(cache, obs, idx, rows)
-            ugv = torch.full((s, n), float("-inf"), dtype=out.dtype, device=out.device)
-            ugv = ugv.index_put((rows[:, None].expand_as(cand), cand), score)
-            # a UGV's action is "recharge at node i"; the same score also stands on "visit i"
-            out = torch.where(ugv_rows[:, None], torch.cat([ugv, ugv], 1), out)
+            # a UGV's actions are "recharge at landing point i" (N + i); its other entries are masked
+            out = out.index_put((rows[:, None].expand_as(cand), cand + n), score)
         out = out.masked_fill(~mask, float("-inf"))
         # rows with nothing to do (finished): a harmless finite score on action 0
         empty = ~mask.any(1)

@@ -62,6 +62,7 @@ class TrainConfig:
     agent_selection: str = "sortie"
     assignment: str = "proximity"
     val_per_config: int = 16
+    val_samples: int = 16  # also report best-of-K sampled validation (0/1: greedy only)
     val_configs: tuple = VAL_CONFIGS
     ttest_size: int = 256
     ckpt_minutes: float = 3.0
@@ -278,7 +279,7 @@ class Trainer:
     def validate(self) -> dict:
         self.policy.eval()
         out = {}
-        ratios = []
+        ratios, sampled = [], []
         for name, batch, ref in self.validation_set():
             cache = self.policy.encode(batch)
             cost, _, _ = rollout(self.policy, self.env, batch, cache, 1, "greedy")
@@ -289,7 +290,16 @@ class Trainer:
             out[f"feas_{name}"] = round(float(feas.float().mean()), 3)
             out[f"greedy_construct_{name}"] = round(ref, 2)
             ratios.append(m / ref)
+            if self.cfg.val_samples > 1:  # best of K samples: closer to what DRL(N) decoding gets
+                g = torch.Generator(device=cache.h.device).manual_seed(12345)
+                sc, _, _ = rollout(self.policy, self.env, batch, cache, self.cfg.val_samples, "sample", g)
+                best = sc.view(-1, self.cfg.val_samples).min(1).values
+                ms = float(best.mean()) / MINUTE
+                out[f"val{self.cfg.val_samples}_{name}"] = round(ms, 2)
+                sampled.append(ms / ref)
         out["val_ratio"] = round(sum(ratios) / len(ratios), 4)
+        if sampled:
+            out[f"val{self.cfg.val_samples}_ratio"] = round(sum(sampled) / len(sampled), 4)
         self.policy.train()
         return out
 
@@ -393,6 +403,7 @@ class Trainer:
             self.curve.append(self._log_row({}, time.time() - t0 + start_wall, validate=True))
             self.write_curve()
         run_cost = None
+        stats = []
         try:
             while True:
                 if target is not None and self.step >= target:
@@ -403,6 +414,7 @@ class Trainer:
                     break
                 info = self.train_step()
                 run_cost = info["cost_min"] if run_cost is None else 0.9 * run_cost + 0.1 * info["cost_min"]
+                stats.append((info["grad_norm"], info["feasible"], info["loss"]))
                 self.wall = start_wall + time.time() - t0
                 if bar is not None:
                     a, g, u, v = info["config"]
@@ -412,11 +424,16 @@ class Trainer:
                 if self.step % cfg.epoch_steps == 0:
                     self.epoch_end()
                     if self.rank == 0:
-                        row = self._log_row({"train_cost_min": round(run_cost, 2)}, self.wall, validate=True)
+                        gn, fe, lo = (sum(x) / len(x) for x in zip(*stats)) if stats else (0.0, 0.0, 0.0)
+                        stats = []
+                        row = self._log_row({"train_cost_min": round(run_cost, 2), "grad_norm": round(gn, 4),
+                                             "train_feasible": round(fe, 4), "loss": round(lo, 5)},
+                                            self.wall, validate=True)
                         self.curve.append(row)
                         self.write_curve()
-                        if row["val_ratio"] < self.best_val:
-                            self.best_val = row["val_ratio"]
+                        score = row.get(f"val{cfg.val_samples}_ratio", row["val_ratio"])
+                        if score < self.best_val:
+                            self.best_val = score
                             self.save("best.pt")
                         self.save()
                         last_ckpt = time.time()
@@ -463,7 +480,11 @@ def plot_curve(curve: list, path) -> None:
     ax1.set_xlabel("step")
     ax1.set_ylabel("greedy-decode mission time (min), dotted: greedy-construct")
     ax1.legend(fontsize=7)
-    ax2.plot(steps, [r.get("val_ratio", float("nan")) for r in curve], label="val / greedy-construct")
+    ax2.plot(steps, [r.get("val_ratio", float("nan")) for r in curve], label="greedy decode / greedy-construct")
+    for key in [k for k in curve[-1] if k.startswith("val") and k.endswith("_ratio") and k != "val_ratio"]:
+        ax2.plot(steps, [r.get(key, float("nan")) for r in curve], label=key.replace("_ratio", "").replace(
+            "val", "best of ") + " / greedy-construct")
+    ax2.legend(fontsize=7, loc="upper right")
     tc = [r.get("train_cost_min") for r in curve]
     if any(v is not None for v in tc):
         ax3 = ax2.twinx()
