@@ -10,8 +10,10 @@ committed prefixes is the new plan, planned from the state `state_after` describ
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field, replace
+
 from ..problem.instance import MissionState, UavState, UgvState
-from ..simulation.plan import RECHARGE
+from ..simulation.plan import RECHARGE, VISIT, Plan, Step
 
 EPS_S = 1e-3
 
@@ -29,32 +31,102 @@ def _pairs(plan):
     return u2g, g2u
 
 
-def committed_counts(plan, timelines: dict, horizon_s: float, land: frozenset = frozenset()) -> dict:
-    """agent -> number of leading steps that stay as they are when a replan takes effect at `horizon_s`."""
+def committed_counts(plan, timelines: dict, horizon_s: float, land: frozenset = frozenset(),
+                     caps: dict | None = None, skip: set = frozenset()) -> dict:
+    """agent -> number of leading steps that stay as they are when a replan takes effect at `horizon_s`.
+    `caps`: agent -> at most this many (nothing pulls it further); `skip`: (agent, step) that pull nothing."""
     routes = {**plan.uavs, **plan.ugvs}
+    caps = caps or {}
     n = {}
     for a, steps in routes.items():
         tl = timelines.get(a, [])
         k = 0
         while k < len(steps) and k < len(tl) and tl[k].depart_s < horizon_s - EPS_S:
             k += 1
-        n[a] = k
+        n[a] = min(k, caps.get(a, k))
     for u in land:  # leaving UAVs fly on to their next landing
         steps = plan.uavs.get(u, [])
         k = n.get(u, 0)
         if 0 < k < len(steps) and steps[k - 1].action != RECHARGE:
             while k < len(steps) and steps[k].action != RECHARGE:
                 k += 1
-            n[u] = min(k + 1, len(steps))
+            n[u] = min(k + 1, len(steps), caps.get(u, len(steps)))
     u2g, g2u = _pairs(plan)
     changed = True
     while changed:
         changed = False
         for (a, ka), (b, kb) in list(u2g.items()) + list(g2u.items()):
-            if ka < n.get(a, 0) and n.get(b, 0) <= kb:
+            if (a, ka) in skip or (b, kb) in skip:
+                continue
+            if ka < n.get(a, 0) and n.get(b, 0) <= kb and kb + 1 <= caps.get(b, kb + 1):
                 n[b] = kb + 1
                 changed = True
     return n
+
+
+@dataclass
+class Commitment:
+    """What stays of the current plan at a horizon: `counts` (agent -> leading steps kept);
+    `converted` (UAV -> index of a recharge it has left for on a lost UGV: kept as a visit of that
+    point, the UAV lands there and goes on from it with the battery it has); `released` (UGV ->
+    index of a recharge it has left for whose UAV will not come: dropped, the UGV ends that drive
+    at the point and goes on from there)."""
+    counts: dict
+    converted: dict = field(default_factory=dict)
+    released: dict = field(default_factory=dict)
+
+    def prefixes(self, plan, timelines) -> tuple:
+        """(plan, timelines) of the kept steps only, converted steps as visits."""
+        routes, tls = {}, {}
+        for a, steps in {**plan.uavs, **plan.ugvs}.items():
+            k = self.counts.get(a, 0)
+            routes[a], tls[a] = list(steps[:k]), list(timelines.get(a, []))[:k]
+            if a in self.converted:
+                ku = self.converted[a]
+                routes[a][ku] = Step(VISIT, steps[ku].point)
+                if ku < len(tls[a]):
+                    t = tls[a][ku]
+                    tls[a][ku] = replace(t, action=VISIT, partner=None, start_s=t.arrive_s, end_s=t.arrive_s)
+        return (Plan(plan.instance, {u: routes[u] for u in plan.uavs}, {g: routes[g] for g in plan.ugvs}, None,
+                     dict(plan.planner)), tls)
+
+
+def commitment(plan, timelines: dict, horizon_s: float, land: frozenset = frozenset(),
+               lost_started: dict | None = None) -> Commitment:
+    """`committed_counts`, and then recharges that will not happen released: a lost UGV `g` does
+    only the `lost_started[g]` recharges the fleet reported starting; a UAV committed to a later
+    one ends its commitment there (a visit of the point if it has left for it); a UGV committed to a
+    recharge with a UAV whose commitment ends before it is released at that point; and so on until
+    every kept recharge keeps both partners."""
+    lost_started = lost_started or {}
+    if not lost_started:
+        return Commitment(committed_counts(plan, timelines, horizon_s, land))
+    caps = {g: int(n) for g, n in lost_started.items()}
+    converted, released = {}, {}
+    u2g, g2u = _pairs(plan)
+    while True:
+        n = committed_counts(plan, timelines, horizon_s, land, caps, set(converted.items()))
+        bad = None
+        for (a, ka), (b, kb) in list(u2g.items()) + list(g2u.items()):
+            if (a, ka) in converted.items() or (b, kb) in converted.items():
+                continue
+            if ka < n.get(a, 0) and n.get(b, 0) <= kb:  # a keeps a recharge its partner will not do
+                if bad is None or ka < bad[1]:
+                    bad = (a, ka)
+        if bad is None:
+            return Commitment(n, converted, released)
+        a, ka = bad
+        tl = timelines.get(a, [])
+        left = ka < len(tl) and tl[ka].depart_s < horizon_s - EPS_S
+        if a in plan.uavs and left:
+            converted[a] = ka
+            caps[a] = ka + 1
+        else:
+            caps[a] = ka
+            if left:
+                released[a] = ka
+        converted = {u: k for u, k in converted.items() if k < caps.get(u, 10 ** 9)}
+        released = {g: k for g, k in released.items() if k == caps.get(g)}
 
 
 def state_after(inst, plan, timelines: dict, counts: dict, horizon_s: float, agents_uav, agents_ugv,

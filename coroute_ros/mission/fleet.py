@@ -61,6 +61,10 @@ class Agent:
     executed: list = field(default_factory=list)  # dict steps with times
     active: bool = True
     lost: bool = False
+    dead: bool = False  # stopped for good (simulated failure): does nothing more, reports nothing
+    dying: bool = False  # dies once the recharge under way ends
+    released: bool = False  # UGV: the recharge it drives to was dropped; it stops at the point and goes on
+    energy: float = 0.0  # UAV: energy of the leg under way
 
 
 class Fleet:
@@ -85,8 +89,11 @@ class Fleet:
             route = list((plan.uavs if kind == "uav" else plan.ugvs).get(name, []))
             routes[name] = (kind, route)
             a = self.agents.get(name)
-            if a is not None:
+            if a is not None and not a.dead:
                 done = a.k + (0 if a.mode == IDLE else 1)
+                if _releasable(a) and [_key(s) for s in route[:a.k]] == [_key(s) for s in a.route[:a.k]]:
+                    if a.kind == "ugv" or (len(route) > a.k and route[a.k].point == a.route[a.k].point):
+                        continue  # a recharge not started yet may be given up (UAV: same point, visit or other UGV)
                 if [_key(s) for s in route[:done]] != [_key(s) for s in a.route[:done]]:
                     problems.append(self._violate(a, "plan_rewrites_history",
                                                   f"revision {revision} changes steps {name} has done or is doing "
@@ -112,7 +119,11 @@ class Fleet:
                 self.agents[name] = a
                 if self.instance is not None:
                     self._pending_events.append(Event(max(self.t, s.ready_s), "joined", name, {"kind": kind}))
-            a.route = route
+            if a.dead:
+                a.route = route[:a.k] if len(route) >= a.k else a.route[:a.k]
+            else:
+                self._retarget(a, route)
+                a.route = route
             a.floor_from = committed.get(name, 0)
             a.floor_s = effective_s
         self.instance, self.plan = instance, plan
@@ -121,9 +132,34 @@ class Fleet:
         self.revision = revision if revision is not None else self.revision + 1
         return problems
 
+    def _retarget(self, a: Agent, route: list):
+        """A recharge under way but not started, changed by a new revision (docs/ROS.md, Reliability)."""
+        if not _releasable(a) or (len(route) > a.k and _key(route[a.k]) == _key(a.route[a.k])):
+            return
+        if a.kind == "uav":
+            if a.mode == WAITING and route[a.k].action == VISIT:  # landed for nothing: the landing is a visit
+                a.executed.append({"visit": route[a.k].point, "arrive_s": a.arrived_s, "start_s": a.arrived_s,
+                                   "end_s": a.arrived_s})
+                a.mode, a.t_free, a.k = IDLE, max(a.arrived_s, self.t), a.k + 1
+            return
+        if a.mode == WAITING:
+            a.mode, a.t_free = IDLE, max(a.arrived_s, self.t)
+        else:
+            a.released = True
+
+    def kill(self, name: str):
+        """Simulate a failure: the agent stops for good (after the recharge it is doing, if any)."""
+        a = self.agents.get(name)
+        if a is None or a.dead:
+            return
+        if a.mode == RECHARGING:
+            a.dying = True
+            return
+        a.dead = True
+
     # ---- time -------------------------------------------------------------------------------
     def _next_time(self, a: Agent) -> float | None:
-        if not a.active:
+        if not a.active or a.dead:
             return None
         if a.mode in (FLYING, DRIVING):
             return a.t1
@@ -143,7 +179,7 @@ class Fleet:
         return min(ts) if ts else None
 
     def done(self) -> bool:
-        return all(a.mode == IDLE and a.k >= len(a.route) for a in self.agents.values() if a.active)
+        return all(a.mode == IDLE and a.k >= len(a.route) for a in self.agents.values() if a.active and not a.dead)
 
     def advance(self, t_target: float, before: bool = False) -> list:
         """Run events up to `t_target` (with `before`: only those earlier than t_target - HOLD_EPS_S,
@@ -162,7 +198,7 @@ class Fleet:
                     self._routes_done_sent = True
                     if not self.done():
                         stuck = ", ".join(f"{a.name} at step {a.k} ({a.mode})" for a in self.agents.values()
-                                          if a.active and a.k < len(a.route))
+                                          if a.active and not a.dead and a.k < len(a.route))
                         self._violate(next(iter(self.agents.values())), "deadlock",
                                       f"no vehicle can move: {stuck}", out)
                     out.append(Event(self.t, "routes_done", "fleet", {"revision": self.revision}, needs_ack=True))
@@ -191,7 +227,11 @@ class Fleet:
             elif a.mode == DRIVING:
                 a.mode, a.x, a.y = WAITING, a.path[-1][1], a.path[-1][2]
                 a.node, a.arrived_s = a.path[-1][3], a.t1
-                evs.append(Event(a.t1, "arrived", a.name, {"point": a.route[a.k].point}))
+                if a.released:  # its recharge was dropped: stop here, go on with the new route
+                    a.mode, a.t_free, a.released = IDLE, a.t1, False
+                    evs.append(Event(a.t1, "arrived", a.name, {"node": a.node, "released": True}))
+                else:
+                    evs.append(Event(a.t1, "arrived", a.name, {"point": a.route[a.k].point}))
             elif a.mode == RECHARGING:
                 self._end_recharge(a, evs)
         self._match_recharges(t, evs)
@@ -212,7 +252,7 @@ class Fleet:
             a.t1 = t + d / p.uav_speed
             a.path = [(t, a.x, a.y, a.node), (a.t1, task.x, task.y, task.road_node if task.is_ground else -1)]
             a.mode = FLYING
-            a._energy = d * p.energy_per_m
+            a.energy = d * p.energy_per_m
             a.node = -1
         else:
             if s.action != RECHARGE or not task.is_ground:
@@ -234,7 +274,7 @@ class Fleet:
         s = a.route[a.k]
         task = self.instance.task(s.point)
         a.x, a.y, a.t_free = task.x, task.y, a.t1
-        a.battery -= a._energy
+        a.battery -= a.energy
         if a.battery < -SLACK_J:
             self._violate(a, "battery", f"battery depleted reaching {s.point}: {a.battery:.1f} J", evs)
         if s.action == VISIT:
@@ -256,7 +296,7 @@ class Fleet:
                 continue
             s = u.route[u.k]
             g = self.agents.get(s.partner)
-            if g is None or g.kind != "ugv":
+            if g is None or g.kind != "ugv" or g.dead:
                 continue
             if g.mode != WAITING or g.route[g.k].partner != u.name or g.route[g.k].point != s.point:
                 continue
@@ -282,6 +322,8 @@ class Fleet:
             a.battery = self.params.uav_battery_j
             evs.append(Event(a.rc_end, "recharge_end", a.name, {"ugv": a.partner, "point": s.point}))
         a.partner = None
+        if a.dying:
+            a.dead, a.dying = True, False
 
     def _violate(self, a: Agent, rule: str, message: str, evs: list | None = None):
         v = {"t": self.t, "agent": a.name, "rule": rule, "message": message}
@@ -311,7 +353,7 @@ class Fleet:
         t = self.t if t is None else t
         if a.kind == "uav" and a.mode == FLYING and a.t1 > a.t0:
             f = min(max((t - a.t0) / (a.t1 - a.t0), 0.0), 1.0)
-            return a.battery - f * a._energy
+            return a.battery - f * a.energy
         if a.kind == "uav" and a.mode == RECHARGING and self.params.recharge_s > 0:
             f = min(max((t - a.t0) / self.params.recharge_s, 0.0), 1.0)
             return a.battery + f * (self.params.uav_battery_j - a.battery)
@@ -354,6 +396,53 @@ class Fleet:
         for a in self.agents.values():
             out.update(d.get("visit") or d.get("recharge") for d in a.executed)
         return out
+
+
+def _releasable(a: Agent) -> bool:
+    """Is the agent bound for a recharge it has not started (flying or driving to it, or waiting there)?"""
+    return (a.mode in (FLYING, DRIVING, WAITING) and a.k < len(a.route) and a.route[a.k].action == RECHARGE)
+
+
+AGENT_FIELDS = ("name", "kind", "x", "y", "t_free", "k", "mode", "floor_from", "floor_s", "battery", "node", "t0",
+                "t1", "arrived_s", "partner", "rc_end", "active", "lost", "dead", "dying", "released", "energy")
+
+
+def fleet_to_dict(f: "Fleet") -> dict:
+    """Everything the fleet knows, as JSON (the mock fleet's state file)."""
+    agents = {}
+    for n, a in f.agents.items():
+        d = {k: getattr(a, k) for k in AGENT_FIELDS}
+        d["route"] = [[s.action, s.point, s.partner] for s in a.route]
+        d["path"] = [list(p) for p in a.path]
+        d["executed"] = list(a.executed)
+        agents[n] = d
+    return {"schema": "coroute.fleet/1", "t": f.t, "revision": f.revision, "violations": list(f.violations),
+            "instance": f.instance.to_dict(), "plan": f.plan.to_dict(), "agents": agents,
+            "routes_done_sent": f._routes_done_sent,
+            "pending_events": [{"t": e.t, "type": e.type, "agent": e.agent, "data": e.data, "needs_ack": e.needs_ack}
+                               for e in f._pending_events]}
+
+
+def fleet_from_dict(d: dict) -> "Fleet":
+    from ..problem.errors import InputError
+
+    if not isinstance(d, dict) or d.get("schema") != "coroute.fleet/1":
+        raise InputError("state_file", "not a coroute.fleet/1 document")
+    inst, plan = Instance.from_dict(d["instance"]), Plan.from_dict(d["plan"])
+    f = Fleet.__new__(Fleet)
+    f.t, f.revision, f.violations = float(d["t"]), int(d["revision"]), list(d["violations"])
+    f.instance, f.plan, f.params = inst, plan, inst.params
+    f._routes_done_sent = bool(d.get("routes_done_sent", False))
+    f._pending_events = [Event(e["t"], e["type"], e["agent"], dict(e["data"]), bool(e["needs_ack"]))
+                         for e in d.get("pending_events", [])]
+    f.agents = {}
+    for n, ad in d["agents"].items():
+        a = Agent(**{k: ad[k] for k in AGENT_FIELDS})
+        a.route = [Step(*s) for s in ad["route"]]
+        a.path = [tuple(p) for p in ad["path"]]
+        a.executed = list(ad["executed"])
+        f.agents[n] = a
+    return f
 
 
 def _key(s: Step):

@@ -24,7 +24,7 @@ from ..problem.instance import (AERIAL, GROUND, Instance, MissionState, Task, Te
                                 UgvState)
 from ..simulation.plan import Plan
 from ..simulation.simulator import simulate
-from .commit import committed_counts, state_after
+from .commit import Commitment, commitment, state_after
 from .messages import MessageError, TaskMessage, TeamMessage, parse_task_message, parse_team_message
 
 ROAD_TOLERANCE_M = 1.0
@@ -50,6 +50,9 @@ class Job:
     joined: dict
     retired: set
     notes: list = field(default_factory=list)
+    commit: Commitment | None = None  # with converted/released steps (lost UGVs)
+    prefix_plan: Plan | None = None  # the committed prefixes, converted steps as visits
+    prefix_tl: dict | None = None
 
 
 @dataclass
@@ -86,6 +89,8 @@ class MissionModel:
         self.notes: list = []
         self.reported_visited: set = {base.depot}
         self.lost: set = set()  # agents marked lost (silent too long): removed, their unreported visits redone
+        self.recharges_started: dict = {}  # UGV -> recharges the fleet reported it starting (events or state)
+        self.error: str | None = None  # the remaining team cannot finish the mission (set, never cleared)
 
     # ---- the mission once queued changes are in ---------------------------------------------
     def _projected(self):
@@ -243,7 +248,11 @@ class MissionModel:
                 return False
             kind = "uavs" if name in uavs else "ugvs"
             if (uavs if kind == "uavs" else ugvs) == [name]:
-                self.notes.append(f"{name} is {reason}, but it is the last {kind[:-1].upper()}; kept in the team")
+                what = kind[:-1].upper()
+                rev = self.current.number if self.current is not None else None
+                self.error = (f"{name}, the last {what}, is {reason}: the remaining team cannot finish the mission "
+                              f"(no {what} left); keeping revision {rev} as the best partial plan")
+                self.notes.append(self.error)
                 self.lost.add(name)
                 return False
             self.lost.add(name)
@@ -280,15 +289,25 @@ class MissionModel:
                 else:
                     uavs, ugvs = _apply_team(c.msg, uavs, ugvs)
             leaving = frozenset(set(self.team.uavs) - set(uavs))
-            counts = committed_counts(cur.plan, cur.timelines, horizon_s, leaving)
+            lost_ugvs = {g: self.recharges_started.get(g, 0) for g in self.lost if g in cur.plan.ugvs}
+            com = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_ugvs)
+            counts = com.counts
+            pplan, ptl = com.prefixes(cur.plan, cur.timelines)
+            for u, ku in sorted(com.converted.items()):
+                p = pplan.uavs[u][ku].point
+                notes.append(f"{u} was bound for a recharge at {p} on a lost UGV: it lands at {p} without it and "
+                             "is planned again from there")
+            for g, kg in sorted(com.released.items()):
+                p = cur.plan.ugvs[g][kg].point
+                notes.append(f"{g} was bound for a recharge at {p} that will not happen: released there")
             done = set()
-            for a, steps in {**cur.plan.uavs, **cur.plan.ugvs}.items():
-                done.update(s.point for s in steps[:counts.get(a, 0)])
+            for a, steps in {**pplan.uavs, **pplan.ugvs}.items():
+                done.update(s.point for s in steps)
             # visits a lost agent was committed to count only if the fleet reported them
             trusted = set(self.reported_visited) | {self.base.depot}
-            for a, steps in {**cur.plan.uavs, **cur.plan.ugvs}.items():
+            for a, steps in {**pplan.uavs, **pplan.ugvs}.items():
                 if a not in self.lost:
-                    trusted.update(s.point for s in steps[:counts.get(a, 0)])
+                    trusted.update(s.point for s in steps)
             for tid in removals:
                 if tid in done:
                     notes.append(f"task {tid} was already committed when its removal was folded in; kept")
@@ -301,14 +320,22 @@ class MissionModel:
             task_list = list(tasks.values())
             team = Team(tuple(uavs), tuple(ugvs))
             full = self._whole_instance(task_list, joined, team)
-            state, visited = state_after(full, cur.plan, cur.timelines, counts, horizon_s, uavs, ugvs,
+            splan = Plan(cur.plan.instance, {u: (pplan.uavs[u] if u in com.converted else s)
+                                             for u, s in cur.plan.uavs.items()}, dict(cur.plan.ugvs))
+            stl = {a: (ptl[a] if a in com.converted else tl) for a, tl in cur.timelines.items()}
+            state, visited = state_after(full, splan, stl, counts, horizon_s, uavs, ugvs,
                                          {a: t for a, t in joined.items() if a not in cur.plan.uavs and a not in cur.plan.ugvs})
+            for g, kg in com.released.items():
+                if g in state.ugvs:
+                    node = full.task(cur.plan.ugvs[g][kg].point).road_node
+                    state.ugvs[g] = UgvState(node, max(cur.timelines[g][kg].arrive_s, horizon_s))
             if self.lost:
                 visited = visited & trusted
             plan_inst = self.base.with_state(MissionState(state.time_s, frozenset(visited & set(tasks)),
                                                           state.uavs, state.ugvs), team=team, tasks=task_list)
             retired = set(self.retired) | (set(self.team.uavs) - set(uavs)) | (set(self.team.ugvs) - set(ugvs))
-            return Job(cur.number + 1, horizon_s, plan_inst, counts, last_seq, team, task_list, joined, retired, notes)
+            return Job(cur.number + 1, horizon_s, plan_inst, counts, last_seq, team, task_list, joined, retired, notes,
+                       com, pplan, ptl)
 
     def _whole_instance(self, tasks: list, joined: dict, team: Team) -> Instance:
         uavs = list(self.all_uavs) + [a for a in team.uavs if a not in self.all_uavs]
@@ -333,12 +360,13 @@ class MissionModel:
                 whole, whole_inst = plan, job.instance
             else:
                 whole_inst = self._whole_instance(job.tasks, job.joined, job.team)
+                pre = job.prefix_plan or cur.plan
                 uavs = {}
                 for u in whole_inst.team.uavs:
-                    uavs[u] = list(cur.plan.uavs.get(u, []))[:job.counts.get(u, 0)] + list(plan.uavs.get(u, []))
+                    uavs[u] = list(pre.uavs.get(u, []))[:job.counts.get(u, 0)] + list(plan.uavs.get(u, []))
                 ugvs = {}
                 for g in whole_inst.team.ugvs:
-                    ugvs[g] = list(cur.plan.ugvs.get(g, []))[:job.counts.get(g, 0)] + list(plan.ugvs.get(g, []))
+                    ugvs[g] = list(pre.ugvs.get(g, []))[:job.counts.get(g, 0)] + list(plan.ugvs.get(g, []))
                 whole = Plan(whole_inst.name, uavs, ugvs, None, dict(plan.planner))
             wres = simulate(whole_inst, whole)
             if not wres.feasible:
@@ -347,7 +375,8 @@ class MissionModel:
             if cur is None:
                 timelines = dict(wres.timelines)
             else:
-                timelines = {a: list(cur.timelines.get(a, []))[:job.counts.get(a, 0)] + list(res.timelines.get(a, []))
+                pre_tl = job.prefix_tl or cur.timelines
+                timelines = {a: list(pre_tl.get(a, []))[:job.counts.get(a, 0)] + list(res.timelines.get(a, []))
                              for a in list(whole_inst.team.uavs) + list(whole_inst.team.ugvs)}
             mission = max([res.mission_time_s] + [tl[-1].end_s for tl in timelines.values() if tl])
             idle = []
@@ -366,6 +395,11 @@ class MissionModel:
                         job.notes.append(f"{a} was idle from {free / 60:.1f} min and resumes at "
                                          f"{job.horizon_s / 60:.1f} min (coroute.plan/1 has no wait step: a check of "
                                          "the whole mission recomputes it leaving earlier)")
+            if job.commit is not None and (job.commit.converted or job.commit.released):
+                moved = sorted(set(job.commit.converted) | set(job.commit.released))
+                idle.extend(moved)
+                job.notes.append(f"{', '.join(moved)} released from recharges on lost agents: the whole-mission "
+                                 "check recomputes their timeline without the wait (coroute.plan/1 has no wait step)")
             if not idle and abs(wres.mission_time_s - mission) > 0.1:
                 raise InputError("plan", f"the new plan predicts {mission:.1f} s but the whole mission "
                                  f"recomputes to {wres.mission_time_s:.1f} s")
@@ -401,6 +435,12 @@ class MissionModel:
         with self.lock:
             self.reported_visited.add(point)
 
+    def report_recharge(self, ugv, started: int | None = None):
+        """A recharge_start on `ugv` (count one more), or the fleet's word that it has started `started`."""
+        with self.lock:
+            n = self.recharges_started.get(ugv, 0)
+            self.recharges_started[ugv] = n + 1 if started is None else max(n, int(started))
+
     def counts(self) -> dict:
         with self.lock:
             known = [t.id for t in self.tasks]
@@ -420,6 +460,7 @@ class MissionModel:
                 "joined": self.joined, "retired": sorted(self.retired),
                 "all_uavs": self.all_uavs, "all_ugvs": self.all_ugvs,
                 "reported_visited": sorted(self.reported_visited), "lost": sorted(self.lost),
+                "recharges_started": dict(self.recharges_started), "error": self.error,
                 "notes": self.notes[-20:],
                 "revision": None if cur is None else {
                     "number": cur.number, "effective_s": cur.effective_s, "committed": cur.committed,
@@ -440,6 +481,8 @@ class MissionModel:
         m.all_uavs, m.all_ugvs = list(d["all_uavs"]), list(d["all_ugvs"])
         m.reported_visited = set(d["reported_visited"])
         m.lost = set(d.get("lost", []))
+        m.recharges_started = {k: int(v) for k, v in d.get("recharges_started", {}).items()}
+        m.error = d.get("error")
         m.notes = list(d.get("notes", []))
         r = d.get("revision")
         if r is not None:
