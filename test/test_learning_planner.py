@@ -121,3 +121,20 @@ def test_shipped_model_if_present():
     inst = generate(15, 5, 2, 1, seed=11)
     plan = drl.plan_drl(inst, samples=64)
     assert simulate(inst, plan).feasible and plan.planner["model"] == drl.DEFAULT_MODEL
+
+
+def test_replanning_from_mid_mission_state(untrained):
+    """An instance with a `state` (UAVs airborne, part visited) still gets a feasible plan."""
+    from coroute_ros.learning.env import CorouteEnv, nearest_policy
+    from coroute_ros.learning.instance_batch import InstanceBatch
+
+    inst = generate(10, 4, 2, 2, seed=13)
+    env = CorouteEnv()
+    batch = InstanceBatch.from_instances([inst])
+    s = env.reset(batch, 1)
+    for _ in range(5):
+        s = env.step(s, nearest_policy(batch, env.observe(s)))
+    mid = env.to_instance_with_state(batch, s, 0)
+    assert mid.state is not None
+    plan = drl.plan_drl(mid, samples=16, model=untrained)
+    assert simulate(mid, plan).feasible

@@ -270,27 +270,38 @@ class CoroutePolicy(nn.Module):
         return self.clip * torch.tanh(logits)
 
     def _uav_bias(self, cache, obs, ridx, cur, fuel, n):
-        """[s, 2N] additive scores from dynamic per-node features (see __init__)."""
-        fly = cache.fly_h[ridx, cur]  # [s, N] hours
-        clock = obs["clock"].to(fly.dtype).unsqueeze(-1)
-        endurance = cache.endurance_h[ridx].unsqueeze(-1)
-        fuel_after = fuel - fly / endurance
-        home = cache.home_f[ridx]
+        """[s, 2N] additive scores from dynamic per-node features (see __init__).
+
+        Computed only where a UAV action on node i is allowed (elsewhere the score is masked, so
+        the bias is left 0): the work follows the number of allowed actions, not S x N."""
+        mask = obs["mask"]
+        s = mask.shape[0]
+        allowed = (mask[:, :n] | mask[:, n:]) & (obs["phase"] == 0).unsqueeze(1)
+        r, i = allowed.nonzero(as_tuple=True)  # [K] rows and nodes
+        bias = torch.zeros(s, 2 * n, dtype=cache.h.dtype, device=mask.device)
+        if r.numel() == 0:
+            return bias
+        inst = ridx[r]
+        fly = cache.fly_h[inst, cur[r], i]  # [K] hours
+        clock = obs["clock"].to(fly.dtype)[r]
+        fuel_after = fuel[r, 0] - fly / cache.endurance_h[inst]
+        home = cache.home_f[inst, i]
         arrive = clock + fly
         if "ugv_node" in obs and "ugv_clock" in obs:
-            unode = obs["ugv_node"].long()  # [s, V]
-            road = cache.road_h[ridx[:, None], unode]  # [s, V, N]
-            ready = obs["ugv_clock"].to(fly.dtype).unsqueeze(-1) + road
+            unode = obs["ugv_node"].long()[r]  # [K, V]
+            road = cache.road_h[inst[:, None], unode, i[:, None]]  # [K, V]
+            ready = obs["ugv_clock"].to(fly.dtype)[r] + road
             if "ugv_valid" in obs:
-                ready = ready.masked_fill(~obs["ugv_valid"].unsqueeze(-1), FAR_H)
-            ugv_at = ready.min(1).values  # [s, N] earliest a UGV can be at node i
+                ready = ready.masked_fill(~obs["ugv_valid"][r], FAR_H)
+            ugv_at = ready.min(1).values  # [K] earliest a UGV can be at node i
         else:
             ugv_at = arrive
         wait = (ugv_at - arrive).clamp(-5.0, 5.0)
         delay = (torch.maximum(arrive, ugv_at) - clock).clamp(0.0, 10.0)
         f = torch.stack([2.0 * fly, fuel_after.clamp(-2.0, 2.0), home.clamp(0.0, 2.0), wait, 0.5 * delay], -1)
-        out = self.node_bias(f)  # [s, N, 2]
-        return out.transpose(1, 2).reshape(out.shape[0], 2 * n)
+        out = self.node_bias(f)  # [K, 2]: visit i, recharge at i
+        bias = bias.index_put((r, i), out[:, 0])
+        return bias.index_put((r, i + n), out[:, 1])
 
     def _ugv_logits(self, cache, obs, idx, rows):
         """Scores [r, L] of the L candidate landing points `cand` [r, L] of the UGV rows `rows`."""
