@@ -177,6 +177,7 @@ def test_greedy_decode_deterministic_and_sampling_best_of():
     g = torch.Generator().manual_seed(0)
     s, _, _ = decode(policy, env, batch, "sample", samples=64, chunk=32, generator=g, want_plans=False)
     assert torch.isfinite(s).all()
+    assert float(s[0]) <= float(a[0]) + 1e-3  # the first sample is the greedy rollout
 
 
 def test_anytime_deadline_stops_early():

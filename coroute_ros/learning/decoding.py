@@ -29,12 +29,16 @@ def symmetry_coords(coords: torch.Tensor) -> torch.Tensor:
 
 
 def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: str = "sample",
-            generator: torch.Generator | None = None, state=None):
+            generator: torch.Generator | None = None, state=None, temperature: float = 1.0,
+            greedy_first: bool = False):
     """Decode `samples` rollouts per instance of `batch` with one shared cache.
 
+    Sampling divides the scores by `temperature`; with `greedy_first` the first sample of each
+    instance is the greedy rollout (no noise), so best-of-N is never worse than greedy.
     Returns (cost [S], sum of log-probabilities [S], final state). Gradients flow through the
     log-probabilities unless called under no_grad/inference_mode.
     """
+    first = None
     if state is None:
         state = env.reset(batch, samples)
     logp = None
@@ -54,7 +58,12 @@ def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: st
         else:
             u = torch.rand(scores.shape, generator=generator, device=scores.device, dtype=scores.dtype)
             gumbel = -torch.log(-torch.log(u.clamp(1e-20, 1.0 - 1e-7)))
-            action = (scores.detach() + gumbel).argmax(1)
+            if greedy_first and samples > 1:
+                if first is None:
+                    first = (torch.arange(scores.shape[0], device=scores.device) % samples == 0)[:, None]
+                gumbel = gumbel.masked_fill(first, 0.0)
+            sc = scores.detach() if temperature == 1.0 else scores.detach() / temperature
+            action = (sc + gumbel).argmax(1)
         if torch.is_grad_enabled():
             # the environment updates its state in place: copy what autograd keeps
             finished = state.done.clone()
@@ -99,7 +108,7 @@ def _repeat_batch(batch, times: int):
 
 def decode(policy, env, batch, mode: str = "sample", samples: int = 1024, augment: bool = False,
            chunk: int = 512, generator: torch.Generator | None = None, deadline: float | None = None,
-           want_plans: bool = True):
+           want_plans: bool = True, temperature: float = 1.0, greedy_first: bool = True):
     """Best-of-`samples` (or greedy) decoding for every instance of `batch`.
 
     Returns (best_cost [B], list of Plan or None per instance, info dict). With `deadline`
@@ -131,7 +140,8 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = 1024, augmen
             timed_out = False
             for r in range(rounds):
                 k = 1 if mode == "greedy" else min(chunk, per_view - r * chunk)
-                cost, _, state = rollout(policy, env, env_batch, cache, k, mode, generator)
+                cost, _, state = rollout(policy, env, env_batch, cache, k, mode, generator,
+                                         temperature=temperature, greedy_first=greedy_first and r == 0)
                 cost = cost.detach().float().cpu().view(nb, views * k)
                 c, j = cost.min(1)
                 for i in range(nb):
