@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -18,7 +19,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from ..mission.fleet import FLYING, RECHARGING, Event, Fleet
+from ..mission.fleet import FLYING, RECHARGING, Event, Fleet, fleet_from_dict, fleet_to_dict
 from ..problem.errors import InputError
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
@@ -40,6 +41,9 @@ PARAMS = {
     "frame_id": ("map", ("frame of odometry", S, True)),
     "uav_altitude": (50.0, ("z of flying UAVs in odometry", D, False, 0.0, 10000.0)),
     "silent": ("", ("comma-separated agents that stop publishing (to test lost-agent handling)", S)),
+    "dead": ("", ("comma-separated agents that fail for good: stop moving (after a recharge under way) and "
+                  "publishing", S)),
+    "state_file": ("", ("persist the fleet's record here atomically and resume from it at start; empty: off", S, True)),
 }
 
 
@@ -68,6 +72,57 @@ class MockFleetNode(Node):
         self.create_subscription(String, C.PLAN, self._on_plan, C.LATCHED)
         self.create_subscription(String, C.SYNC, self._on_sync, C.RELIABLE)
         self._timer = self.create_timer(1.0 / self.get_parameter("rate_hz").value, self._tick)
+        self.state_file = self.get_parameter("state_file").value
+        self._last_ack_event = None  # the event we wait an answer for (asked again after a restart)
+        self._saved_wall = 0.0
+        self._resume()
+
+    # ---- persistence ----------------------------------------------------------------------------
+    def _resume(self):
+        if not self.state_file or not Path(self.state_file).exists():
+            return
+        try:
+            d = json.loads(Path(self.state_file).read_text())
+            self.fleet = fleet_from_dict(d["fleet"])
+            self.seq = int(d["seq"])
+        except (InputError, ValueError, KeyError, TypeError) as e:
+            self.get_logger().error(f"cannot resume from {self.state_file}: {e}; waiting for a plan")
+            self.fleet = None
+            return
+        self.get_logger().info(f"resumed revision {self.fleet.revision} at {self.fleet.t / 60:.1f} min from "
+                               f"{self.state_file}")
+        if d.get("hold") is not None:
+            self.hold = {**d["hold"], "deadline": time.monotonic() + self.get_parameter("hold_timeout").value}
+        ev = d.get("waiting_event")
+        if ev is not None:  # ask again: the answer may have been lost with the old process
+            self._last_ack_type = ev["type"]
+            self._last_ack_event = ev
+            self.waiting_ack = (ev["seq"], time.monotonic() + self.get_parameter("ack_timeout").value)
+            self.pub_events.publish(C.string_msg(_finite(ev)))
+        if d.get("complete"):
+            self._finish()
+
+    def _save(self, force=False):
+        if not self.state_file or self.fleet is None:
+            return
+        now = time.monotonic()
+        if not force and now - self._saved_wall < 0.5:
+            return
+        self._saved_wall = now
+        try:
+            data = json.dumps({"fleet": fleet_to_dict(self.fleet), "seq": self.seq,
+                               "hold": None if self.hold is None else
+                               {"t": self.hold["t"], "revision": self.hold["revision"]},
+                               "waiting_event": self._last_ack_event if self.waiting_ack else None,
+                               "complete": self.complete})
+            tmp = f"{self.state_file}.tmp{os.getpid()}"
+            with open(tmp, "w") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+            os.replace(tmp, self.state_file)
+        except OSError as e:
+            self.get_logger().error(f"cannot save the fleet to {self.state_file}: {e}")
 
     # ---- inputs -------------------------------------------------------------------------------
     def _on_plan(self, msg):
@@ -96,11 +151,23 @@ class MockFleetNode(Node):
             self.get_logger().info(f"revision {rev} loaded at {self.fleet.t / 60:.1f} min")
         if self.hold is not None and rev >= self.hold["revision"]:
             self.hold = None
+        self._save(force=True)
 
     def _on_sync(self, msg):
         try:
             d = json.loads(msg.data)
         except ValueError:
+            return
+        if d.get("event") is None and d.get("hold_s") is not None and self.fleet is not None:
+            # a replan the planner started on its own (an agent was lost): hold at its horizon
+            h, rev = float(d["hold_s"]), int(d.get("revision") or 0)
+            if rev > self.fleet.revision and h > self.fleet.t + 1e-6:
+                self.hold = {"t": h, "revision": rev,
+                             "deadline": time.monotonic() + self.get_parameter("hold_timeout").value}
+                self.get_logger().info(f"holding at {h / 60:.1f} min for revision {rev} ({d.get('reason')})")
+            else:
+                self.get_logger().warning(f"cannot hold at {h / 60:.1f} min for revision {rev}: already at "
+                                          f"{self.fleet.t / 60:.1f} min")
             return
         if d.get("release"):
             self.hold = None
@@ -148,28 +215,38 @@ class MockFleetNode(Node):
                 self.hold = None
             elif target >= self.hold["t"]:
                 target, before = self.hold["t"], True
+        for name in self._names("dead"):
+            if name in self.fleet.agents and not self.fleet.agents[name].dead:
+                self.fleet.kill(name)
+                self.get_logger().warning(f"{name} fails (parameter dead): it stops for good")
         events = self.fleet.advance(target, before)
         silent = self._silent()
         for ev in events:
             if ev.agent in silent:
                 continue
-            self._publish_event(ev)
+            d = self._publish_event(ev)
             if ev.needs_ack:
                 self._last_ack_type = ev.type
+                self._last_ack_event = d
                 self.waiting_ack = (self.seq, now + self.get_parameter("ack_timeout").value)
+        self._save(force=bool(events))
         self._publish_streams()
 
     _last_ack_type = None
 
+    def _names(self, param) -> set:
+        return {s.strip() for s in self.get_parameter(param).value.split(",") if s.strip()}
+
     def _silent(self) -> set:
-        return {s.strip() for s in self.get_parameter("silent").value.split(",") if s.strip()}
+        return self._names("silent") | self._names("dead")
 
     def _publish_event(self, ev):
         self.seq += 1
-        d = {"seq": self.seq, **ev.to_dict()}
+        d = _finite({"seq": self.seq, **ev.to_dict()})
         if ev.type == "violation":
             self.get_logger().error(f"BROKEN RULE {ev.agent}: {ev.data.get('rule')}: {ev.data.get('message')}")
-        self.pub_events.publish(C.string_msg(_finite(d)))
+        self.pub_events.publish(C.string_msg(d))
+        return d
 
     def _publish_streams(self):
         from rosgraph_msgs.msg import Clock
@@ -238,6 +315,7 @@ class MockFleetNode(Node):
             f.instance.save(Path(out) / "executed_instance.json")
             executed.save(Path(out) / "executed_plan.json")
         self.pub_exec.publish(C.string_msg(_finite(report)))
+        self._save(force=True)
         self._publish_event(Event(f.t, "mission_complete", "fleet", {"mission_time_s": measured,
                                                                      "check_feasible": res.feasible}))
         level = self.get_logger().info if res.feasible and not f.violations else self.get_logger().error

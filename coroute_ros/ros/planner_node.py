@@ -102,6 +102,11 @@ class PlannerNode(Node):
         self._failed_at = None  # horizon of the last replan that failed (no retry there at the end)
         self.horizon_s = None  # horizon of the replan under way
         self._last_seen = {}  # agent -> wall time it was last in /coroute/fleet/state
+        self._fleet_clock = []  # (wall, mission time) samples from /coroute/fleet/state: the fleet's speed
+        self._steps = {}  # agent -> last step index the fleet reported
+        self._answers = {}  # (event type, agent, t) -> our reply (a fleet that restarted may ask again)
+        self._fleet_seen = None  # wall time of the last /coroute/fleet/state
+        self._lost_replan_rev = None  # revision at which we last replanned on our own for lost agents
         self._jobs = queue.Queue()
         self._pub_lock = threading.Lock()
         self._paths = {}
@@ -183,25 +188,78 @@ class PlannerNode(Node):
             self.sim_t = float(d.get("t", self.sim_t))
             self.fleet_state = d
             now = time.monotonic()
-            for name in d.get("agents", {}):
+            timeout = float(self.get_parameter("lost_timeout").value)
+            if self._fleet_seen is None or now - self._fleet_seen > 0.5 * timeout:
+                for name in self._last_seen:  # no fleet yet, or the link to it was down: nobody could report
+                    self._last_seen[name] = now
+            self._fleet_seen = now
+            self._fleet_clock = [c for c in self._fleet_clock if now - c[0] < 5.0] + [(now, self.sim_t)]
+            cur = self.model.current
+            for name, a in d.get("agents", {}).items():
                 self._last_seen[name] = now
+                self._progress(cur, name, a, d.get("revision"))
             if d.get("complete"):
                 self.complete = True
-        except (ValueError, TypeError, AttributeError):
+        except (ValueError, TypeError, AttributeError, KeyError):
             pass
+
+    def _progress(self, cur, name, a, revision):
+        """What the fleet says an agent has done (steps before `step` of its route): visits and a UGV's
+        recharges heard again, e.g. after a restart that missed their events."""
+        k = int(a.get("step", 0))
+        if cur is None or revision != cur.number or self._steps.get(name) == k:
+            return
+        self._steps[name] = k
+        steps = {**cur.plan.uavs, **cur.plan.ugvs}.get(name, [])
+        for s in steps[:k]:
+            self.model.report_visit(s.point)
+        if name in cur.plan.ugvs:
+            self.model.report_recharge(name, k + (1 if a.get("mode") == "recharging" else 0))
 
     def _check_lost(self):
         timeout = float(self.get_parameter("lost_timeout").value)
         if timeout <= 0 or not self.fleet_state or self.complete:
             return
         now = time.monotonic()
+        if self._fleet_seen is None or now - self._fleet_seen > 0.5 * timeout:
+            return  # no fleet state at all: the link (or the fleet process) is down, not the agents
+        cur = self.model.current
+        if self.model.lost and self.model.has_pending() and cur is not None and self._lost_replan_rev != cur.number:
+            self._replan_now("lost agents to plan around")  # e.g. resumed after a restart
         for name in list(self.model.team.uavs) + list(self.model.team.ugvs):
             seen = self._last_seen.setdefault(name, now)
             if now - seen > timeout and name not in self.model.lost:
                 if self.model.mark_lost(name, f"silent for {now - seen:.1f} s"):
                     self.get_logger().warning(f"{name} silent for {now - seen:.1f} s: marked lost, its tasks "
-                                              "will be reassigned at the next recharge event")
+                                              "are reassigned now")
                     self._save()
+                    self._replan_now(f"{name} lost")
+                else:
+                    self._save()
+                    if self.model.error:
+                        self.get_logger().error(self.model.error)
+
+    def _fleet_speed(self) -> float:
+        """Mission seconds per wall second, as the fleet state shows it (1.0 without samples)."""
+        if len(self._fleet_clock) < 2 or self._fleet_clock[-1][0] - self._fleet_clock[0][0] < 0.2:
+            return 1.0
+        (w0, t0), (w1, t1) = self._fleet_clock[0], self._fleet_clock[-1]
+        return max(0.0, (t1 - t0) / (w1 - w0))
+
+    def _replan_now(self, reason):
+        """Replan without waiting for a recharge event (an agent was lost: UAVs may be waiting on it):
+        at a horizon a little ahead of the fleet, which is asked to hold there."""
+        cur = self.model.current
+        if cur is None or self.planning or self.complete or not self.model.has_pending():
+            return
+        hold = self.sim_t + max(60.0, 1.5 * self._fleet_speed())
+        self._lost_replan_rev = cur.number
+        self.planning = True
+        self.horizon_s = hold
+        self.pub_sync.publish(C.string_msg({"event": None, "hold_s": hold, "revision": cur.number + 1,
+                                            "reason": reason}))
+        self._jobs.put(("replan", hold, reason))
+        self._publish_status()
 
     def _on_event(self, msg):
         try:
@@ -213,6 +271,8 @@ class PlannerNode(Node):
             return
         if etype == "visit" or etype == "recharge_start":
             self.model.report_visit(ev.get("point"))
+        if etype == "recharge_start" and (ev.get("type"), ev.get("agent"), ev.get("t")) not in self._answers:
+            self.model.report_recharge(ev.get("ugv"))
         if etype == "violation":
             self.get_logger().error(f"fleet reports a broken rule: {ev.get('agent')}: {ev.get('rule')}: "
                                     f"{ev.get('message')}")
@@ -223,6 +283,10 @@ class PlannerNode(Node):
             self._ack(ev)
 
     def _ack(self, ev):
+        key = (ev.get("type"), ev.get("agent"), ev.get("t"))
+        if key in self._answers:  # asked again (the fleet restarted): the same answer
+            self.pub_sync.publish(C.string_msg({**self._answers[key], "event": ev.get("seq")}))
+            return
         seq = ev.get("seq")
         cur = self.model.current
         hold = None
@@ -238,6 +302,9 @@ class PlannerNode(Node):
         reply = {"event": seq, "hold_s": hold, "revision": None if hold is None else cur.number + 1,
                  "complete": ev["type"] == "routes_done" and hold is None and not self.planning}
         self.pub_sync.publish(C.string_msg(reply))
+        self._answers[key] = reply
+        if len(self._answers) > 1000:
+            self._answers.pop(next(iter(self._answers)))
         if hold is not None:
             self._publish_status()
 
@@ -262,7 +329,7 @@ class PlannerNode(Node):
         try:
             job = self.model.initial_job() if kind == "initial" else self.model.prepare(horizon)
         except InputError as e:
-            self.model.replan_failed(type("J", (), {"revision": self._next_rev()})(), str(e))
+            self._failed(type("J", (), {"revision": self._next_rev()})(), str(e))
             self.get_logger().warning(f"cannot fold the queued changes in: {e}")
             self._release()
             return
@@ -284,14 +351,16 @@ class PlannerNode(Node):
                         self._save()
                     self.fallback_reason = f"{used} plan refused: {e}"
                 except InputError as e2:
-                    self.model.replan_failed(job, str(e2))
+                    self._failed(job, str(e2))
                     self._release()
                     return
             else:
-                self.model.replan_failed(job, str(e))
+                self._failed(job, str(e))
                 self._release()
                 return
         self.latencies.append(round(latency, 4))
+        if self.last_error and self.last_error.startswith("replanning without"):
+            self.last_error = None
         self.get_logger().info(f"revision {rev.number} ({used}, {latency * 1000:.0f} ms"
                                f"{', ' + reason if reason else ''}): predicted mission "
                                f"{rev.mission_time_s / 60:.1f} min")
@@ -299,6 +368,14 @@ class PlannerNode(Node):
         for name in list(rev.instance.team.uavs) + list(rev.instance.team.ugvs):
             self._last_seen.setdefault(name, now)
         self._publish_plan(rev)
+
+    def _failed(self, job_or_rev, reason):
+        self.model.replan_failed(job_or_rev, reason)
+        if self.model.lost:
+            cur = self.model.current
+            self.last_error = (f"replanning without the lost agent(s) {', '.join(sorted(self.model.lost))} failed: "
+                               f"{reason}; keeping revision {cur.number if cur else None} as the best partial plan")
+            self.get_logger().error(self.last_error)
 
     def _next_rev(self):
         cur = self.model.current
@@ -375,7 +452,7 @@ class PlannerNode(Node):
                 "last_accepted": self.last_accepted,
                 "notes": m.notes[-5:],
                 "lost": sorted(m.lost),
-                "error": self.last_error,
+                "error": m.error or self.last_error,
                 "mission_complete": self.complete,
                 "pid": os.getpid(),
             }
@@ -384,7 +461,8 @@ class PlannerNode(Node):
     def _publish_status(self):
         st = self.status()
         self.pub_status.publish(C.string_msg(st))
-        level = 0 if not (st["fallback"] or st["error"]) else 1
+        level = 2 if (self.model.error or (self.last_error and self.model.lost)) else (
+            0 if not (st["fallback"] or st["error"]) else 1)
         msg = st["error"] or st["fallback"] or ("planning" if st["planning"] else "ok")
         self.pub_diag.publish(C.diagnostics("coroute planner", level, msg, {
             k: st[k] for k in ("revision", "predicted_mission_s", "visited", "remaining", "replans",
