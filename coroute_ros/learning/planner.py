@@ -119,7 +119,7 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
     n = batch.num_nodes
     if chunk is None:
         # bound memory and keep chunks big enough to amortise the per-step overhead
-        chunk = max(64, min(1024, 40960 // max(1, n)))
+        chunk = max(128, min(1024, 131072 // max(1, n)))  # measured: bigger chunks are faster per sample
     g = torch.Generator().manual_seed(int(seed))
     deadline = None if time_limit is None else t0 + float(time_limit) * 0.9
     planner = {"method": {"sample": "drl", "greedy": "drl-greedy"}[decode] if agent_selection == "sortie"
