@@ -8,6 +8,7 @@ import pytest
 
 from coroute_ros.mission.fleet import WAITING, Fleet, fleet_from_dict, fleet_to_dict
 from coroute_ros.mission.model import MissionModel
+from coroute_ros.mission.soak import report
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.generator import generate
 from coroute_ros.simulation.simulator import simulate
@@ -23,9 +24,8 @@ def new_model(aerial=20, ground=6, uavs=2, ugvs=2, seed=3):
 def replan(m, f, horizon):
     job = m.prepare(horizon)
     rev = m.accept(job, plan_greedy_construct(job.instance), 0.0, "greedy-construct")
-    while f.t < horizon - 1e-3 and f.next_event_time() is not None and f.next_event_time() < horizon - 1e-3:
-        f.advance(horizon, before=True)
-    f.t = max(f.t, min(horizon, f.t if f.next_event_time() is None else horizon))
+    while f.next_event_time() is not None and f.next_event_time() < horizon - 1e-3:
+        report(m, f.advance(horizon, before=True))
     problems = f.load(rev.instance, rev.plan, rev.effective_s, rev.committed, rev.number)
     assert not problems, problems
     return rev
@@ -38,11 +38,7 @@ def run(m, f, kill=None, kill_at=None, lost_after=0.0, restart=False):
     replans = []
     while True:
         evs = f.advance(math.inf if lost_at is None and kill_at is None else (kill_at or lost_at))
-        for e in evs:
-            if e.type in ("visit", "recharge_start"):
-                m.report_visit(e.data["point"])
-            if e.type == "recharge_start":
-                m.report_recharge(e.data["ugv"])
+        report(m, evs)
         if restart and f.t > 0.4 * m.history[0].mission_time_s:  # the fleet process dies and comes back
             f = fleet_from_dict(json.loads(json.dumps(fleet_to_dict(f))))
             restart = False

@@ -23,11 +23,14 @@ from ..problem.errors import InputError
 from ..problem.instance import (AERIAL, GROUND, Instance, MissionState, Task, Team, UavState,
                                 UgvState)
 from ..simulation.plan import Plan
-from ..simulation.simulator import simulate
+from ..simulation.simulator import StepTiming, simulate
 from .commit import Commitment, commitment, state_after
 from .messages import MessageError, TaskMessage, TeamMessage, parse_task_message, parse_team_message
 
 ROAD_TOLERANCE_M = 1.0
+HISTORY_KEEP = 3  # revisions kept in memory besides the first
+NOTES_KEEP = 100
+_CACHED = ("flight_distances", "positions", "is_ground", "ground_indices", "road_nodes")
 
 
 @dataclass
@@ -53,6 +56,7 @@ class Job:
     commit: Commitment | None = None  # with converted/released steps (lost UGVs)
     prefix_plan: Plan | None = None  # the committed prefixes, converted steps as visits
     prefix_tl: dict | None = None
+    whole: Instance | None = None  # the whole-mission instance this job makes
 
 
 @dataclass
@@ -84,7 +88,9 @@ class MissionModel:
         self.pending: list = []  # Change
         self._seq = 0
         self.current: Revision | None = None
-        self.history: list = []  # Revision
+        self.history: list = []  # Revision: the first and the last HISTORY_KEEP (memory stays flat)
+        self.replans = 0  # revisions after the first
+        self.waited = False  # some agent has waited in the realistic timeline: no whole-mission time claim
         self.last_refusal: dict | None = None
         self.notes: list = []
         self.reported_visited: set = {base.depot}
@@ -331,11 +337,16 @@ class MissionModel:
                     state.ugvs[g] = UgvState(node, max(cur.timelines[g][kg].arrive_s, horizon_s))
             if self.lost:
                 visited = visited & trusted
-            plan_inst = self.base.with_state(MissionState(state.time_s, frozenset(visited & set(tasks)),
-                                                          state.uavs, state.ugvs), team=team, tasks=task_list)
+            # plan only what is open: visited aerial points drop out (ground points stay: recharge spots), so
+            # a replan costs the same late in a long mission as early on
+            at = {u.at for u in state.uavs.values()}
+            plan_tasks = [t for t in task_list if t.is_ground or t.id not in visited or t.id in at]
+            keep = {t.id for t in plan_tasks}
+            plan_inst = self.base.with_state(MissionState(state.time_s, frozenset(visited & keep),
+                                                          state.uavs, state.ugvs), team=team, tasks=plan_tasks)
             retired = set(self.retired) | (set(self.team.uavs) - set(uavs)) | (set(self.team.ugvs) - set(ugvs))
             return Job(cur.number + 1, horizon_s, plan_inst, counts, last_seq, team, task_list, joined, retired, notes,
-                       com, pplan, ptl)
+                       com, pplan, ptl, full)
 
     def _whole_instance(self, tasks: list, joined: dict, team: Team) -> Instance:
         uavs = list(self.all_uavs) + [a for a in team.uavs if a not in self.all_uavs]
@@ -347,7 +358,10 @@ class MissionModel:
             state = MissionState(0.0, frozenset(),
                                  {a: UavState(self.base.depot, t, p.uav_battery_j) for a, t in joined.items() if a in uavs},
                                  {a: UgvState(depot_node, t) for a, t in joined.items() if a in ugvs})
-        return self.base.with_state(state, team=Team(tuple(uavs), tuple(ugvs)), tasks=tasks)
+        # every part was validated already (tasks on submission, the state is ours): built directly, which
+        # spares a validation over the whole mission on every replan
+        b = self.base
+        return Instance(b.name, b.params, b.roads, list(tasks), b.depot, Team(tuple(uavs), tuple(ugvs)), state, b.frame_id)
 
     def accept(self, job: Job, plan: Plan, latency_s: float, method: str) -> Revision:
         """Make `plan` (for `job.instance`) current, or raise InputError saying why not."""
@@ -359,7 +373,7 @@ class MissionModel:
             if cur is None:
                 whole, whole_inst = plan, job.instance
             else:
-                whole_inst = self._whole_instance(job.tasks, job.joined, job.team)
+                whole_inst = job.whole or self._whole_instance(job.tasks, job.joined, job.team)
                 pre = job.prefix_plan or cur.plan
                 uavs = {}
                 for u in whole_inst.team.uavs:
@@ -400,10 +414,13 @@ class MissionModel:
                 idle.extend(moved)
                 job.notes.append(f"{', '.join(moved)} released from recharges on lost agents: the whole-mission "
                                  "check recomputes their timeline without the wait (coroute.plan/1 has no wait step)")
-            if not idle and abs(wres.mission_time_s - mission) > 0.1:
+            # once an agent has waited (idle, or released from a recharge), the whole-mission recompute,
+            # which has no wait step, differs from the realistic timeline in every later revision too
+            waited = bool(idle) or self.waited
+            if not waited and abs(wres.mission_time_s - mission) > 0.1:
                 raise InputError("plan", f"the new plan predicts {mission:.1f} s but the whole mission "
                                  f"recomputes to {wres.mission_time_s:.1f} s")
-            whole.mission_time_s = wres.mission_time_s if not idle else None
+            whole.mission_time_s = wres.mission_time_s if not waited else None
             whole.timings = {a: [t.as_dict() for t in tl] for a, tl in timelines.items()}
             old_ids = {t.id for t in self.tasks}
             rev = Revision(job.revision, job.horizon_s, whole, whole_inst, dict(job.counts), mission,
@@ -419,10 +436,19 @@ class MissionModel:
                     self.all_ugvs.append(a)
             self.joined = dict(job.joined)
             self.retired = set(job.retired)
+            self.waited = waited
             self.pending = [c for c in self.pending if c.seq > job.last_seq]
             self.notes.extend(job.notes)
+            del self.notes[:-NOTES_KEEP]
+            if cur is not None:  # superseded: drop its cached distance tables (n x n over the whole mission)
+                for key in _CACHED:
+                    cur.instance.__dict__.pop(key, None)
             self.current = rev
             self.history.append(rev)
+            if len(self.history) > HISTORY_KEEP + 1:
+                del self.history[1:-HISTORY_KEEP]
+            if cur is not None:
+                self.replans += 1
             return rev
 
     def replan_failed(self, job: Job, reason: str):
@@ -460,12 +486,14 @@ class MissionModel:
                 "joined": self.joined, "retired": sorted(self.retired),
                 "all_uavs": self.all_uavs, "all_ugvs": self.all_ugvs,
                 "reported_visited": sorted(self.reported_visited), "lost": sorted(self.lost),
-                "recharges_started": dict(self.recharges_started), "error": self.error,
+                "recharges_started": dict(self.recharges_started), "error": self.error, "replans": self.replans,
+                "waited": self.waited,
                 "notes": self.notes[-20:],
                 "revision": None if cur is None else {
                     "number": cur.number, "effective_s": cur.effective_s, "committed": cur.committed,
                     "instance": cur.instance.to_dict(), "plan": cur.plan.to_dict(), "method": cur.method,
-                    "latency_s": cur.latency_s},
+                    "latency_s": cur.latency_s, "mission_time_s": float(cur.mission_time_s),
+                    "timelines": {a: [_timing_dict(t) for t in tl] for a, tl in cur.timelines.items()}},
                 "pending": [_change_dict(c) for c in self.pending],
             }
 
@@ -483,6 +511,8 @@ class MissionModel:
         m.lost = set(d.get("lost", []))
         m.recharges_started = {k: int(v) for k, v in d.get("recharges_started", {}).items()}
         m.error = d.get("error")
+        m.waited = bool(d.get("waited", False))
+        m.replans = int(d.get("replans", max(0, (d.get("revision") or {}).get("number", 1) - 1)))
         m.notes = list(d.get("notes", []))
         r = d.get("revision")
         if r is not None:
@@ -491,9 +521,14 @@ class MissionModel:
             res = simulate(inst, plan)
             if not res.feasible:
                 raise InputError("state_file", f"the saved plan is infeasible: {res.violations[0]}")
-            m.current = Revision(r["number"], r["effective_s"], plan, inst, r["committed"], res.mission_time_s,
-                                 res.timelines, r.get("latency_s", 0.0), r.get("method", ""))
-            plan.timings = {a: [t.as_dict() for t in tl] for a, tl in res.timelines.items()}
+            # the realistic timelines as planned (with the waits the whole-mission recompute cannot show)
+            timelines = res.timelines
+            if isinstance(r.get("timelines"), dict):
+                timelines = {a: [StepTiming(**t) for t in tl] for a, tl in r["timelines"].items()}
+            m.current = Revision(r["number"], r["effective_s"], plan, inst, r["committed"],
+                                 float(r.get("mission_time_s", res.mission_time_s)), timelines,
+                                 r.get("latency_s", 0.0), r.get("method", ""))
+            plan.timings = {a: [t.as_dict() for t in tl] for a, tl in timelines.items()}
             m.history.append(m.current)
         for c in d.get("pending", []):
             text = c["text"]
@@ -502,6 +537,18 @@ class MissionModel:
             except InputError:
                 pass
         return m
+
+
+def _timing_dict(t: StepTiming) -> dict:
+    d = {}
+    for k in ("action", "point", "partner", "depart_s", "arrive_s", "start_s", "end_s", "battery_j", "road_path"):
+        v = getattr(t, k)
+        if k == "road_path" and v is not None:
+            v = [int(n) for n in v]
+        elif k.endswith("_s") or k == "battery_j":
+            v = None if v is None else float(v)
+        d[k] = v
+    return d
 
 
 def _change_dict(c: Change) -> dict:

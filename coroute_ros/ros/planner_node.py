@@ -33,6 +33,7 @@ from . import common as C
 
 SCENARIO_RE = re.compile(r"^U(\d+)G(\d+)(?:-(uniform|gaussian|rayleigh))?(?:-s(\d+))?$")
 FALLBACK = "greedy-construct"
+LATENCIES_KEEP = 100
 
 
 def parse_scenario(text: str, uavs: int, ugvs: int, params: VehicleParams) -> Instance:
@@ -359,6 +360,8 @@ class PlannerNode(Node):
                 self._release()
                 return
         self.latencies.append(round(latency, 4))
+        if len(self.latencies) > LATENCIES_KEEP + 1:  # the initial plan's and the last ones: status stays small
+            del self.latencies[1:-LATENCIES_KEEP]
         if self.last_error and self.last_error.startswith("replanning without"):
             self.last_error = None
         self.get_logger().info(f"revision {rev.number} ({used}, {latency * 1000:.0f} ms"
@@ -440,7 +443,7 @@ class PlannerNode(Node):
                 "predicted_mission_s": None if cur is None else round(cur.mission_time_s, 3),
                 **m.counts(),
                 "team": m.team.to_dict(),
-                "replans": max(0, len(m.history) - 1),
+                "replans": m.replans,
                 "planning": self.planning,
                 "replan_horizon_s": self.horizon_s if self.planning else None,
                 "last_replan_latency_s": self.latencies[-1] if self.latencies else None,

@@ -1,0 +1,188 @@
+"""A long mission for soak tests: the mission model and the simulated fleet (no ROS), with task
+insertions at every recharge event and a team change every few replans, replanned with
+greedy-construct (or any registry method). Records, per replan, the wall latency of the replan
+(prepare + plan + accept, as the planner node does it) and the process's resident memory.
+
+Used by bench/soak.py (long, CSV and PNG) and test/test_soak.py (bounded)."""
+from __future__ import annotations
+
+import gc
+import json
+import math
+import random
+import time
+from dataclasses import dataclass, field
+
+from ..problem.errors import InputError
+from ..problem.generator import generate
+from .fleet import Fleet
+from .model import MissionModel
+
+
+def rss_mb() -> float:
+    """Resident set size of this process in MB, from /proc/self/status (VmRSS); NaN where unavailable."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return math.nan
+
+
+def report(m: MissionModel, events):
+    """Tell the model what the fleet reported, as the planner node does."""
+    for e in events:
+        if e.type in ("visit", "recharge_start"):
+            m.report_visit(e.data["point"])
+        if e.type == "recharge_start":
+            m.report_recharge(e.data["ugv"])
+
+
+@dataclass
+class SoakResult:
+    rows: list = field(default_factory=list)  # dicts: replan, sim_t, latency_s, rss_mb, tasks, open, uavs, ugvs
+    inserted: int = 0
+    team_changes: int = 0
+    refused: int = 0
+    failed_replans: int = 0
+    failures: list = field(default_factory=list)
+    wall_s: float = 0.0
+    complete: bool = False
+    feasible: bool | None = None
+    stopped: str = ""
+
+    def summary(self, warmup: int = 10) -> dict:
+        rows = self.rows[warmup:] if len(self.rows) > 2 * warmup else self.rows
+        q = max(1, len(rows) // 4)
+        first, last = rows[:q], rows[-q:]
+
+        def med(xs):
+            xs = sorted(xs)
+            return xs[len(xs) // 2] if xs else math.nan
+
+        return {"replans": len(self.rows), "inserted": self.inserted, "team_changes": self.team_changes,
+                "refused": self.refused, "failed_replans": self.failed_replans, "wall_s": round(self.wall_s, 2),
+                "complete": self.complete, "feasible": self.feasible, "stopped": self.stopped,
+                "rss_start_mb": round(rows[0]["rss_mb"], 1) if rows else None,
+                "rss_end_mb": round(rows[-1]["rss_mb"], 1) if rows else None,
+                "rss_max_mb": round(max(r["rss_mb"] for r in rows), 1) if rows else None,
+                "latency_first_quarter_median_s": round(med([r["latency_s"] for r in first]), 5),
+                "latency_last_quarter_median_s": round(med([r["latency_s"] for r in last]), 5),
+                "bookkeeping_first_quarter_median_s": round(med([r["bookkeeping_s"] for r in first]), 5),
+                "bookkeeping_last_quarter_median_s": round(med([r["bookkeeping_s"] for r in last]), 5),
+                "open_tasks_max": max((r["open"] for r in self.rows), default=0)}
+
+
+def run_soak(insertions: int = 300, team_changes: int = 30, per_event: int = 3, team_every: int | None = None,
+             seed: int = 0, method: str = "greedy-construct", wall_limit_s: float = 600.0, max_open: int = 25,
+             progress=None) -> SoakResult:
+    """Play one long mission: `insertions` new aerial tasks, up to `per_event` at each recharge event
+    while fewer than `max_open` tasks are open (so each replan has a problem of about the same size,
+    and a latency trend means the bookkeeping grows, not the problem), and
+    `team_changes` team changes (add/remove a UAV or a UGV, the team kept within 2..4 UAVs and 1..3
+    UGVs), one every `team_every` replans (default: spread over the insertions). Stops when both
+    budgets are spent and the mission completes, or at `wall_limit_s`."""
+    from ..planners import registry
+
+    plan_fn = registry.get_planner(method)
+    rnd = random.Random(seed)
+    base = generate(15, 6, 2, 1, seed=seed)
+    m = MissionModel(base)
+    job = m.initial_job()
+    m.accept(job, plan_fn(job.instance), 0.0, method)
+    cur = m.current
+    f = Fleet(cur.instance, cur.plan, cur.effective_s, cur.committed)
+    ground = [t for t in base.tasks if t.is_ground]
+    reach = 0.4 * base.params.range_m
+    team_every = team_every or max(1, (insertions // max(1, per_event)) // max(1, team_changes))
+    res = SoakResult()
+    n_uav, n_ugv = 2, 1
+    t0 = time.perf_counter()
+    events = 0
+    while True:
+        if time.perf_counter() - t0 > wall_limit_s:
+            res.stopped = f"wall limit {wall_limit_s:.0f} s"
+            break
+        evs = f.advance(math.inf)
+        report(m, evs)
+        acks = [e for e in evs if e.needs_ack]
+        if not acks:
+            break
+        e = acks[-1]
+        events += 1
+        # inputs, as a user would send them
+        for _ in range(max(0, min(per_event, insertions - res.inserted, max_open - m.counts()["remaining"]))):
+            g = rnd.choice(ground)
+            a, r = rnd.uniform(0, 2 * math.pi), reach * math.sqrt(rnd.random())
+            tid = f"s{res.inserted}"
+            text = json.dumps({"op": "add", "tasks": [{"id": tid, "kind": "aerial", "x": g.x + r * math.cos(a),
+                                                       "y": g.y + r * math.sin(a)}]})
+            try:
+                m.submit_tasks(text)
+                res.inserted += 1
+            except InputError:
+                res.refused += 1
+        if res.team_changes < team_changes and events % team_every == 0:
+            kind = ("uavs", "ugvs")[res.team_changes % 4 // 2]
+            grow = res.team_changes % 2 == 0
+            names = list(m.team.uavs if kind == "uavs" else m.team.ugvs)
+            lo, hi = (2, 4) if kind == "uavs" else (1, 3)
+            if (grow and len(names) >= hi) or (not grow and len(names) <= lo):
+                grow = not grow
+            if grow:
+                if kind == "uavs":
+                    name, n_uav = f"uav{n_uav}", n_uav + 1
+                else:
+                    name, n_ugv = f"ugv{n_ugv}", n_ugv + 1
+                text = json.dumps({"op": "add", kind: [name]})
+            else:
+                text = json.dumps({"op": "remove", kind: [names[0]]})
+            try:
+                m.submit_team(text)
+                res.team_changes += 1
+            except InputError:
+                res.refused += 1
+        if m.has_pending():
+            horizon = e.data["end_s"] if e.type == "recharge_start" else e.t
+            w = time.perf_counter()
+            try:
+                job = m.prepare(horizon)
+                wp = time.perf_counter()
+                plan = plan_fn(job.instance)
+                plan_s = time.perf_counter() - wp
+                rev = m.accept(job, plan, 0.0, method)
+            except InputError as err:
+                res.failed_replans += 1
+                res.failures.append(f"t={horizon:.0f} ({e.type}): {err}")
+                if e.type == "routes_done":
+                    res.stopped = "a replan at the end was refused"
+                    break
+                continue
+            latency = time.perf_counter() - w
+            while f.next_event_time() is not None and f.next_event_time() < horizon - 1e-3:
+                report(m, f.advance(horizon, before=True))
+            problems = f.load(rev.instance, rev.plan, rev.effective_s, rev.committed, rev.number)
+            if problems:
+                res.stopped = f"fleet refused revision {rev.number}: {problems[0]['message']}"
+                break
+            if len(res.rows) % 20 == 0:
+                gc.collect()  # now and then (a full collection is slow with big libraries loaded)
+            c = m.counts()
+            res.rows.append({"replan": rev.number - 1, "sim_t": round(horizon, 1), "latency_s": latency,
+                             "plan_s": plan_s, "bookkeeping_s": latency - plan_s,
+                             "rss_mb": rss_mb(), "tasks": c["tasks"], "open": c["remaining"],
+                             "uavs": len(m.team.uavs), "ugvs": len(m.team.ugvs)})
+            if progress is not None:
+                progress(res)
+            continue
+        if e.type == "routes_done":
+            res.complete = True
+            break
+    res.wall_s = time.perf_counter() - t0
+    if res.complete:
+        from ..simulation.simulator import simulate
+
+        res.feasible = simulate(f.instance, f.executed_for_check()).feasible and not f.violations
+    return res
