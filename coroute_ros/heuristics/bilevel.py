@@ -171,7 +171,6 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
     assigned = assign_to_stops(dist, open_tasks, stops, radius)
     groups = _groups(inst)
     ugv_names = list(groups)
-    depot = inst.index(inst.depot)
     # stop list for the UGV routing; each stop is a road node, the depot included as a stop
     stop_list = list(stops)
     work = [_work_estimate(inst, s, [t for t in assigned[s] if t != s]) for s in stop_list]
