@@ -56,7 +56,7 @@ def run_ros(insertions: int, team_changes: int, wall_s: float, seed: int, out: P
     planner = subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args", "-p", "method:=greedy-construct",
                                 "-p", "scenario:=U15G6-uniform-s0", "-p", "status_period:=0.5"],
                                cwd=ROOT, env=env, stdout=logs[0], stderr=subprocess.STDOUT)
-    fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args", "-p", "speedup:=400.0",
+    fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args", "-p", "speedup:=1500.0",
                               "-p", "ack_timeout:=5.0"], cwd=ROOT, env=env, stdout=logs[1], stderr=subprocess.STDOUT)
     rclpy.init(args=[])
     node = Client("coroute_soak", follow=(C.STATUS, C.FLEET_STATE))

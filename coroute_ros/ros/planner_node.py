@@ -327,6 +327,7 @@ class PlannerNode(Node):
                 self._publish_status()
 
     def _plan_once(self, kind, horizon, reason):
+        t_start = time.perf_counter()  # latency of the whole replan: fold in, plan, check, persist
         try:
             job = self.model.initial_job() if kind == "initial" else self.model.prepare(horizon)
         except InputError as e:
@@ -359,6 +360,7 @@ class PlannerNode(Node):
                 self._failed(job, str(e))
                 self._release()
                 return
+        latency = time.perf_counter() - t_start
         self.latencies.append(round(latency, 4))
         if len(self.latencies) > LATENCIES_KEEP + 1:  # the initial plan's and the last ones: status stays small
             del self.latencies[1:-LATENCIES_KEEP]
