@@ -71,10 +71,13 @@ def run_ros(insertions: int, team_changes: int, wall_s: float, seed: int, out: P
         ground = [t for t in base.tasks if t.is_ground]
         reach = 0.4 * base.params.range_m
         n_uav, n_ugv, last_rev = 2, 1, 0
+        batches, team_rev = 0, None
+        team_every = max(1, (insertions // 3) // max(1, team_changes))
         while time.perf_counter() - t0 < wall_s and (res.inserted < insertions or res.team_changes < team_changes):
             node.spin_for(0.2)
             st = node.status
-            if st.get("pending_changes", 0) == 0 and st.get("remaining", 0) < 20 and res.inserted < insertions:
+            idle = st.get("pending_changes", 0) == 0 and not st.get("planning")
+            if idle and st.get("remaining", 0) < 20 and res.inserted < insertions:
                 tasks = []
                 for _ in range(3):
                     g = rnd.choice(ground)
@@ -83,19 +86,22 @@ def run_ros(insertions: int, team_changes: int, wall_s: float, seed: int, out: P
                                   "x": g.x + r * math.cos(a), "y": g.y + r * math.sin(a)})
                 v = node.send("tasks", json.dumps({"op": "add", "tasks": tasks}), 5.0)
                 res.inserted += len(tasks) if v["accepted"] else 0
-                if res.team_changes < team_changes and (res.inserted // 3) % 4 == 0:
-                    kind = ("uavs", "ugvs")[res.team_changes % 4 // 2]
-                    names = st["team"][kind]
-                    lo, hi = (2, 4) if kind == "uavs" else (1, 3)
-                    grow = (res.team_changes % 2 == 0 and len(names) < hi) or len(names) <= lo
-                    if grow:
-                        name = f"uav{n_uav}" if kind == "uavs" else f"ugv{n_ugv}"
-                        n_uav, n_ugv = (n_uav + 1, n_ugv) if kind == "uavs" else (n_uav, n_ugv + 1)
-                        text = json.dumps({"op": "add", kind: [name]})
-                    else:
-                        text = json.dumps({"op": "remove", kind: [names[0]]})
-                    if node.send("team", text, 5.0)["accepted"]:
-                        res.team_changes += 1
+                batches += 1
+            if idle and res.team_changes < team_changes and st.get("revision") != team_rev and (
+                    batches >= team_every * (res.team_changes + 1) or res.inserted >= insertions):
+                team_rev = st.get("revision")
+                kind = ("uavs", "ugvs")[res.team_changes % 4 // 2]
+                names = st["team"][kind]
+                lo, hi = (2, 4) if kind == "uavs" else (1, 3)
+                grow = (res.team_changes % 2 == 0 and len(names) < hi) or len(names) <= lo
+                if grow:
+                    name = f"uav{n_uav}" if kind == "uavs" else f"ugv{n_ugv}"
+                    n_uav, n_ugv = (n_uav + 1, n_ugv) if kind == "uavs" else (n_uav, n_ugv + 1)
+                    text = json.dumps({"op": "add", kind: [name]})
+                else:
+                    text = json.dumps({"op": "remove", kind: [names[0]]})
+                if node.send("team", text, 5.0)["accepted"]:
+                    res.team_changes += 1
             if st.get("revision", 0) != last_rev and st.get("last_replan_latency_s") is not None:
                 last_rev = st["revision"]
                 res.rows.append({"replan": last_rev - 1, "sim_t": st["t"], "latency_s": st["last_replan_latency_s"],
@@ -104,8 +110,10 @@ def run_ros(insertions: int, team_changes: int, wall_s: float, seed: int, out: P
                                  "ugvs": len(st["team"]["ugvs"])})
                 print(f"revision {last_rev}: {res.rows[-1]['latency_s'] * 1000:.1f} ms, "
                       f"{res.rows[-1]['rss_mb']:.1f} MB, {st['tasks']} tasks", flush=True)
-        res.stopped = "" if res.inserted >= insertions else f"wall limit {wall_s:.0f} s"
-        res.complete = planner.poll() is None  # still alive
+        res.stopped = ("" if res.inserted >= insertions and res.team_changes >= team_changes
+                       else f"wall limit {wall_s:.0f} s")
+        res.complete = planner.poll() is None  # the planner is still alive
+        res.feasible = None
     finally:
         node.destroy_node()
         rclpy.shutdown()
