@@ -95,3 +95,26 @@ def test_cli_train_registers_and_refuses_bad_input(tmp_path, capsys):
     assert main(["train", "--out", str(tmp_path / "x")]) == 2
     assert main(["train", "--export", str(tmp_path / "nope.pt")]) == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_sigterm_saves_and_stops(tmp_path):
+    import os
+    import signal
+
+    cfg = tiny_cfg(tmp_path, steps=10_000)
+    t = Trainer(cfg, env_factory())
+    real_step = t.train_step
+
+    def step_then_signal():
+        info = real_step()
+        if t.step == 3:
+            os.kill(os.getpid(), signal.SIGTERM)  # as `kill PID` would
+        return info
+
+    t.train_step = step_then_signal
+    before = signal.getsignal(signal.SIGTERM)
+    out = t.run()
+    assert out["step"] == 3
+    ck = torch.load(tmp_path / "run" / "last.pt", weights_only=False)
+    assert ck["step"] == 3
+    assert signal.getsignal(signal.SIGTERM) == before  # handler restored

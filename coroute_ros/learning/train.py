@@ -398,7 +398,8 @@ class Trainer:
         def on_term(signum, frame):
             self._stop = True
 
-        old = signal.signal(signal.SIGTERM, on_term) if self.rank == 0 and self.world == 1 else None
+        # SIGTERM/SIGINT: finish the step, save, stop (under DDP every rank agrees on stopping, below)
+        old = {sig: signal.signal(sig, on_term) for sig in (signal.SIGTERM, signal.SIGINT)}
         if self.rank == 0 and not self.curve:
             self.curve.append(self._log_row({}, time.time() - t0 + start_wall, validate=True))
             self.write_curve()
@@ -409,7 +410,13 @@ class Trainer:
                 if target is not None and self.step >= target:
                     break
                 if deadline is not None and time.time() >= deadline:
-                    break
+                    self._stop = True  # decided together with the other ranks below
+                if self.world > 1:
+                    import torch.distributed as dist
+
+                    flag = torch.tensor([1.0 if self._stop else 0.0], device=self.device)
+                    dist.all_reduce(flag, op=dist.ReduceOp.MAX)
+                    self._stop = bool(flag.item() > 0)
                 if self._stop:
                     break
                 info = self.train_step()
@@ -449,8 +456,8 @@ class Trainer:
             self.write_curve()
             if bar is not None:
                 bar.close()
-            if old is not None:
-                signal.signal(signal.SIGTERM, old)
+            for sig, handler in old.items():
+                signal.signal(sig, handler)
         return {"step": self.step, "epoch": self.epoch, "instances": self.instances, "wall_s": self.wall,
                 "best_val": self.best_val, "out": str(self.out)}
 
