@@ -17,9 +17,17 @@ h_c_i = ReLU(Cat(h_i, h_time) W_c); the score of node i is h_c_i "cross-multipli
 node embedding (a scaled dot product with a projection of h_i), tanh-clipped like the UAV's.
 We add the wait (landing time - UGV clock) as a third time feature.
 
+Dynamic biases (ours, `dynamic=True`): small zero-initialised MLPs add to each allowed action's
+score a term from features the attention does not see cheaply: flight time to node i, battery
+left after the leg, battery needed to get home from i, and, for landings, when the nearest UGV
+can be at i (wait) and when the recharge could start; for a UGV, drive time to each landing
+point and the waits on either side. Zero-initialised, so weights trained without them load
+unchanged (`load_compatible`).
+
 Caching: `encode(batch)` runs once per instance and returns a `PolicyCache` with every
 per-instance tensor the decoder needs (node embeddings, glimpse keys/values, logit keys, the
-UGV head's node projections, the graph mean). `logits(cache, obs)` treats the S = B * samples
+UGV head's node projections, the graph mean, the flight/road time tables; the linear context
+and query projections are folded into these per-instance tensors, see PolicyCache). `logits(cache, obs)` treats the S = B * samples
 rows of the observation as queries indexed by `obs["instance_index"]`: when rows are grouped as
 row r -> instance r // samples (what `CorouteEnv.reset(batch, samples)` produces) the attention
 is a batched matmul over [B, samples, ...] views and no cache tensor is copied per sample.
@@ -203,7 +211,7 @@ class CoroutePolicy(nn.Module):
             samples = s // b if s % b == 0 else 0
         grouped = samples > 0 and b * samples == s and _is_grouped(idx, samples)
         ugv_rows = obs["phase"] != 0
-        out = self._uav_logits(cache, obs, idx, grouped, samples, None)
+        out = self._uav_logits(cache, obs, idx, grouped, samples)
         if bool(ugv_rows.any()):
             rows = ugv_rows.nonzero(as_tuple=True)[0]
             score, cand = self._ugv_logits(cache, obs, idx, rows)
@@ -216,16 +224,16 @@ class CoroutePolicy(nn.Module):
             out = out.masked_fill(empty[:, None] & (torch.arange(two_n, device=out.device) == 0), 0.0)
         return out
 
-    def _uav_logits(self, cache, obs, idx, grouped, samples, rows):
+    def _uav_logits(self, cache, obs, idx, grouped, samples):
+        """UAV scores [S, 2N] for every row (UGV rows are overwritten by the caller)."""
         d, hds = self.d, self.heads
         dk = d // hds
-        sel = (lambda t: t) if rows is None else (lambda t: t[rows])
-        mask = sel(obs["mask"])
-        visited = sel(obs["visited"]).to(cache.h.dtype)
-        cur = sel(obs["cur_node"]).long()
-        fuel = sel(obs["fuel"]).to(cache.h.dtype).unsqueeze(-1)
-        clock = sel(obs["clock"]).to(cache.h.dtype).unsqueeze(-1) * TIME_SCALE
-        ridx = sel(idx).long()
+        mask = obs["mask"]
+        visited = obs["visited"].to(cache.h.dtype)
+        cur = obs["cur_node"].long()
+        fuel = obs["fuel"].to(cache.h.dtype).unsqueeze(-1)
+        clock = obs["clock"].to(cache.h.dtype).unsqueeze(-1) * TIME_SCALE
+        ridx = idx.long()
         s = mask.shape[0]
         n = mask.shape[1] // 2
         node_ok = mask[:, :n] | mask[:, n:]
