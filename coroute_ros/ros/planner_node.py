@@ -267,9 +267,20 @@ class PlannerNode(Node):
             ev = json.loads(msg.data)
             etype = ev["type"]
             self.sim_t = max(self.sim_t, float(ev.get("t", 0.0)))
-        except (ValueError, KeyError, TypeError):
+            if etype in ("visit", "recharge_start"):
+                if not isinstance(ev.get("point"), str) or not isinstance(ev.get("agent"), str):
+                    raise TypeError("point and agent must be strings")
+            if etype == "recharge_start" and not isinstance(ev.get("ugv"), str):
+                raise TypeError("ugv must be a string")
+        except (ValueError, KeyError, TypeError, AttributeError):
             self.get_logger().warning("unreadable fleet event")
             return
+        try:
+            self._handle_event(ev, etype)
+        except Exception as e:  # a strange event must not kill the node
+            self.get_logger().error(f"error handling fleet event {etype!r}: {type(e).__name__}: {e}")
+
+    def _handle_event(self, ev, etype):
         if etype == "visit" or etype == "recharge_start":
             self.model.report_visit(ev.get("point"))
         if etype == "recharge_start" and (ev.get("type"), ev.get("agent"), ev.get("t")) not in self._answers:
