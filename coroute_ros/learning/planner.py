@@ -87,7 +87,7 @@ def _set_threads():
         want = max(1, int(os.environ["COROUTE_TORCH_THREADS"]))
     else:
         try:
-            busy = os.getloadavg()[0] > (os.cpu_count() or 1) + 0.5
+            busy = os.getloadavg()[0] > (os.cpu_count() or 1) - 0.5
         except OSError:
             busy = False
         want = 1 if busy else min(2, _THREADS_SET)
