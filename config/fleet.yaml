@@ -12,3 +12,5 @@ coroute_mock_fleet:
     frame_id: map
     uav_altitude: 50.0
     silent: ""              # comma-separated agents that stop publishing (lost-agent tests)
+    dead: ""                # comma-separated agents that fail for good (stop moving; failure tests)
+    state_file: ""          # persist the fleet's record here atomically and resume from it at start
