@@ -194,3 +194,26 @@ def test_coroute_plan_runs_the_bilevel_methods(tmp_path, capsys):
     assert main(["check", str(inst_path), str(plan_path)]) == 0
     plan = Plan.load(plan_path)
     assert simulate(Instance.load(inst_path), plan).feasible
+
+
+def test_ugv_routing_without_a_solver_solution_still_splits_every_stop(monkeypatch):
+    from ortools.constraint_solver import pywrapcp
+
+    monkeypatch.setattr(pywrapcp.RoutingModel, "SolveWithParameters", lambda self, params: None)
+    inst = generate(10, 9, seed=2)
+    stops = [int(inst.tasks[g].road_node) for g in inst.ground_indices]
+    depot_node = inst.task(inst.depot).road_node
+    routes = route_ugvs(inst.roads.distances, [depot_node] * 3, stops, ugv_speed=4.5, time_limit=0.1)
+    assert sorted(k for r in routes for k in r) == list(range(len(stops)))
+
+
+def test_greedy_set_cover_covers_every_task():
+    from coroute_ros.heuristics.set_cover import coverage_matrix, greedy_set_cover
+
+    inst = generate(40, 12, seed=8)
+    radius = inst.params.range_m / 2.0 - 0.5
+    tasks, cands = np.arange(len(inst.tasks)), [int(g) for g in inst.ground_indices]
+    depot = inst.index(inst.depot)
+    stops = greedy_set_cover(coverage_matrix(inst.flight_distances, tasks, cands, radius), cands, [depot])
+    assert depot in stops
+    assert (inst.flight_distances[np.ix_(tasks, stops)].min(axis=1) <= radius).all()

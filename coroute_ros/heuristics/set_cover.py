@@ -63,8 +63,21 @@ def min_set_cover(dist: np.ndarray, tasks, candidates, radius: float, forced=(),
     if status not in (cp_model.OPTIMAL, cp_model.FEASIBLE):
         if exactly is not None:
             return []
-        raise CoverError("CP-SAT found no set cover")  # cannot happen once every task is coverable
+        return greedy_set_cover(cover, candidates, forced)  # CP-SAT out of time: the classic greedy
     return [candidates[j] for j in range(len(candidates)) if solver.Value(x[j])]
+
+
+def greedy_set_cover(cover: np.ndarray, candidates: list, forced=()) -> list:
+    """Chvatal's greedy cover: repeatedly take the candidate covering the most uncovered tasks."""
+    chosen = [c for c in candidates if c in set(forced)]
+    left = np.ones(cover.shape[0], dtype=bool)
+    for c in chosen:
+        left &= ~cover[:, candidates.index(c)]
+    while left.any():
+        j = int(np.argmax(cover[left].sum(axis=0)))
+        chosen.append(candidates[j])
+        left &= ~cover[:, j]
+    return chosen
 
 
 def assign_to_stops(dist: np.ndarray, tasks, stops, radius: float) -> dict:

@@ -60,12 +60,12 @@ def route_ugvs(road: np.ndarray, starts, stops, work=None, uavs_per_ugv=None, ug
     params = pywrapcp.DefaultRoutingSearchParameters()
     params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
     params.local_search_metaheuristic = _metaheuristic(metaheuristic)
-    params.time_limit.FromMilliseconds(max(10, int(time_limit * 1000)))
+    params.time_limit.FromMilliseconds(max(100, int(time_limit * 1000)))
     if s <= 8 and m == 1:
         params.solution_limit = 2000  # tiny: stop early instead of burning the whole limit
     solution = routing.SolveWithParameters(params)
-    if solution is None:
-        raise RuntimeError("OR-Tools found no UGV route over the refuel stops")
+    if solution is None:  # no first solution in time (a loaded machine): a plain greedy split
+        return _nearest_neighbour_split(drive[:m + s, :m + s], m, s)
     out = []
     for v in range(m):
         idx, seq = routing.Start(v), []
@@ -75,6 +75,21 @@ def route_ugvs(road: np.ndarray, starts, stops, work=None, uavs_per_ugv=None, ug
                 seq.append(node - m)
             idx = solution.Value(routing.NextVar(idx))
         out.append(seq)
+    return out
+
+
+def _nearest_neighbour_split(drive: np.ndarray, m: int, s: int) -> list:
+    """Each UGV in turn takes the open stop nearest its last one (node ids: starts 0..m-1, stops m..)."""
+    left = set(range(s))
+    at = list(range(m))
+    out = [[] for _ in range(m)]
+    v = 0
+    while left:
+        k = min(left, key=lambda k: drive[at[v], m + k])
+        out[v].append(k)
+        left.remove(k)
+        at[v] = m + k
+        v = (v + 1) % m
     return out
 
 
