@@ -138,3 +138,14 @@ def test_replanning_from_mid_mission_state(untrained):
     assert mid.state is not None
     plan = drl.plan_drl(mid, samples=16, model=untrained)
     assert simulate(mid, plan).feasible
+
+
+def test_auto_assignment_uses_both_rules_on_multi_ugv_teams(untrained):
+    p = drl.plan_drl(generate(8, 4, 2, 2, seed=14), samples=32, model=untrained)
+    assert p.planner["assignment"] == "proximity+earliest" and p.planner["samples"] == 32
+    p = drl.plan_drl(generate(8, 4, 2, 1, seed=14), samples=32, model=untrained)
+    assert p.planner["assignment"] == "proximity"
+    p = drl.plan_drl(generate(8, 4, 2, 2, seed=14), samples=32, model=untrained, assignment="earliest")
+    assert p.planner["assignment"] == "earliest" and simulate(generate(8, 4, 2, 2, seed=14), p).feasible
+    with pytest.raises(InputError):
+        drl.plan_drl(generate(8, 4, 2, 2, seed=14), model=untrained, assignment="nearest")

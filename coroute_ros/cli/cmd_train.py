@@ -53,6 +53,8 @@ def register(sub):
     p.add_argument("--team-weights", default=None)
     p.add_argument("--warmup-steps", type=int, default=200, help="first size only before this step")
     p.add_argument("--agent-selection", choices=("sortie", "mf"), default="sortie")
+    p.add_argument("--assignment", choices=("proximity", "earliest", "mixed"), default="proximity",
+                   help="UAV-to-UGV assignment rule of the environment (mixed: drawn per batch)")
     p.add_argument("--dist", choices=("uniform", "gaussian", "rayleigh"), default="uniform")
     p.add_argument("--val-per-config", type=int, default=16)
     p.add_argument("--val-samples", type=int, default=16, help="also validate best-of-K sampling (0: greedy only)")
@@ -102,7 +104,8 @@ def run(args) -> int:
                       baseline=args.baseline, samples=args.samples if args.baseline == "shared" else 1,
                       batch_nodes=args.batch_nodes, lr=args.lr, lr_decay=args.lr_decay, sizes=sizes,
                       size_weights=sw, teams=teams, team_weights=tw, warmup_steps=args.warmup_steps,
-                      dist=args.dist, agent_selection=args.agent_selection, val_per_config=args.val_per_config,
+                      dist=args.dist, agent_selection=args.agent_selection, assignment=args.assignment,
+                      val_per_config=args.val_per_config,
                       val_samples=args.val_samples,
                       ckpt_minutes=args.ckpt_minutes, seed=args.seed, device=args.device, threads=args.threads,
                       resume=args.resume, init=args.init, progress=not args.no_progress)

@@ -111,11 +111,14 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = 1024, augmen
            want_plans: bool = True, temperature: float = 1.0, greedy_first: bool = True):
     """Best-of-`samples` (or greedy) decoding for every instance of `batch`.
 
-    Returns (best_cost [B], list of Plan or None per instance, info dict). With `deadline`
-    (a time.perf_counter() value) sampling stops after the chunk that passes it and returns the
-    best found so far (anytime mode); at least one chunk always runs.
+    `env` may be a list of environments (e.g. the two UAV-to-UGV assignment rules): the samples
+    are split between them, chunks taken in turn, all decoded with the one shared cache, and the
+    best over all kept. Returns (best_cost [B], list of Plan or None per instance, info dict).
+    With `deadline` (a time.perf_counter() value) sampling stops after the chunk that passes it
+    and returns the best found so far (anytime mode); at least one chunk always runs.
     """
     t0 = time.perf_counter()
+    envs = list(env) if isinstance(env, (list, tuple)) else [env]
     was_training = policy.training
     policy.eval()
     try:
@@ -131,17 +134,22 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = 1024, augmen
             best = torch.full((nb,), float("inf"))
             best_state = [None] * nb
             best_row = [0] * nb
-            if mode == "greedy":
-                per_view, rounds = 1, 1
-            else:
-                per_view = max(1, -(-samples // views))
-                rounds = -(-per_view // max(1, chunk))
+            best_env = [envs[0]] * nb
+            # the chunks to decode, (env, rows per instance view, first of its env), envs in turn
+            queues = []
+            for e in envs:
+                if mode == "greedy":
+                    sizes = [1]
+                else:
+                    per_env = max(1, -(-max(1, -(-samples // views)) // len(envs)))
+                    sizes = [min(chunk, per_env - i) for i in range(0, per_env, max(1, chunk))]
+                queues.append([(e, k, i == 0) for i, k in enumerate(sizes)])
+            jobs = [q[i] for i in range(max(len(q) for q in queues)) for q in queues if i < len(q)]
             done = 0
             timed_out = False
-            for r in range(rounds):
-                k = 1 if mode == "greedy" else min(chunk, per_view - r * chunk)
-                cost, _, state = rollout(policy, env, env_batch, cache, k, mode, generator,
-                                         temperature=temperature, greedy_first=greedy_first and r == 0)
+            for n_job, (e, k, first) in enumerate(jobs):
+                cost, _, state = rollout(policy, e, env_batch, cache, k, mode, generator,
+                                         temperature=temperature, greedy_first=greedy_first and first)
                 cost = cost.detach().float().cpu().view(nb, views * k)
                 c, j = cost.min(1)
                 for i in range(nb):
@@ -149,15 +157,16 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = 1024, augmen
                         best[i] = c[i]
                         best_state[i] = state
                         best_row[i] = i * views * k + int(j[i])
+                        best_env[i] = e
                 done += views * k
-                if deadline is not None and time.perf_counter() >= deadline and r + 1 < rounds:
+                if deadline is not None and time.perf_counter() >= deadline and n_job + 1 < len(jobs):
                     timed_out = True
                     break
             plans = [None] * nb
             if want_plans:
                 for i in range(nb):
                     if best_state[i] is not None and torch.isfinite(best[i]):
-                        plans[i] = env.to_plans(env_batch, best_state[i], [best_row[i]])[0]
+                        plans[i] = best_env[i].to_plans(env_batch, best_state[i], [best_row[i]])[0]
     finally:
         policy.train(was_training)
     info = {"samples": done, "seconds": time.perf_counter() - t0, "timed_out": timed_out}

@@ -60,7 +60,7 @@ class TrainConfig:
     warmup_steps: int = 200  # U15G5 only before this, then the size mixture
     dist: str = "uniform"
     agent_selection: str = "sortie"
-    assignment: str = "proximity"
+    assignment: str = "proximity"  # or "earliest", or "mixed": drawn per batch
     val_per_config: int = 16
     val_samples: int = 16  # also report best-of-K sampled validation (0/1: greedy only)
     val_configs: tuple = VAL_CONFIGS
@@ -174,8 +174,13 @@ class Trainer:
         if env is None:
             from .env import CorouteEnv
 
-            env = CorouteEnv(agent_selection=cfg.agent_selection, assignment=cfg.assignment)
-        self.env = env
+            if cfg.assignment == "mixed":  # each batch draws the UAV-to-UGV assignment rule
+                env = [CorouteEnv(agent_selection=cfg.agent_selection, assignment=a)
+                       for a in CorouteEnv.ASSIGNMENTS]
+            else:
+                env = CorouteEnv(agent_selection=cfg.agent_selection, assignment=cfg.assignment)
+        self.envs = list(env) if isinstance(env, (list, tuple)) else [env]
+        self.env = self.envs[0]  # validation and the t-test use the first
         torch.manual_seed(cfg.seed)
         model_cfg = dict(cfg.model)
         if cfg.init and not (cfg.resume and (Path(cfg.out) / "last.pt").exists()):
@@ -255,7 +260,8 @@ class Trainer:
         batch, conf = self.make_batch(self.step)
         self.policy.train()
         k = cfg.samples if cfg.baseline == "shared" else 1
-        cost, logp = self.model(batch, self.env, k, "sample")
+        env = self.envs[random.Random(cfg.seed * 31 + self.step).randrange(len(self.envs))]
+        cost, logp = self.model(batch, env, k, "sample")
         b = cost.shape[0] // k
         if cfg.baseline == "shared":
             base = cost.view(b, k).mean(1, keepdim=True).expand(b, k).reshape(-1)
