@@ -4,7 +4,7 @@ import csv
 import pytest
 
 from coroute_ros.bench import runner, summary
-from coroute_ros.bench.runner import parse_methods, run_bench
+from coroute_ros.bench.runner import parse_methods
 from coroute_ros.bench.suites import SUITES, Config
 from coroute_ros.cli.main import main
 from coroute_ros.planners import registry

@@ -1,12 +1,12 @@
 """The constructive floor: feasible on every size and team, and basic properties of any plan."""
 import numpy as np
 import pytest
+from builders import frozen_mid_mission
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from coroute_ros.planners.greedy_construct import construct, plan_greedy_construct
 from coroute_ros.problem.generator import DISTRIBUTIONS, generate
-from coroute_ros.problem.instance import MissionState, UavState, UgvState
 from coroute_ros.simulation.simulator import simulate
 
 SIZES = [(15, 5), (45, 15), (60, 20), (75, 25), (0, 3), (3, 28)]
@@ -61,30 +61,7 @@ def test_random_constructive_plans_are_feasible(aerial, ground, uavs, ugvs, dist
 def test_plans_from_a_mid_mission_state_are_feasible(seed, cut, uavs, ugvs):
     """Run greedy partway, freeze every agent where it is, and plan the rest from that state."""
     inst = generate(20, 6, uavs, ugvs, seed=seed)
-    full = construct(inst)
-    result = simulate(inst, full.to_plan({}))
-    t_cut = cut * result.mission_time_s
-    visited, uav_states, ugv_states = {inst.depot}, {}, {}
-    for name in inst.team.uavs:
-        at, ready, battery = inst.depot, 0.0, inst.params.uav_battery_j
-        for timing in result.timelines[name]:
-            if timing.arrive_s > t_cut:
-                break
-            visited.add(timing.point)
-            at = timing.point
-            if timing.action == "recharge":
-                ready, battery = timing.end_s, inst.params.uav_battery_j
-            else:
-                ready, battery = timing.arrive_s, timing.battery_j
-        uav_states[name] = UavState(at, max(ready, 0.0), battery)
-    for name in inst.team.ugvs:
-        node, ready = inst.task(inst.depot).road_node, 0.0
-        for timing in result.timelines[name]:
-            if timing.start_s > t_cut:
-                break
-            node, ready = timing.road_path[-1], timing.end_s
-        ugv_states[name] = UgvState(node, ready)
-    mid = inst.with_state(MissionState(t_cut, frozenset(visited), uav_states, ugv_states))
+    mid, t_cut = frozen_mid_mission(inst, cut)
     plan = plan_greedy_construct(mid)
     replanned = simulate(mid, plan)
     assert replanned.feasible, replanned.violations[:3]

@@ -4,15 +4,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from builders import frozen_mid_mission
+
 from coroute_ros.heuristics.bilevel import plan_bilevel
 from coroute_ros.heuristics.evrptw import VehicleStart, solve_evrptw
 from coroute_ros.heuristics.set_cover import CoverError, assign_to_stops, min_set_cover
 from coroute_ros.heuristics.tsp import order_stops, route_ugvs
 from coroute_ros.planners import registry
-from coroute_ros.planners.greedy_construct import construct
 from coroute_ros.problem.errors import InputError
 from coroute_ros.problem.generator import generate
-from coroute_ros.problem.instance import MissionState, UavState, UgvState
 from coroute_ros.simulation.simulator import simulate
 
 
@@ -144,31 +144,7 @@ def test_bad_options_are_input_errors():
 
 
 def _mid_mission(inst, cut):
-    """Freeze a greedy mission at fraction `cut` of its length (as test_greedy_construct does)."""
-    full = construct(inst)
-    result = simulate(inst, full.to_plan({}))
-    t_cut = cut * result.mission_time_s
-    visited, uav_states, ugv_states = {inst.depot}, {}, {}
-    for name in inst.team.uavs:
-        at, ready, battery = inst.depot, 0.0, inst.params.uav_battery_j
-        for timing in result.timelines[name]:
-            if timing.arrive_s > t_cut:
-                break
-            visited.add(timing.point)
-            at = timing.point
-            if timing.action == "recharge":
-                ready, battery = timing.end_s, inst.params.uav_battery_j
-            else:
-                ready, battery = timing.arrive_s, timing.battery_j
-        uav_states[name] = UavState(at, max(ready, 0.0), battery)
-    for name in inst.team.ugvs:
-        node, ready = inst.task(inst.depot).road_node, 0.0
-        for timing in result.timelines[name]:
-            if timing.start_s > t_cut:
-                break
-            node, ready = timing.road_path[-1], timing.end_s
-        ugv_states[name] = UgvState(node, ready)
-    return inst.with_state(MissionState(t_cut, frozenset(visited), uav_states, ugv_states)), t_cut
+    return frozen_mid_mission(inst, cut)
 
 
 @pytest.mark.parametrize("seed,cut,uavs,ugvs", [(1, 0.3, 1, 1), (2, 0.5, 2, 1), (3, 0.6, 2, 2), (4, 0.4, 4, 2)])

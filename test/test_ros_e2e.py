@@ -2,7 +2,6 @@
 test as a third node. One mission is played (module fixture, bounded in time): bad messages first,
 then a task added, a UAV removed, a UGV and a UAV added mid-mission; the tests check what came of it."""
 import json
-import math
 import os
 import subprocess
 import sys

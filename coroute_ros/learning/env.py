@@ -225,7 +225,7 @@ class CorouteEnv:
     # ---- step -------------------------------------------------------------------------------
     def step(self, s: EnvState, action: torch.Tensor) -> EnvState:
         b = s.batch
-        N, U, V = b.num_nodes, b.num_uavs, b.num_ugvs
+        N, U = b.num_nodes, b.num_uavs
         bufs = s.bufs
         action = action.to(s.inst.device).long().reshape(-1)
         live = ~s.done

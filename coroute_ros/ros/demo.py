@@ -194,7 +194,7 @@ def _summary(node, out, t_wall0, say) -> int:
     say(f"mission time      {ex['mission_time_s'] / 60:.1f} min (executed by the fleet)")
     say(f"plan revisions    {len(revs)} ({summary['replans']} replans; methods {', '.join(summary['methods'])})")
     if lat:
-        say(f"replan latency    " + ", ".join(f"{x * 1000:.0f} ms" for x in lat)
+        say("replan latency    " + ", ".join(f"{x * 1000:.0f} ms" for x in lat)
             + f" (initial plan {summary['initial_plan_s'] * 1000:.0f} ms)")
     if st.get("fallback"):
         say(f"fallback          {st['fallback']}")
