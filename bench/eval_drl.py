@@ -2,7 +2,7 @@
 
 Usage: python bench/eval_drl.py [--count 20] [--samples 1024] [--greedy] [--configs 15:5:1:1,...]
 """
-import sys, time, json, argparse
+import json, argparse
 import torch
 ap = argparse.ArgumentParser()
 ap.add_argument("--model", default=None); ap.add_argument("--samples", type=int, default=1024)

@@ -18,7 +18,6 @@ COLUMNS = [("greedy-construct", "greedy-construct"), ("bilevel (best of GLS/TS/S
 def main():
     cells = defaultdict(lambda: defaultdict(list))  # config -> method -> [minutes]
     secs = defaultdict(lambda: defaultdict(list))
-    counts = {}
     for suite in ("table1", "table2"):
         path = Path("bench/results") / suite / "results.csv"
         if not path.exists():

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
+from process_helpers import stop_processes
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -124,16 +125,7 @@ def mission(tmp_path_factory):
     finally:
         node.destroy_node()
         rclpy.shutdown()
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-        for p in procs:
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-        for f in logs.values():
-            f.close()
+        stop_processes(procs, logs.values())
     return res
 
 

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from process_helpers import stop_processes
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -100,16 +101,7 @@ def test_hostile_input_dead_ugv_and_restarts(tmp_path):
     finally:
         node.destroy_node()
         rclpy.shutdown()
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-        for p in procs:
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-        for f in logs:
-            f.close()
+        stop_processes(procs, logs)
     assert ex["check_feasible"], ex["check_violations"]
     assert ex["unvisited"] == [] and ex["fleet_violations"] == [], ex["fleet_violations"]
     plan = ex["plan"]

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from process_helpers import stop_processes
 
 rclpy = pytest.importorskip("rclpy")
 
@@ -69,16 +70,7 @@ def test_lost_agent_and_resume_after_sigkill(tmp_path):
     finally:
         node.destroy_node()
         rclpy.shutdown()
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-        for p in procs:
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-        for f in logs:
-            f.close()
+        stop_processes(procs, logs)
     r = subprocess.run([py, "-m", "coroute_ros.cli.main", "check", str(tmp_path / "executed_instance.json"),
                         str(tmp_path / "executed_plan.json")], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr

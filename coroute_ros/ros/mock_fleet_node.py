@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -19,6 +18,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import String
 
+from ..util.atomic_file import write_text_atomic
 from ..mission.fleet import FLYING, RECHARGING, Event, Fleet, fleet_from_dict, fleet_to_dict
 from ..problem.errors import InputError
 from ..problem.instance import Instance
@@ -115,12 +115,7 @@ class MockFleetNode(Node):
                                {"t": self.hold["t"], "revision": self.hold["revision"]},
                                "waiting_event": self._last_ack_event if self.waiting_ack else None,
                                "complete": self.complete})
-            tmp = f"{self.state_file}.tmp{os.getpid()}"
-            with open(tmp, "w") as fh:
-                fh.write(data)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, self.state_file)
+            write_text_atomic(self.state_file, data)
         except OSError as e:
             self.get_logger().error(f"cannot save the fleet to {self.state_file}: {e}")
 

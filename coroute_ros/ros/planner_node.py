@@ -22,6 +22,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import String
 
+from ..util.atomic_file import write_text_atomic
 from ..mission.messages import MessageError
 from ..mission.model import MissionModel
 from ..planners import registry
@@ -501,12 +502,7 @@ class PlannerNode(Node):
             return
         try:
             data = json.dumps(self.model.to_dict())
-            tmp = f"{self.state_file}.tmp{os.getpid()}"
-            with open(tmp, "w") as f:
-                f.write(data)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp, self.state_file)
+            write_text_atomic(self.state_file, data)
         except OSError as e:
             self.get_logger().error(f"cannot save the mission to {self.state_file}: {e}")
 
