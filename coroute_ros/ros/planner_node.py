@@ -22,7 +22,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from ..util.atomic_file import write_text_atomic
+from ..storage.atomic_file import write_text_atomic
 from ..mission.messages import MessageError
 from ..mission.model import MissionModel
 from ..planners import registry
