@@ -29,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from coroute_ros.mission.soak import SoakResult, rss_mb, run_soak  # noqa: E402
+from coroute_ros.ros.processes import stop_processes  # noqa: E402
 
 
 def proc_rss_mb(pid: int) -> float:
@@ -117,14 +118,7 @@ def run_ros(insertions: int, team_changes: int, wall_s: float, seed: int, out: P
     finally:
         node.destroy_node()
         rclpy.shutdown()
-        for p in (planner, fleet):
-            p.terminate()
-            try:
-                p.wait(10)
-            except subprocess.TimeoutExpired:
-                p.kill()
-        for f in logs:
-            f.close()
+        stop_processes((planner, fleet), logs)
     res.wall_s = time.perf_counter() - t0
     return res
 

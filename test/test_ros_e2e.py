@@ -9,7 +9,7 @@ import time
 from pathlib import Path
 
 import pytest
-from process_helpers import stop_processes
+from coroute_ros.ros.processes import stop_processes
 
 rclpy = pytest.importorskip("rclpy")
 

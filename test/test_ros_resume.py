@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from process_helpers import stop_processes
+from coroute_ros.ros.processes import stop_processes
 
 rclpy = pytest.importorskip("rclpy")
 

@@ -20,6 +20,7 @@ from ..problem.generator import generate
 from ..simulation.plan import Plan
 from ..simulation.simulator import simulate
 from . import common as C
+from .processes import stop_processes
 
 
 def _plan_with_timings(d: dict) -> Plan:
@@ -90,17 +91,7 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
     finally:
         node.destroy_node()
         rclpy.shutdown()
-        procs = [p for p in (planner, fleet) if p is not None]
-        for p in procs:
-            if p.poll() is None:
-                p.terminate()
-        for p in procs:
-            try:
-                p.wait(5)
-            except subprocess.TimeoutExpired:
-                p.kill()
-        fleet_log.close()
-        planner_log.close()
+        stop_processes((planner, fleet), (fleet_log, planner_log), grace_s=5.0)
     return code
 
 
