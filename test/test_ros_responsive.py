@@ -125,3 +125,66 @@ def test_replan_with_no_feasible_plan_is_refused_and_keeps_the_changes(monkeypat
                 n.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+
+
+def test_replan_is_dropped_when_the_fleet_went_past_the_horizon():
+    """The fleet's state shows it beyond the replanning horizon without holding for the new
+    revision (it could not hold, e.g. the planner had just restarted): publishing that plan would
+    rewrite steps agents have already started, so it is dropped and the change stays queued; once
+    the fleet reports the hold, the same change becomes revision 2."""
+    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(1 + (os.getpid() * 7 + 71) % 100))
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import String
+
+    from coroute_ros.ros import common as C
+    from coroute_ros.ros.client import Client
+    from coroute_ros.ros.planner_node import PlannerNode
+
+    rclpy.init(args=[])
+    node = client = ex = spin = None
+    try:
+        node = PlannerNode([Parameter("method", value="greedy-construct"),
+                            Parameter("scenario", value="U15G5-uniform-s1")])
+        client = Client("coroute_test_past_horizon", follow=(C.STATUS, C.SYNC))
+        events = client.create_publisher(String, C.EVENTS, C.RELIABLE)
+        state = client.create_publisher(String, C.FLEET_STATE, C.STREAM)
+        ex = SingleThreadedExecutor()
+        ex.add_node(node)
+        spin = threading.Thread(target=ex.spin, daemon=True)
+        spin.start()
+        assert client.wait_for(lambda: client.status["revision"] == 1 and events.get_subscription_count() > 0
+                               and state.get_subscription_count() > 0, 20.0)
+        ok = client.send("tasks", json.dumps({"op": "add", "tasks": [{"id": "n0", "kind": "aerial",
+                                                                      "x": 7200.0, "y": 9400.0}]}), 20.0)
+        assert ok["accepted"]
+        cur = node.model.current
+        k = next(i for i, s in enumerate(cur.plan.uavs["uav0"]) if s.action == "recharge")
+        t = cur.timelines["uav0"][k]
+
+        def fleet_at(t_s, hold):
+            state.publish(String(data=json.dumps({"t": t_s, "revision": 1, "agents": {}, "hold": hold})))
+            return node.fleet_state.get("t") == t_s
+
+        assert client.wait_for(lambda: fleet_at(t.end_s + 300.0, None), 10.0)
+        events.publish(String(data=json.dumps({"seq": 1, "type": "recharge_start", "t": t.start_s, "agent": "uav0",
+                                               "ugv": "ugv0", "point": t.point, "end_s": t.end_s})))
+        assert client.wait_for(lambda: any(m.get("event") == 1 for m in client.received.get(C.SYNC, [])), 20.0)
+        assert client.wait_for(lambda: not node.planning, 20.0)  # set before the answer went out
+        assert node.model.current.number == 1 and node.model.has_pending()
+
+        assert client.wait_for(lambda: fleet_at(t.start_s + 1.0, {"t": t.end_s, "revision": 2}), 10.0)
+        events.publish(String(data=json.dumps({"seq": 2, "type": "recharge_start", "t": t.start_s + 1.0,
+                                               "agent": "uav0", "ugv": "ugv0", "point": t.point, "end_s": t.end_s})))
+        assert client.wait_for(lambda: client.status["revision"] == 2 and not client.status["planning"], 20.0)
+        assert client.status["pending_changes"] == 0 and node.model.current.effective_s == pytest.approx(t.end_s)
+    finally:
+        if ex is not None:
+            ex.shutdown(5.0)
+        if spin is not None:
+            spin.join(5.0)
+        for n in (client, node):
+            if n is not None:
+                n.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()

@@ -284,8 +284,10 @@ class MockFleetNode(Node):
                 self._batt[name].publish(b)
                 info["battery_j"] = round(e, 1)
             agents[name] = info
+        hold = None if self.hold is None else {"t": self.hold["t"], "revision": self.hold["revision"]}
         self.pub_state.publish(C.string_msg({"t": round(t, 3), "revision": f.revision, "agents": agents,
-                                             "violations": len(f.violations), "complete": self.complete}))
+                                             "violations": len(f.violations), "complete": self.complete,
+                                             "hold": hold}))
 
     # ---- the end ---------------------------------------------------------------------------------
     def _finish(self):

@@ -241,10 +241,10 @@ class PlannerNode(Node):
                     if self.model.error:
                         self.get_logger().error(self.model.error)
 
-    def _fleet_speed(self) -> float:
-        """Mission seconds per wall second, as the fleet state shows it (1.0 without samples)."""
+    def _fleet_speed(self) -> float | None:
+        """Mission seconds per wall second, as the fleet state shows it (None until measured)."""
         if len(self._fleet_clock) < 2 or self._fleet_clock[-1][0] - self._fleet_clock[0][0] < 0.2:
-            return 1.0
+            return None
         (w0, t0), (w1, t1) = self._fleet_clock[0], self._fleet_clock[-1]
         return max(0.0, (t1 - t0) / (w1 - w0))
 
@@ -254,6 +254,8 @@ class PlannerNode(Node):
         cur = self.model.current
         if cur is None or self.planning or self.complete or not self.model.has_pending():
             return
+        if self._fleet_speed() is None:
+            return  # e.g. just restarted: without the fleet's speed the hold could land in its past; next period
         hold = self.sim_t + max(60.0, 1.5 * self._fleet_speed())
         self._lost_replan_rev = cur.number
         self.planning = True
@@ -350,6 +352,13 @@ class PlannerNode(Node):
         t0 = time.perf_counter()
         plan, used = self._run_planner(job.instance)
         latency = time.perf_counter() - t0
+        if kind != "initial" and not self._fleet_holds_for(job.revision, horizon):
+            # the fleet went past the horizon (it could not hold there): this plan would rewrite what
+            # agents have done; the changes stay queued for the next recharge event or lost-agent check
+            self.get_logger().warning(f"the fleet did not hold at {horizon / 60:.1f} min for revision "
+                                      f"{job.revision}; dropped that replan, the changes stay queued")
+            self._lost_replan_rev = None
+            return
         try:
             with self.model.lock:  # persisted before anyone can see the new revision
                 rev = self.model.accept(job, plan, latency, used)
@@ -385,6 +394,23 @@ class PlannerNode(Node):
         for name in list(rev.instance.team.uavs) + list(rev.instance.team.ugvs):
             self._last_seen.setdefault(name, now)
         self._publish_plan(rev)
+
+    def _fleet_holds_for(self, revision, horizon_s, wait_s=1.0) -> bool:
+        """False when /coroute/fleet/state shows the fleet past `horizon_s` without holding for
+        `revision`. A fleet that reports no holds (or no state) contradicts nothing."""
+        deadline = time.monotonic() + wait_s
+        while True:
+            fs = self.fleet_state
+            if not fs or "hold" not in fs:
+                return True
+            hold = fs.get("hold") or {}
+            if hold.get("revision") == revision and abs(float(hold.get("t", -1.0)) - horizon_s) < 1e-3:
+                return True
+            if float(fs.get("t", 0.0)) > horizon_s + 1e-3:
+                return False
+            if time.monotonic() > deadline:
+                return True  # still before the horizon: the revision can take effect there
+            time.sleep(0.02)
 
     def _failed(self, job_or_rev, reason):
         self.model.replan_failed(job_or_rev, reason)
