@@ -149,3 +149,24 @@ def test_auto_assignment_uses_both_rules_on_multi_ugv_teams(untrained):
     assert p.planner["assignment"] == "earliest" and simulate(generate(8, 4, 2, 2, seed=14), p).feasible
     with pytest.raises(InputError):
         drl.plan_drl(generate(8, 4, 2, 2, seed=14), model=untrained, assignment="nearest")
+
+
+def test_polish_after_sampling_never_worse(untrained):
+    """The local search after sampling starts from the best sample, so it can only help; its
+    default (one descent) is reproducible; a negative budget is refused by name."""
+    gains = 0
+    for seed in range(3):
+        inst = generate(10, 4, 1, 1, seed=40 + seed)
+        raw = drl.plan_drl(inst, samples=32, model=untrained, seed=seed, polish=0)
+        pol = drl.plan_drl(inst, samples=32, model=untrained, seed=seed)
+        again = drl.plan_drl(inst, samples=32, model=untrained, seed=seed)
+        assert "polished_from_s" not in raw.planner
+        r = simulate(inst, pol)
+        assert r.feasible and abs(r.mission_time_s - pol.mission_time_s) < 0.1
+        assert pol.mission_time_s <= raw.mission_time_s + 1e-6 and again.mission_time_s == pol.mission_time_s
+        if pol.mission_time_s < raw.mission_time_s - 1e-6:
+            gains += 1
+            assert pol.planner["polished_from_s"] == pytest.approx(raw.mission_time_s, abs=0.1)
+    assert gains  # an untrained policy leaves plenty to polish
+    with pytest.raises(InputError, match="polish"):
+        drl.plan_drl(inst, samples=4, model=untrained, polish=-1.0)

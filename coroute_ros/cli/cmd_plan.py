@@ -17,6 +17,8 @@ def register(sub):
     p.add_argument("--augment", action="store_true", help="DRL: x8 coordinate symmetry augmentation")
     p.add_argument("--model", default=None, help="DRL: model weights (default: the shipped model)")
     p.add_argument("--time-limit", type=float, default=None, help="seconds (anytime DRL, heuristics)")
+    p.add_argument("--polish", type=float, default=None,
+                   help="DRL: seconds of local search on the best sample (default: one quick descent; 0: off)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-o", "--output", default=None, help="plan file (coroute.plan/1)")
     p.add_argument("--png", default=None, help="also draw the routes")
@@ -26,7 +28,7 @@ def register(sub):
 def run(args) -> int:
     inst = Instance.load(args.instance)
     options = {"seed": args.seed}
-    for key in ("samples", "model", "time_limit"):
+    for key in ("samples", "model", "time_limit", "polish"):
         value = getattr(args, key)
         if value is not None:
             options[key] = value
@@ -34,6 +36,8 @@ def run(args) -> int:
         raise InputError("--samples", f"must be >= 1, got {args.samples}")
     if args.time_limit is not None and not args.time_limit > 0:
         raise InputError("--time-limit", f"must be > 0, got {args.time_limit}")
+    if args.polish is not None and not args.polish >= 0:
+        raise InputError("--polish", f"must be >= 0 seconds, got {args.polish}")
     if args.augment:
         options["augment"] = True
     plan = run_planner(inst, args.method, **options)

@@ -28,6 +28,7 @@ class GroupTimer:
         self.start_uav = {u: (b0.uavs[u].pos, b0.uavs[u].t, b0.uavs[u].battery) for u in uavs}
         self.start_ugv = (b0.ugvs[ugv].node, b0.ugvs[ugv].t)
         self.t0 = b0.inst.start_time()
+        self.ground_points = [i for i, t in enumerate(inst.tasks) if t.is_ground]
 
     def evaluate(self, seqs, routes, required):
         """(finish time, flown metres) of the group, or None when a battery runs dry or a stop that
@@ -86,24 +87,29 @@ def _copy(routes):
 
 
 def improve_group(timer: GroupTimer, sol_g: dict, deadline: float, rng: np.random.Generator,
-                  max_targets: int = 6) -> tuple:
+                  max_targets: int = 6, rounds: int | None = None) -> tuple:
     """Iterated local search on one group's {"seqs", "routes", "required"} in place: descend, then
     until the deadline perturb the best (a few random task moves) and descend again, keeping the
-    better. Returns (finish before, finish after)."""
+    better (`rounds`: at most that many perturbations; then the result does not depend on the
+    machine's speed unless the deadline cuts it). Returns (finish before, finish after)."""
     seqs, required = sol_g["seqs"], sol_g["required"]
     first = timer.evaluate(seqs, sol_g["routes"], required)
     if first is None:
         return None, None
     best = _descend(timer, seqs, sol_g["routes"], required, deadline, rng, max_targets)
-    best_routes = _copy(sol_g["routes"])
-    while time.perf_counter() < deadline:
+    best_routes, best_seqs, best_required = _copy(sol_g["routes"]), list(seqs), list(required)
+    done = 0
+    while time.perf_counter() < deadline and (rounds is None or done < rounds):
+        done += 1
         routes = _copy(best_routes)
+        seqs[:], required[:] = best_seqs, best_required  # the stop moves change both in place
         if not _perturb(timer, seqs, routes, required, rng, moves=int(rng.integers(2, 5))):
             continue
         res = _descend(timer, seqs, routes, required, deadline, rng, max_targets)
         if res is not None and (res[0] < best[0] - EPS_T or (res[0] <= best[0] + EPS_T and res[1] < best[1] - 1e-6)):
-            best, best_routes = res, routes
+            best, best_routes, best_seqs, best_required = res, routes, list(seqs), list(required)
     sol_g["routes"][:] = best_routes
+    seqs[:], required[:] = best_seqs, best_required
     return first, best
 
 
@@ -240,4 +246,77 @@ def _descend(timer, seqs, routes, required, deadline, rng, max_targets):
                     break
             if improved:
                 break
+        if improved:
+            continue
+        # 5) merge a sortie into the same UAV's next one (one recharge fewer); if that leaves a stop
+        # that must be visited empty, its point is flown over instead
+        res = _merge_sorties(timer, seqs, routes, required, cur, better)
+        if res is not None:
+            cur, improved = res, True
+            continue
+        # 6) land at another ground point instead (the old one, if it must be visited, is flown over)
+        res = _move_stop(timer, seqs, routes, required, cur, better, deadline)
+        if res is not None:
+            cur, improved = res, True
     return cur
+
+
+def _cheapest_insert(fly, start, seq, dest, j) -> list:
+    path = [start] + seq + [dest]
+    a, b = np.array(path[:-1]), np.array(path[1:])
+    i = int(np.argmin(fly[a, j] + fly[j, b] - fly[a, b]))
+    return seq[:i] + [j] + seq[i:]
+
+
+def _merge_sorties(timer, seqs, routes, required, cur, better):
+    """First improving merge of consecutive sorties of one UAV, applied in place; its result or None."""
+    for ui in range(len(timer.uavs)):
+        mine = [(k, si) for k in range(len(seqs)) for si in range(len(routes[k][ui]))]
+        for (k1, s1), (k2, s2) in zip(mine, mine[1:]):
+            trial = _copy(routes)
+            first = trial[k1][ui].pop(s1)
+            if k2 == k1:
+                s2 -= 1
+            req = list(required)
+            over = []
+            if not any(trial[k1]) and required[k1]:
+                over, req[k1] = [seqs[k1]], False
+            trial[k2][ui][s2] = first + over + trial[k2][ui][s2]
+            res = timer.evaluate(seqs, trial, req)
+            if better(res, cur):
+                routes[:], required[:] = trial, req
+                return res
+    return None
+
+
+def _move_stop(timer, seqs, routes, required, cur, better, deadline):
+    """First improving change of one stop's point to another ground point, applied in place."""
+    ground = timer.ground_points
+    starts = _starts(timer, seqs, routes)
+    for k in range(len(seqs)):
+        if time.perf_counter() > deadline:
+            return None
+        landing = [(ui, si) for ui in range(len(timer.uavs)) for si in range(len(routes[k][ui]))]
+        if not landing:
+            continue
+        for p in ground:
+            if p == seqs[k]:
+                continue
+            trial = _copy(routes)
+            for rk in trial:  # p is now visited by the landing: no need to fly over it
+                for r in rk:
+                    for sortie in r:
+                        if p in sortie:
+                            sortie.remove(p)
+            if required[k]:
+                ui, si = landing[0]
+                trial[k][ui][si] = _cheapest_insert(timer.fly, starts[k, ui, si], trial[k][ui][si], p, seqs[k])
+            t_seqs = list(seqs)
+            t_seqs[k] = p
+            req = list(required)
+            req[k] = True
+            res = timer.evaluate(t_seqs, trial, req)
+            if better(res, cur):
+                routes[:], seqs[:], required[:] = trial, t_seqs, req
+                return res
+    return None

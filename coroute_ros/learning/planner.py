@@ -20,6 +20,7 @@ from ..simulation.simulator import simulate
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_MODEL = "models/coroute_drl.pt"
+POLISH_CAP_SHARE = 0.5  # default polish (one descent) stops at this share of the sampling time
 _MODELS: dict = {}
 _LOCK = threading.Lock()
 _THREADS_SET = False
@@ -97,12 +98,16 @@ def _set_threads():
 
 def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = False, model=None,
              time_limit: float | None = None, agent_selection: str = "sortie", seed: int = 0,
-             chunk: int | None = None, assignment: str = "auto", **_) -> Plan:
+             chunk: int | None = None, assignment: str = "auto", polish: float | None = None, **_) -> Plan:
     """Plan `inst` with the learned policy; always returns a plan the simulator accepts.
 
     `assignment` is the environment's UAV-to-UGV rule: "proximity" (the paper), "earliest", or
     "auto": with several UGVs half the samples under each rule (measured: "earliest" alone was
-    3-4% better than "proximity" on 2-UGV teams; both keep the best of either), else proximity."""
+    3-4% better than "proximity" on 2-UGV teams; both keep the best of either), else proximity.
+
+    `polish`: seconds of local search (heuristics/polish.py, iterated) on the best sample; None:
+    one descent (measured: nearly all of the gain, in 1-10 % of the sampling time), capped at
+    POLISH_CAP_SHARE of the sampling time; 0: off."""
     from .decoding import decode as run_decode
     from .env import CorouteEnv
     from .instance_batch import InstanceBatch
@@ -116,6 +121,8 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
         raise InputError("samples", f"must be >= 1, got {samples}")
     if time_limit is not None and not time_limit > 0:
         raise InputError("time_limit", f"must be > 0, got {time_limit}")
+    if polish is not None and not polish >= 0:
+        raise InputError("polish", f"must be >= 0 seconds, got {polish}")
     _set_threads()
     policy, shown = load_model(model)
     if assignment == "auto":
@@ -158,6 +165,18 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
         else:
             reason = f"best sample refused by the simulator: {result.violations[0]}"
             plan = None
+    if plan is not None and decode == "sample" and (polish is None or polish > 0):
+        from ..heuristics.polish import polish as local_search
+
+        now = time.perf_counter()
+        budget = max(0.02, POLISH_CAP_SHARE * (now - t0)) if polish is None else float(polish)
+        if deadline is not None:
+            budget = min(budget, max(0.0, t0 + float(time_limit) - now))
+        rounds = 0 if polish is None else None
+        better = local_search(inst, plan, now + budget, seed, rounds=rounds) if budget > 0 else None
+        if better is not None:
+            planner["polished_from_s"] = round(plan.mission_time_s, 1)
+            plan = better
     if plan is None:
         from ..planners.greedy_construct import construct
 

@@ -1,0 +1,73 @@
+"""The local search after any planner (heuristics/polish.py) and its use after DRL sampling:
+hand-computed cases on the tiny line road, and never a worse or infeasible plan."""
+import time
+
+import pytest
+
+from builders import tiny_instance
+from coroute_ros.heuristics.polish import polish
+from coroute_ros.planners.greedy_construct import plan_greedy_construct
+from coroute_ros.problem.generator import generate
+from coroute_ros.simulation.plan import Plan
+from coroute_ros.simulation.simulator import simulate
+
+
+def _plan(inst, uavs, ugvs):
+    plan = Plan.from_dict({"schema": "coroute.plan/1", "instance": inst.name, "planner": {}, "mission_time_s": None,
+                           "uavs": uavs, "ugvs": ugvs})
+    r = simulate(inst, plan)
+    assert r.feasible, r.violations
+    plan.mission_time_s = r.mission_time_s
+    return plan
+
+
+def test_merges_two_sorties_into_one():
+    """a0 (0, 2 km) and a1 (0, -2 km) flown from the depot in separate sorties, then g1 (2 km down
+    the road): 3 x (400 s flight + 100 s recharge) = 1500 s. One sortie over a0 and a1 (8 km, within
+    the 10 km battery) saves a recharge: 900 s + the g1 trip 500 s = 1400 s at most."""
+    inst = tiny_instance(aerial=((0.0, 2000.0), (0.0, -2000.0)))
+    r0 = {"recharge": "g0", "ugv": "ugv0"}
+    wasteful = _plan(inst, {"uav0": [{"visit": "a0"}, r0, {"visit": "a1"}, r0, {"visit": "g1"}, r0]},
+                     {"ugv0": [{"recharge": "g0", "uav": "uav0"}] * 3})
+    assert wasteful.mission_time_s == pytest.approx(1500.0)
+    better = polish(inst, wasteful, time.perf_counter() + 0.5)
+    assert better is not None
+    r = simulate(inst, better)
+    assert r.feasible and r.mission_time_s == pytest.approx(better.mission_time_s, abs=0.1)
+    assert better.mission_time_s <= 1400.0 + 1e-6
+    recharges = [s for s in better.uavs["uav0"] if s.action == "recharge"]
+    assert len(recharges) <= 2
+
+
+def test_nothing_to_gain_gives_none():
+    """a0 at (1 km, 1 km): depot -> a0 -> g1 lands at 282.8 s, the UGV drives the 2 km in 400 s,
+    the recharge ends at 500 s. Any other plan flies over g1 and back (582.8 s at best): none is faster."""
+    inst = tiny_instance(aerial=((1000.0, 1000.0),))
+    plan = _plan(inst, {"uav0": [{"visit": "a0"}, {"recharge": "g1", "ugv": "ugv0"}]},
+                 {"ugv0": [{"recharge": "g1", "uav": "uav0"}]})
+    assert plan.mission_time_s == pytest.approx(500.0)
+    assert polish(inst, plan, time.perf_counter() + 0.2) is None
+
+
+def test_uav_on_two_ugvs_is_left_alone():
+    inst = tiny_instance(aerial=((0.0, 2000.0), (2000.0, 2000.0)), ugvs=("ugv0", "ugv1"))
+    plan = _plan(inst, {"uav0": [{"visit": "a0"}, {"recharge": "g0", "ugv": "ugv0"},
+                                 {"visit": "a1"}, {"recharge": "g1", "ugv": "ugv1"}]},
+                 {"ugv0": [{"recharge": "g0", "uav": "uav0"}], "ugv1": [{"recharge": "g1", "uav": "uav0"}]})
+    assert polish(inst, plan, time.perf_counter() + 0.2) is None
+
+
+def test_never_worse_and_always_feasible_on_generated_instances():
+    improved = 0
+    for uavs, ugvs in ((1, 1), (2, 1), (4, 2), (2, 2)):
+        for seed in range(3):
+            inst = generate(15, 5, uavs, ugvs, seed=500 + seed)
+            plan = plan_greedy_construct(inst)
+            new = polish(inst, plan, time.perf_counter() + 0.2, seed=seed)
+            if new is not None:
+                r = simulate(inst, new)
+                assert r.feasible, r.violations
+                assert r.mission_time_s < plan.mission_time_s
+                assert abs(r.mission_time_s - new.mission_time_s) <= 0.1
+                improved += 1
+    assert improved >= 4  # the constructive plans leave room (5 of these 12 measured)
