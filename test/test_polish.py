@@ -2,10 +2,11 @@
 hand-computed cases on the tiny line road, and never a worse or infeasible plan."""
 import time
 
+import numpy as np
 import pytest
 
 from builders import tiny_instance
-from coroute_ros.heuristics.polish import polish
+from coroute_ros.heuristics.polish import _Search, polish, read_plan
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.generator import generate
 from coroute_ros.simulation.plan import Plan
@@ -49,12 +50,27 @@ def test_nothing_to_gain_gives_none():
     assert polish(inst, plan, time.perf_counter() + 0.2) is None
 
 
-def test_uav_on_two_ugvs_is_left_alone():
-    inst = tiny_instance(aerial=((0.0, 2000.0), (2000.0, 2000.0)), ugvs=("ugv0", "ugv1"))
-    plan = _plan(inst, {"uav0": [{"visit": "a0"}, {"recharge": "g0", "ugv": "ugv0"},
-                                 {"visit": "a1"}, {"recharge": "g1", "ugv": "ugv1"}]},
-                 {"ugv0": [{"recharge": "g0", "uav": "uav0"}], "ugv1": [{"recharge": "g1", "uav": "uav0"}]})
-    assert polish(inst, plan, time.perf_counter() + 0.2) is None
+def test_recharge_handed_to_the_other_ugv():
+    """uav1 hops to a1 (0, 100 m) and back: recharged by ugv0 at the depot from 20 s to 120 s.
+    ugv0 then drives the 2 km road to g1 (400 s), arriving at 520 s; uav0, over a0 (2 km, 2 km)
+    to g1, lands at 482.8 s and waits: mission 620 s. ugv1 stands idle at the depot: handing it
+    uav0's recharge (it reaches g1 at 400 s), or uav1's (then ugv0 drives at once), ends the
+    mission at 582.8 s."""
+    inst = tiny_instance(aerial=((2000.0, 2000.0), (0.0, 100.0)), uavs=("uav0", "uav1"), ugvs=("ugv0", "ugv1"))
+    plan = _plan(inst, {"uav0": [{"visit": "a0"}, {"recharge": "g1", "ugv": "ugv0"}],
+                        "uav1": [{"visit": "a1"}, {"recharge": "g0", "ugv": "ugv0"}]},
+                 {"ugv0": [{"recharge": "g0", "uav": "uav1"}, {"recharge": "g1", "uav": "uav0"}], "ugv1": []})
+    assert plan.mission_time_s == pytest.approx(620.0)
+    search = _Search(inst, *read_plan(inst, plan), np.random.default_rng(0))
+    assert search.cur[0] == pytest.approx(620.0)  # the fast timer agrees with the simulator
+    assert search.reassign(time.perf_counter() + 1.0)
+    assert search.cur[0] == pytest.approx(482.8427 + 100.0, abs=0.01)
+    assert sorted(len(o) for o in search.orders.values()) == [1, 1]  # either UGV may take either UAV
+    # the whole search may take another way down: a1 moved into uav0's sortie, uav1 stays home
+    # (depot -> a1 -> a0 -> g1, landing at 485.9 s on ugv0): 585.9 s; never worse than that
+    better = polish(inst, plan, time.perf_counter() + 0.5)
+    assert better is not None and simulate(inst, better).feasible
+    assert better.mission_time_s <= 585.87
 
 
 def test_never_worse_and_always_feasible_on_generated_instances():

@@ -1,23 +1,355 @@
-"""A local search after any planner: improve.py's moves on a finished plan.
+"""A local search after any planner: shorter missions from a finished, feasible plan.
 
-It applies to plans in which every UAV recharges on one UGV only (always so with one UGV). The
-plan is read back into improve.py's form: per UGV its stops in order (consecutive recharges at
-one point are one stop) and per stop each UAV's sorties ending there. The moves (relocate a task
-between sorties, drop a sortie left empty, hand a sortie to another UAV at the stop) keep the
-UGV's stops, so the road side is unchanged. The result counts only if the simulator finds it
-feasible and strictly faster.
+The plan is read as sorties (per UAV: the tasks flown, then the landing point and the UGV that
+recharges it there) and, per UGV, the order of its recharges. A fast timer replays the
+simulator's rules on that form (a recharge starts when both the UAV has landed and the UGV has
+driven there after its previous recharge; exact battery per sortie; deadlock = infeasible). The
+moves keep the pairing of recharges and change what is flown:
+- merge a sortie into the same UAV's next one (one recharge fewer; a landing point nothing else
+  visits is flown over instead);
+- relocate a task to its cheapest place in another sortie (any UAV, any UGV);
+- land at another ground point (the UGV drives there instead);
+- swap two consecutive recharges of a UGV, or hand a recharge to another UGV.
+First-improvement descent on (mission time, metres flown); optional perturbation rounds. Before
+it, where every UAV recharges on one UGV, improve.py's group search (the bilevel heuristic's) runs
+first: measured on DRL plans of U45G15 1-1, it finds more there (369.3 -> 358 min against 364).
+The result counts only if the simulator finds it feasible and strictly faster.
 """
 from __future__ import annotations
 
 import time
+from collections import Counter
 
 import numpy as np
 
 from ..planners.plan_builder import PlanBuilder
 from ..problem.instance import Instance
-from ..simulation.plan import RECHARGE, Plan
+from ..simulation.plan import RECHARGE, VISIT, Plan, Step
 from ..simulation.simulator import simulate
 from .improve import GroupTimer, improve_group
+
+EPS_T = 1e-6
+MAX_TARGETS = 6  # cheapest insertion places tried per relocated task
+
+
+class PlanTimer:
+    """(mission time, metres flown) of sorties + UGV recharge orders, or None when infeasible."""
+
+    def __init__(self, inst: Instance):
+        p = inst.params
+        self.fly, self.road, self.node_of = inst.flight_distances, inst.roads.distances, inst.road_nodes
+        self.v, self.vg, self.epm, self.full, self.rech = (p.uav_speed, p.ugv_speed, p.energy_per_m,
+                                                           p.uav_battery_j, p.recharge_s)
+        self.uav0 = {u: (inst.index(inst.uav_start(u).at), inst.uav_start(u).ready_s, inst.uav_start(u).battery_j)
+                     for u in inst.team.uavs}
+        self.ugv0 = {g: (inst.ugv_start(g).at_node, inst.ugv_start(g).ready_s) for g in inst.team.ugvs}
+        self.t0 = inst.start_time()
+
+    def evaluate(self, sorties: dict, orders: dict):
+        fly = self.fly
+        pos = {u: s[0] for u, s in self.uav0.items()}
+        t = {u: s[1] for u, s in self.uav0.items()}
+        bat = {u: s[2] for u, s in self.uav0.items()}
+        gnode = {g: s[0] for g, s in self.ugv0.items()}
+        gt = {g: s[1] for g, s in self.ugv0.items()}
+        nxt = {u: 0 for u in sorties}
+        ptr = {g: 0 for g in orders}
+        left = sum(len(o) for o in orders.values())
+        finish, flown = self.t0, 0.0
+        while left:
+            progressed = False
+            for g, order in orders.items():
+                while ptr[g] < len(order):
+                    u, j = order[ptr[g]]
+                    if nxt[u] != j:
+                        break
+                    tasks, land, _ = sorties[u][j]
+                    p, d = pos[u], 0.0
+                    for k in tasks:
+                        d += fly[p, k]
+                        p = k
+                    d += fly[p, land]
+                    if bat[u] - d * self.epm < -1e-6:
+                        return None
+                    flown += d
+                    node = self.node_of[land]
+                    start = max(t[u] + d / self.v, gt[g] + self.road[gnode[g], node] / self.vg)
+                    end = start + self.rech
+                    pos[u], t[u], bat[u] = land, end, self.full
+                    gnode[g], gt[g] = node, end
+                    nxt[u] += 1
+                    ptr[g] += 1
+                    left -= 1
+                    finish = max(finish, end)
+                    progressed = True
+            if not progressed:
+                return None  # agents waiting on each other
+        return finish, flown
+
+
+def read_plan(inst: Instance, plan: Plan):
+    """(sorties {uav: [[tasks], landing, ugv]}, orders {ugv: [(uav, sortie)]}) or None if the
+    plan has visits after a UAV's last recharge or recharge lists that do not match."""
+    sorties = {}
+    for u in inst.team.uavs:
+        out, cur = [], []
+        for s in plan.uavs.get(u, []):
+            if s.action == RECHARGE:
+                out.append([cur, inst.index(s.point), s.partner])
+                cur = []
+            else:
+                cur.append(inst.index(s.point))
+        if cur:
+            return None
+        sorties[u] = out
+    orders, taken = {}, Counter()
+    for g in inst.team.ugvs:
+        orders[g] = []
+        for s in plan.ugvs.get(g, []):
+            u, j = s.partner, taken[s.partner]
+            if u not in sorties or j >= len(sorties[u]) or sorties[u][j][2] != g or sorties[u][j][1] != inst.index(s.point):
+                return None
+            orders[g].append((u, j))
+            taken[u] += 1
+    if any(taken[u] != len(sorties[u]) for u in sorties):
+        return None
+    return sorties, orders
+
+
+def write_plan(inst: Instance, sorties: dict, orders: dict, planner: dict) -> Plan:
+    ids = [t.id for t in inst.tasks]
+    uavs = {u: [st for tasks, land, g in ss for st in [Step(VISIT, ids[k]) for k in tasks] + [Step(RECHARGE, ids[land], g)]]
+            for u, ss in sorties.items()}
+    ugvs = {g: [Step(RECHARGE, ids[sorties[u][j][1]], u) for u, j in order] for g, order in orders.items()}
+    return Plan(inst.name, uavs, ugvs, None, dict(planner))
+
+
+class _Search:
+    def __init__(self, inst: Instance, sorties, orders, rng):
+        self.inst, self.timer, self.rng = inst, PlanTimer(inst), rng
+        self.sorties, self.orders = sorties, orders
+        self.ground = [i for i, t in enumerate(inst.tasks) if t.is_ground]
+        self.always = {inst.index(inst.depot)} | (
+            {inst.index(v) for v in inst.state.visited} | {inst.index(s.at) for s in inst.state.uavs.values()}
+            if inst.state is not None else set())
+        self.cur = self.timer.evaluate(sorties, orders)
+
+    # ---- helpers --------------------------------------------------------------------------
+    def _copy(self):
+        return ({u: [[list(t), l, g] for t, l, g in ss] for u, ss in self.sorties.items()},
+                {g: list(o) for g, o in self.orders.items()})
+
+    def _visits(self, sorties) -> Counter:
+        c = Counter()
+        for ss in sorties.values():
+            for tasks, land, _ in ss:
+                c.update(tasks)
+                c[land] += 1
+        return c
+
+    def _start(self, sorties, u, j) -> int:
+        return sorties[u][j - 1][1] if j > 0 else self.timer.uav0[u][0]
+
+    def _insert_costs(self, sorties, u, j, task):
+        tasks, land, _ = sorties[u][j]
+        path = [self._start(sorties, u, j)] + tasks + [land]
+        a, b = np.array(path[:-1]), np.array(path[1:])
+        fly = self.timer.fly
+        return fly[a, task] + fly[task, b] - fly[a, b]
+
+    def _better(self, res) -> bool:
+        c = self.cur
+        return res is not None and (res[0] < c[0] - EPS_T or (res[0] <= c[0] + EPS_T and res[1] < c[1] - 1e-6))
+
+    def _try(self, sorties, orders) -> bool:
+        res = self.timer.evaluate(sorties, orders)
+        if self._better(res):
+            self.sorties, self.orders, self.cur = sorties, orders, res
+            return True
+        return False
+
+    @staticmethod
+    def _drop(sorties, orders, u, j):
+        """Remove sortie j of u (and its recharge), renumbering u's later sorties."""
+        g = sorties[u][j][2]
+        del sorties[u][j]
+        for h, order in orders.items():
+            orders[h] = [(w, k - 1 if (w == u and k > j) else k) for w, k in order if not (w == u and k == j)]
+        return g
+
+    # ---- moves ----------------------------------------------------------------------------
+    def merge(self) -> bool:
+        visits = self._visits(self.sorties)
+        for u, ss in self.sorties.items():
+            for j in range(len(ss) - 1):
+                sorties, orders = self._copy()
+                tasks, land, _ = sorties[u][j]
+                over = [land] if visits[land] == 1 and land not in self.always else []
+                sorties[u][j + 1][0] = tasks + over + sorties[u][j + 1][0]
+                self._drop(sorties, orders, u, j)
+                if self._try(sorties, orders):
+                    return True
+        return False
+
+    def relocate(self, deadline) -> bool:
+        items = [(u, j, i) for u, ss in self.sorties.items() for j, s in enumerate(ss) for i in range(len(s[0]))]
+        visits = self._visits(self.sorties)
+        for idx in self.rng.permutation(len(items)):
+            if time.perf_counter() > deadline:
+                return False
+            u, j, i = items[idx]
+            task = self.sorties[u][j][0][i]
+            cands = []
+            for u2, ss in self.sorties.items():
+                for j2, s in enumerate(ss):
+                    if (u2, j2) == (u, j):
+                        continue
+                    delta = self._insert_costs(self.sorties, u2, j2, task)
+                    k = int(np.argmin(delta))
+                    cands.append((float(delta[k]), u2, j2, k))
+            cands.sort()
+            for _, u2, j2, k in cands[:MAX_TARGETS]:
+                sorties, orders = self._copy()
+                del sorties[u][j][0][i]
+                sorties[u2][j2][0].insert(k, task)
+                options = [(sorties, orders)]
+                src = sorties[u][j]
+                if not src[0] and (visits[src[1]] > 1 or src[1] in self.always):
+                    s2, o2 = {w: [[list(t), l, g] for t, l, g in ss] for w, ss in sorties.items()}, \
+                        {g: list(o) for g, o in orders.items()}
+                    self._drop(s2, o2, u, j)
+                    options.insert(0, (s2, o2))  # the emptied sortie goes, with its recharge
+                for s, o in options:
+                    if self._try(s, o):
+                        return True
+        return False
+
+    def move_landing(self, deadline) -> bool:
+        visits = self._visits(self.sorties)
+        for u, ss in self.sorties.items():
+            for j in range(len(ss)):
+                if time.perf_counter() > deadline:
+                    return False
+                old = ss[j][1]
+                for p in self.ground:
+                    if p == old:
+                        continue
+                    sorties, orders = self._copy()
+                    for w in sorties.values():  # p is now visited by the landing
+                        for s in w:
+                            if p in s[0] and visits[p] == 1:
+                                s[0].remove(p)
+                    sorties[u][j][1] = p
+                    if visits[old] == 1 and old not in self.always:
+                        delta = self._insert_costs(sorties, u, j, old)
+                        sorties[u][j][0].insert(int(np.argmin(delta)), old)
+                    if self._try(sorties, orders):
+                        return True
+        return False
+
+    def reorder(self) -> bool:
+        """Swap two consecutive recharges of a UGV."""
+        for g, order in self.orders.items():
+            for i in range(len(order) - 1):
+                sorties, orders = self._copy()
+                o = orders[g]
+                o[i], o[i + 1] = o[i + 1], o[i]
+                if self._try(sorties, orders):
+                    return True
+        return False
+
+    def reassign(self, deadline) -> bool:
+        """Hand one recharge to another UGV, at the best place in its order."""
+        if len(self.orders) < 2:
+            return False
+        for g, order in self.orders.items():
+            for i, (u, j) in enumerate(order):
+                if time.perf_counter() > deadline:
+                    return False
+                for g2, order2 in self.orders.items():
+                    if g2 == g:
+                        continue
+                    best = None
+                    for k in range(len(order2) + 1):
+                        sorties, orders = self._copy()
+                        del orders[g][i]
+                        orders[g2].insert(k, (u, j))
+                        sorties[u][j][2] = g2
+                        res = self.timer.evaluate(sorties, orders)
+                        if self._better(res) and (best is None or res < best[0]):
+                            best = (res, sorties, orders)
+                    if best is not None:
+                        self.cur, self.sorties, self.orders = best
+                        return True
+        return False
+
+    def descend(self, deadline):
+        while time.perf_counter() < deadline:
+            if not (self.merge() or self.relocate(deadline) or self.move_landing(deadline) or self.reorder()
+                    or self.reassign(deadline)):
+                break
+
+    def perturb(self, moves: int) -> bool:
+        """A few random relocations that keep the plan feasible (may be worse)."""
+        done = 0
+        for _ in range(moves * 10):
+            if done >= moves:
+                break
+            full = [(u, j) for u, ss in self.sorties.items() for j, s in enumerate(ss) if s[0]]
+            every = [(u, j) for u, ss in self.sorties.items() for j in range(len(ss))]
+            if not full or len(every) < 2:
+                return False
+            u, j = full[int(self.rng.integers(len(full)))]
+            u2, j2 = every[int(self.rng.integers(len(every)))]
+            sorties, orders = self._copy()
+            task = sorties[u][j][0].pop(int(self.rng.integers(len(sorties[u][j][0]))))
+            sorties[u2][j2][0].insert(int(np.argmin(self._insert_costs(sorties, u2, j2, task))), task)
+            res = self.timer.evaluate(sorties, orders)
+            if res is not None:
+                self.sorties, self.orders, self.cur = sorties, orders, res
+                done += 1
+        return done > 0
+
+
+def polish(inst: Instance, plan: Plan, deadline: float, seed: int = 0, rounds: int | None = None) -> Plan | None:
+    """A strictly faster feasible plan found by `deadline` (perf_counter), or None. Each stage
+    descends, then perturbs and descends again until its deadline, or `rounds` times: first
+    improve.py's group search where it applies (half the time), then the search over sorties."""
+    if plan.mission_time_s is None:
+        return None
+    now = time.perf_counter()
+    grouped = _polish_by_groups(inst, plan, now + 0.5 * max(0.0, deadline - now), seed, rounds)
+    last = _polish_sorties(inst, grouped or plan, deadline, seed, rounds)
+    return last or grouped
+
+
+def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, rounds) -> Plan | None:
+    read = read_plan(inst, plan)
+    if read is None:
+        return None
+    search = _Search(inst, *read, np.random.default_rng(seed))
+    if search.cur is None:
+        return None
+    search.descend(deadline)
+    best = (search.cur, search._copy())
+    done = 0
+    while time.perf_counter() < deadline and (rounds is None or done < rounds):
+        done += 1
+        search.sorties, search.orders = best[1]
+        search.sorties, search.orders = search._copy()  # the perturbation must not touch the best
+        search.cur = best[0]
+        if not search.perturb(int(search.rng.integers(2, 5))):
+            continue
+        search.descend(deadline)
+        if search.cur[0] < best[0][0] - EPS_T or (search.cur[0] <= best[0][0] + EPS_T and search.cur[1] < best[0][1] - 1e-6):
+            best = (search.cur, search._copy())
+    sorties, orders = best[1]
+    new = write_plan(inst, sorties, orders, plan.planner)
+    r = simulate(inst, new)
+    if r.feasible and r.mission_time_s < plan.mission_time_s - 1e-6:
+        new.mission_time_s = r.mission_time_s
+        return new
+    return None
 
 
 def _groups(plan: Plan):
@@ -71,12 +403,12 @@ def _group_solution(inst: Instance, plan: Plan, ugv: str, uavs: list):
     return {"seqs": seqs, "routes": routes, "required": required}
 
 
-def polish(inst: Instance, plan: Plan, deadline: float, seed: int = 0, rounds: int | None = None) -> Plan | None:
-    """A strictly faster feasible plan found by `deadline` (perf_counter), or None. After the first
-    descent it perturbs and descends again until the deadline, or `rounds` times."""
+def _polish_by_groups(inst: Instance, plan: Plan, deadline: float, seed: int, rounds) -> Plan | None:
+    """improve.py's search (the bilevel heuristic's) when every UAV recharges on one UGV: it also
+    re-times each stop's recharges first come, first served and shifts sorties between stops."""
     from .bilevel import build  # the replay that turns stops and sorties into a plan
 
-    if inst.state is not None or plan.mission_time_s is None:
+    if inst.state is not None:
         return None  # mid-mission starts may be airborne: improve.py's timer assumes they are not
     groups = _groups(plan)
     if not groups:
