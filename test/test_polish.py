@@ -87,3 +87,22 @@ def test_never_worse_and_always_feasible_on_generated_instances():
                 assert abs(r.mission_time_s - new.mission_time_s) <= 0.1
                 improved += 1
     assert improved >= 4  # the constructive plans leave room (5 of these 12 measured)
+
+
+def test_mid_mission_states_stay_feasible():
+    """From a frozen mid-mission state (UAVs in the air with part of their battery) the search over
+    sorties starts where each agent is; what it returns is feasible and faster."""
+    from builders import frozen_mid_mission
+
+    improved = 0
+    for seed, cut in ((0, 0.3), (1, 0.5), (2, 0.7)):
+        for uavs, ugvs in ((1, 1), (2, 2)):
+            inst, _ = frozen_mid_mission(generate(15, 5, uavs, ugvs, seed=600 + seed), cut)
+            plan = plan_greedy_construct(inst)
+            new = polish(inst, plan, time.perf_counter() + 0.2)
+            if new is not None:
+                r = simulate(inst, new)
+                assert r.feasible, r.violations
+                assert r.mission_time_s < plan.mission_time_s
+                improved += 1
+    assert improved
