@@ -106,3 +106,22 @@ def test_mid_mission_states_stay_feasible():
                 assert r.mission_time_s < plan.mission_time_s
                 improved += 1
     assert improved
+
+
+def test_plan_read_back_pairs_recharges_per_ugv():
+    """uav0 recharges on ugv0, then ugv1, then ugv0 again: each UGV's list pairs with that UAV's
+    recharges on it, in order; written back, the plan is the same."""
+    from coroute_ros.heuristics.polish import write_plan
+
+    inst = tiny_instance(aerial=((0.0, 2000.0), (2000.0, 2000.0), (0.0, -2000.0)), ugvs=("ugv0", "ugv1"))
+    plan = _plan(inst, {"uav0": [{"visit": "a0"}, {"recharge": "g0", "ugv": "ugv0"},
+                                 {"visit": "a1"}, {"recharge": "g1", "ugv": "ugv1"},
+                                 {"visit": "a2"}, {"recharge": "g0", "ugv": "ugv0"}]},
+                 {"ugv0": [{"recharge": "g0", "uav": "uav0"}, {"recharge": "g0", "uav": "uav0"}],
+                  "ugv1": [{"recharge": "g1", "uav": "uav0"}]})
+    sorties, orders = read_plan(inst, plan)
+    assert orders == {"ugv0": [("uav0", 0), ("uav0", 2)], "ugv1": [("uav0", 1)]}
+    back = write_plan(inst, sorties, orders, {})
+    assert back.to_dict()["uavs"] == plan.to_dict()["uavs"] and back.to_dict()["ugvs"] == plan.to_dict()["ugvs"]
+    search = _Search(inst, sorties, orders, np.random.default_rng(0))
+    assert search.cur[0] == pytest.approx(plan.mission_time_s)

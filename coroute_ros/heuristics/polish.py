@@ -102,16 +102,19 @@ def read_plan(inst: Instance, plan: Plan):
         if cur:
             return None
         sorties[u] = out
+    # the k-th recharge of u in g's list is u's k-th recharge on g (the simulator pairs them so)
+    on = {(u, g): [j for j, s in enumerate(ss) if s[2] == g] for u, ss in sorties.items() for g in inst.team.ugvs}
     orders, taken = {}, Counter()
     for g in inst.team.ugvs:
         orders[g] = []
         for s in plan.ugvs.get(g, []):
-            u, j = s.partner, taken[s.partner]
-            if u not in sorties or j >= len(sorties[u]) or sorties[u][j][2] != g or sorties[u][j][1] != inst.index(s.point):
+            u = s.partner
+            k = taken[u, g]
+            if u not in sorties or k >= len(on[u, g]) or sorties[u][on[u, g][k]][1] != inst.index(s.point):
                 return None
-            orders[g].append((u, j))
-            taken[u] += 1
-    if any(taken[u] != len(sorties[u]) for u in sorties):
+            orders[g].append((u, on[u, g][k]))
+            taken[u, g] += 1
+    if sum(taken.values()) != sum(len(ss) for ss in sorties.values()):
         return None
     return sorties, orders
 
