@@ -153,6 +153,19 @@ class _Search:
     def _start(self, sorties, u, j) -> int:
         return sorties[u][j - 1][1] if j > 0 else self.timer.uav0[u][0]
 
+    def _spare(self) -> dict:
+        """uav -> per sortie, the metres its battery has left at the landing."""
+        fly, tm = self.timer.fly, self.timer
+        out = {}
+        for u, ss in self.sorties.items():
+            out[u] = []
+            for j, (tasks, land, _) in enumerate(ss):
+                path = [self._start(self.sorties, u, j)] + tasks + [land]
+                used = float(fly[path[:-1], path[1:]].sum())
+                battery = tm.uav0[u][2] if j == 0 else tm.full
+                out[u].append(battery / tm.epm - used + 1e-6)
+        return out
+
     def _insert_costs(self, sorties, u, j, task):
         tasks, land, _ = sorties[u][j]
         path = [self._start(sorties, u, j)] + tasks + [land]
@@ -194,14 +207,26 @@ class _Search:
                     return True
         return False
 
+    def _locate(self, task):
+        for u, ss in self.sorties.items():
+            for j, s in enumerate(ss):
+                if task in s[0]:
+                    return u, j, s[0].index(task)
+        return None
+
     def relocate(self, deadline) -> bool:
-        items = [(u, j, i) for u, ss in self.sorties.items() for j, s in enumerate(ss) for i in range(len(s[0]))]
+        """One sweep over the tasks in random order, each moved to the first improving of its
+        cheapest places elsewhere (a sweep keeps going after an improvement: restarting the
+        descent after each one costs more than it finds)."""
+        tasks = [t for ss in self.sorties.values() for s in ss for t in s[0]]
         visits = self._visits(self.sorties)
-        for idx in self.rng.permutation(len(items)):
+        spare = self._spare()
+        improved = False
+        for idx in self.rng.permutation(len(tasks)):
             if time.perf_counter() > deadline:
-                return False
-            u, j, i = items[idx]
-            task = self.sorties[u][j][0][i]
+                break
+            task = tasks[idx]
+            u, j, i = self._locate(task)
             cands = []
             for u2, ss in self.sorties.items():
                 for j2, s in enumerate(ss):
@@ -209,7 +234,8 @@ class _Search:
                         continue
                     delta = self._insert_costs(self.sorties, u2, j2, task)
                     k = int(np.argmin(delta))
-                    cands.append((float(delta[k]), u2, j2, k))
+                    if delta[k] <= spare[u2][j2]:  # else the battery cannot take it: not worth timing
+                        cands.append((float(delta[k]), u2, j2, k))
             cands.sort()
             for _, u2, j2, k in cands[:MAX_TARGETS]:
                 sorties, orders = self._copy()
@@ -222,10 +248,11 @@ class _Search:
                         {g: list(o) for g, o in orders.items()}
                     self._drop(s2, o2, u, j)
                     options.insert(0, (s2, o2))  # the emptied sortie goes, with its recharge
-                for s, o in options:
-                    if self._try(s, o):
-                        return True
-        return False
+                if any(self._try(s, o) for s, o in options):
+                    improved = True
+                    visits, spare = self._visits(self.sorties), self._spare()
+                    break
+        return improved
 
     def move_landing(self, deadline) -> bool:
         visits = self._visits(self.sorties)
