@@ -82,6 +82,20 @@ def _starts(timer, seqs, routes):
     return out
 
 
+def _spare(timer, seqs, routes, starts, sorties) -> dict:
+    """(stop, uav, sortie) -> metres the battery has left at its landing."""
+    first = {}
+    for (k, ui, si) in sorties:  # in flight order per UAV
+        first.setdefault(ui, (k, ui, si))
+    out = {}
+    for (k, ui, si) in sorties:
+        path = [starts[k, ui, si]] + routes[k][ui][si] + [seqs[k]]
+        used = float(timer.fly[path[:-1], path[1:]].sum())
+        battery = timer.start_uav[timer.uavs[ui]][2] if first[ui] == (k, ui, si) else timer.full
+        out[k, ui, si] = battery / timer.epm - used + 1e-6
+    return out
+
+
 def _copy(routes):
     return [[[list(s) for s in r] for r in rk] for rk in routes]
 
@@ -171,6 +185,7 @@ def _descend(timer, seqs, routes, required, deadline, rng, max_targets):
         if improved:
             continue
         # 2) relocate one task to its best place in another (or the same) sortie
+        spare = _spare(timer, seqs, routes, starts, sorties)
         items = [(k, ui, si, pi) for (k, ui, si) in sorties for pi in range(len(routes[k][ui][si]))]
         order = rng.permutation(len(items))
         for idx in order:
@@ -187,7 +202,8 @@ def _descend(timer, seqs, routes, required, deadline, rng, max_targets):
                 a, bb = np.array(path[:-1]), np.array(path[1:])
                 delta = fly[a, task] + fly[task, bb] - fly[a, bb]
                 j = int(np.argmin(delta))
-                cands.append((float(delta[j]), k2, ui2, si2, j))
+                if (k2, ui2, si2) == (k, ui, si) or delta[j] <= spare[k2, ui2, si2]:  # else the battery cannot
+                    cands.append((float(delta[j]), k2, ui2, si2, j))
             cands.sort()
             for _, k2, ui2, si2, j in cands[:max_targets]:
                 if (k2, ui2, si2) == (k, ui, si) and j == pi:
