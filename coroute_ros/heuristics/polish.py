@@ -9,7 +9,9 @@ moves keep the pairing of recharges and change what is flown:
   visits is flown over instead);
 - relocate a task to its cheapest place in another sortie (any UAV, any UGV);
 - land at another ground point (the UGV drives there instead);
-- swap two consecutive recharges of a UGV, or hand a recharge to another UGV.
+- swap two consecutive recharges of a UGV, or hand a recharge to another UGV;
+- swap two nearby tasks of different sorties, move two consecutive tasks together, and reverse
+  stretches of a sortie (2-opt: a shorter flight never lands later, so that needs no timing).
 First-improvement descent on (mission time, metres flown); optional perturbation rounds. Before
 it, where every UAV recharges on one UGV, improve.py's group search (the bilevel heuristic's) runs
 first: measured on DRL plans of U45G15 1-1, it finds more there (369.3 -> 358 min against 364).
@@ -313,11 +315,89 @@ class _Search:
                         return True
         return False
 
+    def two_opt(self) -> bool:
+        """Shorten sorties by reversing a stretch of their tasks (a shorter flight lands no later, so
+        it can only help: no timing needed)."""
+        fly = self.timer.fly
+        improved = False
+        for u, ss in self.sorties.items():
+            for j, s in enumerate(ss):
+                path = [self._start(self.sorties, u, j)] + s[0] + [s[1]]
+                n = len(path)
+                better = True
+                while better:
+                    better = False
+                    for a in range(n - 3):
+                        for b in range(a + 2, n - 1):
+                            d = fly[path[a], path[b]] + fly[path[a + 1], path[b + 1]] - fly[path[a], path[a + 1]] \
+                                - fly[path[b], path[b + 1]]
+                            if d < -1e-6:
+                                path[a + 1:b + 1] = path[a + 1:b + 1][::-1]
+                                better = improved = True
+                s[0][:] = path[1:-1]
+        if improved:
+            self.cur = self.timer.evaluate(self.sorties, self.orders)
+        return improved
+
+    def exchange(self, deadline, near: int = 5) -> bool:
+        """Swap two tasks of different sorties (each with one of its nearest tasks)."""
+        fly = self.timer.fly
+        where = {t: (u, j, i) for u, ss in self.sorties.items() for j, s in enumerate(ss) for i, t in enumerate(s[0])}
+        tasks = list(where)
+        if len(tasks) < 2:
+            return False
+        arr = np.array(tasks)
+        for a in self.rng.permutation(len(tasks)):
+            if time.perf_counter() > deadline:
+                return False
+            t1 = tasks[a]
+            u1, j1, i1 = where[t1]
+            for t2 in arr[np.argsort(fly[t1, arr])[1:near + 1]].tolist():
+                u2, j2, i2 = where[t2]
+                if (u1, j1) == (u2, j2):
+                    continue
+                sorties, orders = self._copy()
+                sorties[u1][j1][0][i1], sorties[u2][j2][0][i2] = t2, t1
+                if self._try(sorties, orders):
+                    return True
+        return False
+
+    def move_pair(self, deadline) -> bool:
+        """Move two consecutive tasks together to the cheapest place in another sortie (either way round)."""
+        fly = self.timer.fly
+        pairs = [(u, j, i) for u, ss in self.sorties.items() for j, s in enumerate(ss) for i in range(len(s[0]) - 1)]
+        for idx in self.rng.permutation(len(pairs)):
+            if time.perf_counter() > deadline:
+                return False
+            u, j, i = pairs[idx]
+            a, b = self.sorties[u][j][0][i:i + 2]
+            cands = []
+            for u2, ss in self.sorties.items():
+                for j2, s in enumerate(ss):
+                    if (u2, j2) == (u, j):
+                        continue
+                    path = [self._start(self.sorties, u2, j2)] + s[0] + [s[1]]
+                    x, y = np.array(path[:-1]), np.array(path[1:])
+                    for p, q in ((a, b), (b, a)):
+                        delta = fly[x, p] + fly[p, q] + fly[q, y] - fly[x, y]
+                        k = int(np.argmin(delta))
+                        cands.append((float(delta[k]), u2, j2, k, p, q))
+            cands.sort()
+            for _, u2, j2, k, p, q in cands[:MAX_TARGETS]:
+                sorties, orders = self._copy()
+                del sorties[u][j][0][i:i + 2]
+                sorties[u2][j2][0][k:k] = [p, q]
+                if self._try(sorties, orders):
+                    return True
+        return False
+
     def descend(self, deadline):
+        self.two_opt()
         while time.perf_counter() < deadline:
             if not (self.merge() or self.relocate(deadline) or self.move_landing(deadline) or self.reorder()
-                    or self.reassign(deadline)):
+                    or self.reassign(deadline) or self.exchange(deadline) or self.move_pair(deadline)):
                 break
+            self.two_opt()
 
     def perturb(self, moves: int) -> bool:
         """A few random relocations that keep the plan feasible (may be worse)."""

@@ -20,7 +20,7 @@ from ..simulation.simulator import simulate
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_MODEL = "models/coroute_drl.pt"
-POLISH_CAP_SHARE = 0.5  # default polish (one descent) stops at this share of the sampling time
+POLISH_CAP_SHARE = 0.12  # the default polish (one descent) stops at this share of the sampling time
 _MODELS: dict = {}
 _LOCK = threading.Lock()
 _THREADS_SET = False
