@@ -125,3 +125,30 @@ def test_plan_read_back_pairs_recharges_per_ugv():
     assert back.to_dict()["uavs"] == plan.to_dict()["uavs"] and back.to_dict()["ugvs"] == plan.to_dict()["ugvs"]
     search = _Search(inst, sorties, orders, np.random.default_rng(0))
     assert search.cur[0] == pytest.approx(plan.mission_time_s)
+
+
+def test_two_opt_uncrosses_a_sortie():
+    """depot -> a0 (0, 1 km) -> a1 (1 km, -1 km) -> a2 (1 km, 1 km) -> g1 (2 km, 0) -> depot
+    crosses itself: 1000 + 2236.1 + 2000 + 1414.2 + 2000 = 8650.3 m, so the mission is 865.0 s of
+    flight + 100 s of recharge (the UGV waits at the depot). 2-opt leaves no improving reversal,
+    and the mission shrinks by exactly the metres saved / 10 m/s."""
+    from coroute_ros.heuristics.polish import write_plan
+
+    inst = tiny_instance(aerial=((0.0, 1000.0), (1000.0, -1000.0), (1000.0, 1000.0)))
+    plan = _plan(inst, {"uav0": [{"visit": "a0"}, {"visit": "a1"}, {"visit": "a2"}, {"visit": "g1"},
+                                 {"recharge": "g0", "ugv": "ugv0"}]},
+                 {"ugv0": [{"recharge": "g0", "uav": "uav0"}]})
+    assert plan.mission_time_s == pytest.approx(865.03 + 100.0, abs=0.01)
+    search = _Search(inst, *read_plan(inst, plan), np.random.default_rng(0))
+    assert search.two_opt()
+    fly = inst.flight_distances
+    tasks, land, _ = search.sorties["uav0"][0]
+    path = [inst.index("g0")] + tasks + [land]
+    length = sum(fly[a, b] for a, b in zip(path, path[1:]))
+    assert search.cur[0] == pytest.approx(length / 10.0 + 100.0)
+    assert length < 8650.3 - 100.0
+    for a in range(len(path) - 3):
+        for b in range(a + 2, len(path) - 1):
+            assert fly[path[a], path[b]] + fly[path[a + 1], path[b + 1]] >= fly[path[a], path[a + 1]] + fly[path[b], path[b + 1]] - 1e-6
+    r = simulate(inst, write_plan(inst, search.sorties, search.orders, {}))
+    assert r.feasible and r.mission_time_s == pytest.approx(search.cur[0], abs=0.1)
