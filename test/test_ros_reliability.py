@@ -117,33 +117,20 @@ def test_hostile_input_dead_ugv_and_restarts(tmp_path):
 def test_last_ugv_lost_is_an_error_in_status_and_diagnostics():
     """In-process: a fleet state that stops listing the only UGV. The planner marks it lost, cannot
     remove it (no UGV would be left), keeps its plan and says so: status error, diagnostics ERROR."""
-    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(1 + (os.getpid() * 7 + 97) % 100))
-    import threading
     import time
 
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
     from std_msgs.msg import String
 
     from coroute_ros.ros import common as C
-    from coroute_ros.ros.client import Client
-    from coroute_ros.ros.planner_node import PlannerNode
+    from ros_in_process import planner_in_process
 
-    rclpy.init(args=[])
-    node = client = ex = spin = None
-    try:
-        node = PlannerNode([Parameter("method", value="greedy-construct"), Parameter("scenario", value="U15G5-uniform-s1"),
-                            Parameter("uavs", value=2), Parameter("ugvs", value=1), Parameter("lost_timeout", value=0.5),
-                            Parameter("status_period", value=0.1)])
-        client = Client("coroute_test_last_ugv")
+    params = {"method": "greedy-construct", "scenario": "U15G5-uniform-s1", "uavs": 2, "ugvs": 1,
+              "lost_timeout": 0.5, "status_period": 0.1}
+    with planner_in_process(97, params, "coroute_test_last_ugv") as (node, client):
         diags = []
         client.create_subscription(DiagnosticArray, C.DIAGNOSTICS, lambda m: diags.append(m.status[0]), 10)
         state = client.create_publisher(String, C.FLEET_STATE, C.STREAM)
-        ex = SingleThreadedExecutor()
-        ex.add_node(node)
-        spin = threading.Thread(target=ex.spin, daemon=True)
-        spin.start()
         assert client.wait_for(lambda: (client.status or {}).get("revision") == 1, 30.0)
         end = time.monotonic() + 20.0
         t = 0.0
@@ -158,13 +145,3 @@ def test_last_ugv_lost_is_an_error_in_status_and_diagnostics():
         assert st["error"] and "no UGV left" in st["error"] and "best partial plan" in st["error"], st
         assert st["lost"] == ["ugv0"] and st["team"]["ugvs"] == ["ugv0"] and st["revision"] == 1
         assert client.wait_for(lambda: any(d.level == b"\x02" and "no UGV left" in d.message for d in diags), 5.0)
-    finally:
-        if ex is not None:
-            ex.shutdown(5.0)
-        if spin is not None:
-            spin.join(5.0)
-        for n in (client, node):
-            if n is not None:
-                n.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()

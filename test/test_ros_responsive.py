@@ -1,23 +1,21 @@
 """The planner node answers messages while a plan is being computed (planning is off the executor
-thread): a planner that blocks until released, in-process, over DDS on localhost."""
+thread), refuses replans it must not publish, and keeps the changes queued: in-process, over DDS on
+localhost."""
 import json
-import os
 import threading
 
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
 
+from ros_in_process import planner_in_process  # noqa: E402
+
+SCENARIO = {"scenario": "U15G5-uniform-s1"}
+
 
 def test_messages_are_answered_while_planning(monkeypatch):
-    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(1 + (os.getpid() * 7 + 37) % 100))
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
-
     from coroute_ros.planners import registry
     from coroute_ros.planners.greedy_construct import plan_greedy_construct
-    from coroute_ros.ros.client import Client
-    from coroute_ros.ros.planner_node import PlannerNode
 
     release, started = threading.Event(), threading.Event()
 
@@ -28,54 +26,34 @@ def test_messages_are_answered_while_planning(monkeypatch):
 
     monkeypatch.setattr(registry, "get_planner", lambda method: slow if method == "slow" else plan_greedy_construct)
     monkeypatch.setattr(registry, "available_methods", lambda: ["slow", "greedy-construct"])
-    rclpy.init(args=[])
-    planner = client = ex = spin = None
-    try:
-        planner = PlannerNode([Parameter("method", value="slow"), Parameter("scenario", value="U15G5-uniform-s1")])
-        client = Client("coroute_test_responsive")
-        ex = SingleThreadedExecutor()
-        ex.add_node(planner)
-        spin = threading.Thread(target=ex.spin, daemon=True)
-        spin.start()
-        assert started.wait(30.0)
-        assert client.wait_for(lambda: client.pub_tasks.get_subscription_count() > 0 and client.status is not None, 20.0)
-        # while the plan is computed: a good message is queued, a bad one refused, and status says planning
-        ok = client.send("tasks", json.dumps({"op": "add", "tasks": [{"id": "n0", "kind": "aerial",
-                                                                      "x": 7200.0, "y": 9400.0}]}), 20.0)
-        bad = client.send("team", json.dumps({"op": "set", "uavs": [], "ugvs": ["ugv0"]}), 20.0)
-        assert ok["accepted"] is True and bad["accepted"] is False
-        assert bad["status"]["planning"] is True and bad["status"]["revision"] is None
-        assert bad["status"]["pending_changes"] == 1
-        release.set()
-        assert client.wait_for(lambda: client.status["revision"] == 1 and not client.status["planning"], 30.0)
-        assert client.status["method_in_use"] == "slow"
-    finally:
-        release.set()
-        if ex is not None:
-            ex.shutdown(5.0)
-        if spin is not None:
-            spin.join(5.0)
-        for n in (client, planner):
-            if n is not None:
-                n.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
+    with planner_in_process(37, {"method": "slow", **SCENARIO}, "coroute_test_responsive") as (planner, client):
+        try:
+            assert started.wait(30.0)
+            assert client.wait_for(lambda: client.pub_tasks.get_subscription_count() > 0 and client.status is not None,
+                                   20.0)
+            # while the plan is computed: a good message is queued, a bad one refused, and status says planning
+            ok = client.send("tasks", json.dumps({"op": "add", "tasks": [{"id": "n0", "kind": "aerial",
+                                                                          "x": 7200.0, "y": 9400.0}]}), 20.0)
+            bad = client.send("team", json.dumps({"op": "set", "uavs": [], "ugvs": ["ugv0"]}), 20.0)
+            assert ok["accepted"] is True and bad["accepted"] is False
+            assert bad["status"]["planning"] is True and bad["status"]["revision"] is None
+            assert bad["status"]["pending_changes"] == 1
+            release.set()
+            assert client.wait_for(lambda: client.status["revision"] == 1 and not client.status["planning"], 30.0)
+            assert client.status["method_in_use"] == "slow"
+        finally:
+            release.set()  # the planner's worker must not stay blocked through the teardown
 
 
 def test_replan_with_no_feasible_plan_is_refused_and_keeps_the_changes(monkeypatch):
     """A recharge event with a change queued: the planner answers with a hold, every planner returns
     an infeasible plan, so the old plan stays, the fleet is released, the change stays queued and
     the status says why."""
-    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(1 + (os.getpid() * 7 + 53) % 100))
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
     from std_msgs.msg import String
 
     from coroute_ros.planners import registry
     from coroute_ros.planners.greedy_construct import plan_greedy_construct
     from coroute_ros.ros import common as C
-    from coroute_ros.ros.client import Client
-    from coroute_ros.ros.planner_node import PlannerNode
     from coroute_ros.simulation.plan import Plan
 
     broken = {"on": False}
@@ -84,17 +62,9 @@ def test_replan_with_no_feasible_plan_is_refused_and_keeps_the_changes(monkeypat
         return Plan(inst.name, {}, {}) if broken["on"] else plan_greedy_construct(inst)
 
     monkeypatch.setattr(registry, "get_planner", lambda method: planner)
-    rclpy.init(args=[])
-    node = client = ex = spin = None
-    try:
-        node = PlannerNode([Parameter("method", value="greedy-construct"),
-                            Parameter("scenario", value="U15G5-uniform-s1")])
-        client = Client("coroute_test_refused", follow=(C.STATUS, C.SYNC))
+    with planner_in_process(53, {"method": "greedy-construct", **SCENARIO}, "coroute_test_refused",
+                            follow=(C.STATUS, C.SYNC)) as (node, client):
         events = client.create_publisher(String, C.EVENTS, C.RELIABLE)
-        ex = SingleThreadedExecutor()
-        ex.add_node(node)
-        spin = threading.Thread(target=ex.spin, daemon=True)
-        spin.start()
         assert client.wait_for(lambda: client.status["revision"] == 1 and client.pub_tasks.get_subscription_count() > 0
                                and events.get_subscription_count() > 0, 20.0)
         ok = client.send("tasks", json.dumps({"op": "add", "tasks": [{"id": "n0", "kind": "aerial",
@@ -115,16 +85,6 @@ def test_replan_with_no_feasible_plan_is_refused_and_keeps_the_changes(monkeypat
         st = client.status
         assert st["revision"] == 1 and st["pending_changes"] == 1
         assert "infeasible" in st["last_refusal"]["reason"]
-    finally:
-        if ex is not None:
-            ex.shutdown(5.0)
-        if spin is not None:
-            spin.join(5.0)
-        for n in (client, node):
-            if n is not None:
-                n.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
 
 
 def test_replan_is_dropped_when_the_fleet_went_past_the_horizon():
@@ -132,27 +92,14 @@ def test_replan_is_dropped_when_the_fleet_went_past_the_horizon():
     revision (it could not hold, e.g. the planner had just restarted): publishing that plan would
     rewrite steps agents have already started, so it is dropped and the change stays queued; once
     the fleet reports the hold, the same change becomes revision 2."""
-    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(1 + (os.getpid() * 7 + 71) % 100))
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
     from std_msgs.msg import String
 
     from coroute_ros.ros import common as C
-    from coroute_ros.ros.client import Client
-    from coroute_ros.ros.planner_node import PlannerNode
 
-    rclpy.init(args=[])
-    node = client = ex = spin = None
-    try:
-        node = PlannerNode([Parameter("method", value="greedy-construct"),
-                            Parameter("scenario", value="U15G5-uniform-s1")])
-        client = Client("coroute_test_past_horizon", follow=(C.STATUS, C.SYNC))
+    with planner_in_process(71, {"method": "greedy-construct", **SCENARIO}, "coroute_test_past_horizon",
+                            follow=(C.STATUS, C.SYNC)) as (node, client):
         events = client.create_publisher(String, C.EVENTS, C.RELIABLE)
         state = client.create_publisher(String, C.FLEET_STATE, C.STREAM)
-        ex = SingleThreadedExecutor()
-        ex.add_node(node)
-        spin = threading.Thread(target=ex.spin, daemon=True)
-        spin.start()
         assert client.wait_for(lambda: client.status["revision"] == 1 and events.get_subscription_count() > 0
                                and state.get_subscription_count() > 0, 20.0)
         ok = client.send("tasks", json.dumps({"op": "add", "tasks": [{"id": "n0", "kind": "aerial",
@@ -178,13 +125,3 @@ def test_replan_is_dropped_when_the_fleet_went_past_the_horizon():
                                                "agent": "uav0", "ugv": "ugv0", "point": t.point, "end_s": t.end_s})))
         assert client.wait_for(lambda: client.status["revision"] == 2 and not client.status["planning"], 20.0)
         assert client.status["pending_changes"] == 0 and node.model.current.effective_s == pytest.approx(t.end_s)
-    finally:
-        if ex is not None:
-            ex.shutdown(5.0)
-        if spin is not None:
-            spin.join(5.0)
-        for n in (client, node):
-            if n is not None:
-                n.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
