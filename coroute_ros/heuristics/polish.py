@@ -140,9 +140,12 @@ class _Search:
         self.cur = self.timer.evaluate(sorties, orders)
 
     # ---- helpers --------------------------------------------------------------------------
-    def _copy(self):
-        return ({u: [[list(t), l, g] for t, l, g in ss] for u, ss in self.sorties.items()},
-                {g: list(o) for g, o in self.orders.items()})
+    def _copy(self, sorties=None, orders=None):
+        """Copies of the current (or the given) sorties and orders."""
+        sorties = self.sorties if sorties is None else sorties
+        orders = self.orders if orders is None else orders
+        return ({u: [[list(t), l, g] for t, l, g in ss] for u, ss in sorties.items()},
+                {g: list(o) for g, o in orders.items()})
 
     def _visits(self, sorties) -> Counter:
         c = Counter()
@@ -189,11 +192,9 @@ class _Search:
     @staticmethod
     def _drop(sorties, orders, u, j):
         """Remove sortie j of u (and its recharge), renumbering u's later sorties."""
-        g = sorties[u][j][2]
         del sorties[u][j]
         for h, order in orders.items():
             orders[h] = [(w, k - 1 if (w == u and k > j) else k) for w, k in order if not (w == u and k == j)]
-        return g
 
     # ---- moves ----------------------------------------------------------------------------
     def merge(self) -> bool:
@@ -246,8 +247,7 @@ class _Search:
                 options = [(sorties, orders)]
                 src = sorties[u][j]
                 if not src[0] and (visits[src[1]] > 1 or src[1] in self.always):
-                    s2, o2 = {w: [[list(t), l, g] for t, l, g in ss] for w, ss in sorties.items()}, \
-                        {g: list(o) for g, o in orders.items()}
+                    s2, o2 = self._copy(sorties, orders)
                     self._drop(s2, o2, u, j)
                     options.insert(0, (s2, o2))  # the emptied sortie goes, with its recharge
                 if any(self._try(s, o) for s, o in options):
