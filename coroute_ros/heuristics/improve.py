@@ -28,7 +28,7 @@ class GroupTimer:
         self.start_uav = {u: (b0.uavs[u].pos, b0.uavs[u].t, b0.uavs[u].battery) for u in uavs}
         self.start_ugv = (b0.ugvs[ugv].node, b0.ugvs[ugv].t)
         self.t0 = b0.inst.start_time()
-        self.ground_points = [i for i, t in enumerate(inst.tasks) if t.is_ground]
+        self.ground_points = inst.ground_indices
 
     def evaluate(self, seqs, routes, required):
         """(finish time, flown metres) of the group, or None when a battery runs dry or a stop that
@@ -68,6 +68,11 @@ class GroupTimer:
                 U[u] = [dest, gt, self.full]
         finish = max([self.t0, gt] + [x[1] for x in U.values()])
         return finish, flown
+
+
+def improves(res, cur) -> bool:
+    """`res` (finish, flown) beats `cur`: sooner, or as soon and fewer metres flown."""
+    return res is not None and (res[0] < cur[0] - EPS_T or (res[0] <= cur[0] + EPS_T and res[1] < cur[1] - 1e-6))
 
 
 def _starts(timer, seqs, routes):
@@ -120,7 +125,7 @@ def improve_group(timer: GroupTimer, sol_g: dict, deadline: float, rng: np.rando
         if not _perturb(timer, seqs, routes, required, rng, moves=int(rng.integers(2, 5))):
             continue
         res = _descend(timer, seqs, routes, required, deadline, rng, max_targets)
-        if res is not None and (res[0] < best[0] - EPS_T or (res[0] <= best[0] + EPS_T and res[1] < best[1] - 1e-6)):
+        if improves(res, best):
             best, best_routes, best_seqs, best_required = res, routes, list(seqs), list(required)
     sol_g["routes"][:] = best_routes
     seqs[:], required[:] = best_seqs, best_required
@@ -145,11 +150,7 @@ def _perturb(timer, seqs, routes, required, rng, moves: int) -> bool:
         trial = _copy(routes)
         task = trial[k][ui][si].pop(pi)
         starts = _starts(timer, seqs, trial)
-        seq = trial[k2][ui2][si2]
-        path = [starts[k2, ui2, si2]] + seq + [seqs[k2]]
-        a, bb = np.array(path[:-1]), np.array(path[1:])
-        j = int(np.argmin(fly[a, task] + fly[task, bb] - fly[a, bb]))
-        seq.insert(j, task)
+        trial[k2][ui2][si2] = _cheapest_insert(fly, starts[k2, ui2, si2], trial[k2][ui2][si2], seqs[k2], task)
         if timer.evaluate(seqs, trial, required) is not None:
             routes[:] = trial
             done += 1
@@ -160,9 +161,6 @@ def _descend(timer, seqs, routes, required, deadline, rng, max_targets):
     """First-improvement descent in place; returns the final (finish, flown)."""
     cur = timer.evaluate(seqs, routes, required)
     fly = timer.fly
-
-    def better(a, b):
-        return a is not None and (a[0] < b[0] - EPS_T or (a[0] <= b[0] + EPS_T and a[1] < b[1] - 1e-6))
 
     def copy_routes():
         return _copy(routes)
@@ -179,7 +177,7 @@ def _descend(timer, seqs, routes, required, deadline, rng, max_targets):
                 trial = copy_routes()
                 del trial[k][ui][si]
                 res = timer.evaluate(seqs, trial, required)
-                if better(res, cur):
+                if improves(res, cur):
                     routes[:], cur, improved = trial, res, True
                     break
         if improved:
@@ -219,7 +217,7 @@ def _descend(timer, seqs, routes, required, deadline, rng, max_targets):
                     options.insert(0, dropped)
                 for t_routes in options:
                     res = timer.evaluate(seqs, t_routes, required)
-                    if better(res, cur):
+                    if improves(res, cur):
                         routes[:], cur, improved = t_routes, res, True
                         break
                 if improved:
@@ -239,7 +237,7 @@ def _descend(timer, seqs, routes, required, deadline, rng, max_targets):
                         s = trial[k][ui].pop(si)
                         trial[k][ui2].insert(where, s)
                         res = timer.evaluate(seqs, trial, required)
-                        if better(res, cur):
+                        if improves(res, cur):
                             routes[:], cur, improved = trial, res, True
                             break
                     if improved:
@@ -257,7 +255,7 @@ def _descend(timer, seqs, routes, required, deadline, rng, max_targets):
                 s = trial[k][ui].pop(si)
                 trial[k2][ui].insert(len(trial[k2][ui]) if where is None else where, s)
                 res = timer.evaluate(seqs, trial, required)
-                if better(res, cur):
+                if improves(res, cur):
                     routes[:], cur, improved = trial, res, True
                     break
             if improved:
@@ -266,12 +264,12 @@ def _descend(timer, seqs, routes, required, deadline, rng, max_targets):
             continue
         # 5) merge a sortie into the same UAV's next one (one recharge fewer); if that leaves a stop
         # that must be visited empty, its point is flown over instead
-        res = _merge_sorties(timer, seqs, routes, required, cur, better)
+        res = _merge_sorties(timer, seqs, routes, required, cur)
         if res is not None:
             cur, improved = res, True
             continue
         # 6) land at another ground point instead (the old one, if it must be visited, is flown over)
-        res = _move_stop(timer, seqs, routes, required, cur, better, deadline)
+        res = _move_stop(timer, seqs, routes, required, cur, deadline)
         if res is not None:
             cur, improved = res, True
     return cur
@@ -284,7 +282,7 @@ def _cheapest_insert(fly, start, seq, dest, j) -> list:
     return seq[:i] + [j] + seq[i:]
 
 
-def _merge_sorties(timer, seqs, routes, required, cur, better):
+def _merge_sorties(timer, seqs, routes, required, cur):
     """First improving merge of consecutive sorties of one UAV, applied in place; its result or None."""
     for ui in range(len(timer.uavs)):
         mine = [(k, si) for k in range(len(seqs)) for si in range(len(routes[k][ui]))]
@@ -299,13 +297,13 @@ def _merge_sorties(timer, seqs, routes, required, cur, better):
                 over, req[k1] = [seqs[k1]], False
             trial[k2][ui][s2] = first + over + trial[k2][ui][s2]
             res = timer.evaluate(seqs, trial, req)
-            if better(res, cur):
+            if improves(res, cur):
                 routes[:], required[:] = trial, req
                 return res
     return None
 
 
-def _move_stop(timer, seqs, routes, required, cur, better, deadline):
+def _move_stop(timer, seqs, routes, required, cur, deadline):
     """First improving change of one stop's point to another ground point, applied in place."""
     ground = timer.ground_points
     starts = _starts(timer, seqs, routes)
@@ -332,7 +330,7 @@ def _move_stop(timer, seqs, routes, required, cur, better, deadline):
             req = list(required)
             req[k] = True
             res = timer.evaluate(t_seqs, trial, req)
-            if better(res, cur):
+            if improves(res, cur):
                 routes[:], seqs[:], required[:] = trial, t_seqs, req
                 return res
     return None

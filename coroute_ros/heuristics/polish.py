@@ -28,9 +28,8 @@ from ..planners.plan_builder import PlanBuilder
 from ..problem.instance import Instance
 from ..simulation.plan import RECHARGE, VISIT, Plan, Step
 from ..simulation.simulator import simulate
-from .improve import GroupTimer, improve_group
+from .improve import GroupTimer, _cheapest_insert, improve_group, improves
 
-EPS_T = 1e-6
 MAX_TARGETS = 6  # cheapest insertion places tried per relocated task
 
 
@@ -133,7 +132,7 @@ class _Search:
     def __init__(self, inst: Instance, sorties, orders, rng):
         self.inst, self.timer, self.rng = inst, PlanTimer(inst), rng
         self.sorties, self.orders = sorties, orders
-        self.ground = [i for i, t in enumerate(inst.tasks) if t.is_ground]
+        self.ground = inst.ground_indices
         self.always = {inst.index(inst.depot)} | (
             {inst.index(v) for v in inst.state.visited} | {inst.index(s.at) for s in inst.state.uavs.values()}
             if inst.state is not None else set())
@@ -178,13 +177,9 @@ class _Search:
         fly = self.timer.fly
         return fly[a, task] + fly[task, b] - fly[a, b]
 
-    def _better(self, res) -> bool:
-        c = self.cur
-        return res is not None and (res[0] < c[0] - EPS_T or (res[0] <= c[0] + EPS_T and res[1] < c[1] - 1e-6))
-
     def _try(self, sorties, orders) -> bool:
         res = self.timer.evaluate(sorties, orders)
-        if self._better(res):
+        if improves(res, self.cur):
             self.sorties, self.orders, self.cur = sorties, orders, res
             return True
         return False
@@ -273,8 +268,8 @@ class _Search:
                                 s[0].remove(p)
                     sorties[u][j][1] = p
                     if visits[old] == 1 and old not in self.always:
-                        delta = self._insert_costs(sorties, u, j, old)
-                        sorties[u][j][0].insert(int(np.argmin(delta)), old)
+                        sorties[u][j][0] = _cheapest_insert(self.timer.fly, self._start(sorties, u, j),
+                                                            sorties[u][j][0], p, old)
                     if self._try(sorties, orders):
                         return True
         return False
@@ -308,7 +303,7 @@ class _Search:
                         orders[g2].insert(k, (u, j))
                         sorties[u][j][2] = g2
                         res = self.timer.evaluate(sorties, orders)
-                        if self._better(res) and (best is None or res < best[0]):
+                        if improves(res, self.cur) and (best is None or res < best[0]):
                             best = (res, sorties, orders)
                     if best is not None:
                         self.cur, self.sorties, self.orders = best
@@ -413,7 +408,8 @@ class _Search:
             u2, j2 = every[int(self.rng.integers(len(every)))]
             sorties, orders = self._copy()
             task = sorties[u][j][0].pop(int(self.rng.integers(len(sorties[u][j][0]))))
-            sorties[u2][j2][0].insert(int(np.argmin(self._insert_costs(sorties, u2, j2, task))), task)
+            tasks, land, _ = sorties[u2][j2]
+            sorties[u2][j2][0] = _cheapest_insert(self.timer.fly, self._start(sorties, u2, j2), tasks, land, task)
             res = self.timer.evaluate(sorties, orders)
             if res is not None:
                 self.sorties, self.orders, self.cur = sorties, orders, res
@@ -445,13 +441,12 @@ def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, roun
     done = 0
     while time.perf_counter() < deadline and (rounds is None or done < rounds):
         done += 1
-        search.sorties, search.orders = best[1]
-        search.sorties, search.orders = search._copy()  # the perturbation must not touch the best
+        search.sorties, search.orders = search._copy(*best[1])  # the perturbation must not touch the best
         search.cur = best[0]
         if not search.perturb(int(search.rng.integers(2, 5))):
             continue
         search.descend(deadline)
-        if search.cur[0] < best[0][0] - EPS_T or (search.cur[0] <= best[0][0] + EPS_T and search.cur[1] < best[0][1] - 1e-6):
+        if improves(search.cur, best[0]):
             best = (search.cur, search._copy())
     sorties, orders = best[1]
     new = write_plan(inst, sorties, orders, plan.planner)
@@ -462,49 +457,28 @@ def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, roun
     return None
 
 
-def _groups(plan: Plan):
-    """UGV -> UAVs recharging on it, or None when a UAV uses several UGVs (or flies unrecharged)."""
+def _groups(sorties: dict):
+    """UGV -> UAVs recharging on it, or None when a UAV uses several UGVs."""
     groups = {}
-    for u, steps in plan.uavs.items():
-        partners = {s.partner for s in steps if s.action == RECHARGE}
-        if len(partners) > 1 or (steps and not partners):
+    for u, ss in sorties.items():
+        partners = {g for _, _, g in ss}
+        if len(partners) > 1:
             return None
         if partners:
             groups.setdefault(partners.pop(), []).append(u)
     return groups
 
 
-def _sorties(inst: Instance, steps) -> list:
-    """[(task indices flown, landing point index)] of one UAV's route."""
-    out, cur = [], []
-    for s in steps:
-        if s.action == RECHARGE:
-            out.append((cur, inst.index(s.point)))
-            cur = []
-        else:
-            cur.append(inst.index(s.point))
-    return out
-
-
-def _group_solution(inst: Instance, plan: Plan, ugv: str, uavs: list):
-    seqs, owners = [], []
-    for s in plan.ugvs[ugv]:
-        p = inst.index(s.point)
-        if seqs and seqs[-1] == p:
-            owners[-1].append(s.partner)
-        else:
-            seqs.append(p)
-            owners.append([s.partner])
-    sorties = {u: _sorties(inst, plan.uavs[u]) for u in uavs}
-    taken = {u: 0 for u in uavs}
-    routes = [[[] for _ in uavs] for _ in seqs]
-    for k, who in enumerate(owners):
-        for u in who:
-            tasks, point = sorties[u][taken[u]]
-            if point != seqs[k]:
-                return None
-            taken[u] += 1
-            routes[k][uavs.index(u)].append(list(tasks))
+def _group_solution(inst: Instance, sorties: dict, order: list, uavs: list) -> dict:
+    """improve.py's form of one UGV's group: its stops (consecutive recharges at one point are one
+    stop), per stop each UAV's sorties ending there, and which stops must keep a landing."""
+    seqs, routes = [], []
+    for u, j in order:
+        tasks, land, _ = sorties[u][j]
+        if not seqs or seqs[-1] != land:
+            seqs.append(land)
+            routes.append([[] for _ in uavs])
+        routes[-1][uavs.index(u)].append(list(tasks))
     flown = {t for rk in routes for r in rk for s in r for t in s}
     seen, required = {inst.index(inst.depot)}, []
     for p in seqs:  # the first landing at a point nothing else visits must stay
@@ -520,15 +494,11 @@ def _polish_by_groups(inst: Instance, plan: Plan, deadline: float, seed: int, ro
 
     if inst.state is not None:
         return None  # mid-mission starts may be airborne: improve.py's timer assumes they are not
-    groups = _groups(plan)
+    read = read_plan(inst, plan)
+    groups = None if read is None else _groups(read[0])
     if not groups:
         return None
-    parts = {}
-    for g, uavs in groups.items():
-        part = _group_solution(inst, plan, g, uavs)
-        if part is None:
-            return None
-        parts[g] = part
+    parts = {g: _group_solution(inst, read[0], read[1][g], uavs) for g, uavs in groups.items()}
     b0 = PlanBuilder(inst)
     rng = np.random.default_rng(seed)
     order = list(groups)

@@ -102,6 +102,10 @@ class MockFleetNode(Node):
         if d.get("complete"):
             self._finish()
 
+    def _hold_shown(self):
+        """The hold kept, as the state file and /coroute/fleet/state show it (its wall deadline is ours)."""
+        return None if self.hold is None else {"t": self.hold["t"], "revision": self.hold["revision"]}
+
     def _save(self, force=False):
         if not self.state_file or self.fleet is None:
             return
@@ -111,8 +115,7 @@ class MockFleetNode(Node):
         self._saved_wall = now
         try:
             data = json.dumps({"fleet": fleet_to_dict(self.fleet), "seq": self.seq,
-                               "hold": None if self.hold is None else
-                               {"t": self.hold["t"], "revision": self.hold["revision"]},
+                               "hold": self._hold_shown(),
                                "waiting_event": self._last_ack_event if self.waiting_ack else None,
                                "complete": self.complete})
             write_text_atomic(self.state_file, data)
@@ -284,10 +287,9 @@ class MockFleetNode(Node):
                 self._batt[name].publish(b)
                 info["battery_j"] = round(e, 1)
             agents[name] = info
-        hold = None if self.hold is None else {"t": self.hold["t"], "revision": self.hold["revision"]}
         self.pub_state.publish(C.string_msg({"t": round(t, 3), "revision": f.revision, "agents": agents,
                                              "violations": len(f.violations), "complete": self.complete,
-                                             "hold": hold}))
+                                             "hold": self._hold_shown()}))
 
     # ---- the end ---------------------------------------------------------------------------------
     def _finish(self):

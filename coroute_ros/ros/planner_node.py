@@ -254,9 +254,10 @@ class PlannerNode(Node):
         cur = self.model.current
         if cur is None or self.planning or self.complete or not self.model.has_pending():
             return
-        if self._fleet_speed() is None:
+        speed = self._fleet_speed()
+        if speed is None:
             return  # e.g. just restarted: without the fleet's speed the hold could land in its past; next period
-        hold = self.sim_t + max(60.0, 1.5 * self._fleet_speed())
+        hold = self.sim_t + max(60.0, 1.5 * speed)
         self._lost_replan_rev = cur.number
         self.planning = True
         self.horizon_s = hold
