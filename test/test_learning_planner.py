@@ -140,15 +140,18 @@ def test_replanning_from_mid_mission_state(untrained):
     assert simulate(mid, plan).feasible
 
 
-def test_auto_assignment_uses_both_rules_on_multi_ugv_teams(untrained):
-    p = drl.plan_drl(generate(8, 4, 2, 2, seed=14), samples=32, model=untrained)
-    assert p.planner["assignment"] == "proximity+earliest" and p.planner["samples"] == 32
+def test_assignment_rules_auto_single_and_joined(untrained):
+    two_ugvs = generate(8, 4, 2, 2, seed=14)
+    p = drl.plan_drl(two_ugvs, samples=32, model=untrained)
+    assert p.planner["assignment"] == "earliest" and p.planner["samples"] == 32
     p = drl.plan_drl(generate(8, 4, 2, 1, seed=14), samples=32, model=untrained)
     assert p.planner["assignment"] == "proximity"
-    p = drl.plan_drl(generate(8, 4, 2, 2, seed=14), samples=32, model=untrained, assignment="earliest")
-    assert p.planner["assignment"] == "earliest" and simulate(generate(8, 4, 2, 2, seed=14), p).feasible
-    with pytest.raises(InputError):
-        drl.plan_drl(generate(8, 4, 2, 2, seed=14), model=untrained, assignment="nearest")
+    p = drl.plan_drl(two_ugvs, samples=32, model=untrained, assignment="proximity+earliest")
+    assert p.planner["assignment"] == "proximity+earliest" and p.planner["samples"] == 32
+    assert simulate(two_ugvs, p).feasible
+    for bad in ("nearest", "earliest+nearest"):
+        with pytest.raises(InputError, match="assignment"):
+            drl.plan_drl(two_ugvs, model=untrained, assignment=bad)
 
 
 def test_polish_after_sampling_never_worse(untrained):

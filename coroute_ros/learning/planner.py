@@ -101,9 +101,12 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
              chunk: int | None = None, assignment: str = "auto", polish: float | None = None, **_) -> Plan:
     """Plan `inst` with the learned policy; always returns a plan the simulator accepts.
 
-    `assignment` is the environment's UAV-to-UGV rule: "proximity" (the paper), "earliest", or
-    "auto": with several UGVs half the samples under each rule (measured: "earliest" alone was
-    3-4% better than "proximity" on 2-UGV teams; both keep the best of either), else proximity.
+    `assignment` is the environment's UAV-to-UGV rule: "proximity" (the paper), "earliest",
+    several joined by "+" (the samples split between them, the best of all kept), or "auto":
+    "earliest" with several UGVs, else "proximity" (one UGV: the rules agree). Measured on the
+    100 benchmark instances of U45G15 2-2 / 4-2: "earliest" alone 185.0 / 139.5 min in 0.79 /
+    0.84 s, "proximity+earliest" 186.0 / 140.7 min in 0.93 / 0.98 s (one chunk of samples instead
+    of two).
 
     `polish`: seconds of local search (heuristics/polish.py, iterated) on the best sample; None:
     one descent (measured: nearly all of the gain, in 1-10 % of the sampling time), capped at
@@ -126,11 +129,12 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
     _set_threads()
     policy, shown = load_model(model)
     if assignment == "auto":
-        rules = ["proximity", "earliest"] if len(inst.team.ugvs) > 1 else ["proximity"]
-    elif assignment in CorouteEnv.ASSIGNMENTS:
-        rules = [assignment]
+        rules = ["earliest"] if len(inst.team.ugvs) > 1 else ["proximity"]
+    elif all(a in CorouteEnv.ASSIGNMENTS for a in str(assignment).split("+")):
+        rules = str(assignment).split("+")
     else:
-        raise InputError("assignment", f"must be auto, {' or '.join(CorouteEnv.ASSIGNMENTS)}, got {assignment!r}")
+        raise InputError("assignment", f"must be auto, {' or '.join(CorouteEnv.ASSIGNMENTS)} (or several "
+                         f"joined by '+'), got {assignment!r}")
     if agent_selection not in CorouteEnv.AGENT_SELECTIONS:
         raise InputError("agent_selection", f"must be one of {', '.join(CorouteEnv.AGENT_SELECTIONS)}")
     env = [CorouteEnv(agent_selection=agent_selection, assignment=a) for a in rules]
