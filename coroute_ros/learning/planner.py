@@ -130,9 +130,9 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
     policy, shown = load_model(model)
     if assignment == "auto":
         rules = ["earliest"] if len(inst.team.ugvs) > 1 else ["proximity"]
-    elif all(a in CorouteEnv.ASSIGNMENTS for a in str(assignment).split("+")):
-        rules = str(assignment).split("+")
     else:
+        rules = str(assignment).split("+")
+    if not all(a in CorouteEnv.ASSIGNMENTS for a in rules):
         raise InputError("assignment", f"must be auto, {' or '.join(CorouteEnv.ASSIGNMENTS)} (or several "
                          f"joined by '+'), got {assignment!r}")
     if agent_selection not in CorouteEnv.AGENT_SELECTIONS:
