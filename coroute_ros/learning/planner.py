@@ -103,10 +103,11 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
 
     `assignment` is the environment's UAV-to-UGV rule: "proximity" (the paper), "earliest",
     several joined by "+" (the samples split between them, the best of all kept), or "auto":
-    "earliest" with several UGVs, else "proximity" (one UGV: the rules agree). Measured on the
-    100 benchmark instances of U45G15 2-2 / 4-2 (bench/results/drl): "earliest" alone 185.1 /
-    140.2 min in 0.75 / 0.79 s, "proximity+earliest" 185.3 / 140.0 min in 0.89 / 0.94 s: the same
-    quality, faster, because the samples are one chunk instead of two.
+    "earliest" with several UGVs, else "proximity" (one UGV: the rules agree). Measured with the
+    step-6920 model on the 100 benchmark instances of U45G15 2-2 / 4-2 (models/coroute_drl.md,
+    bench/results/drl/assignment): "earliest" alone 185.1 / 140.2 min in 0.75 / 0.79 s,
+    "proximity+earliest" 185.3 / 140.0 min in 0.89 / 0.94 s: the same quality, faster, because
+    the samples are one chunk instead of two.
 
     `polish`: seconds of local search (heuristics/polish.py, iterated) on the best sample; None:
     one descent (measured: nearly all of the gain, in 1-10 % of the sampling time), capped at
