@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..maps.projection import GeoFrame, parse_geo
 from .errors import InstanceError
 from .params import VehicleParams
 from .roads import RoadNetwork
@@ -89,6 +90,7 @@ class Instance:
     team: Team
     state: MissionState | None = None
     frame_id: str = "map"
+    geo: GeoFrame | None = None  # set for real maps: positions convert to and from latitude/longitude
     _index: dict = field(init=False, repr=False)
 
     def __post_init__(self):
@@ -158,7 +160,7 @@ class Instance:
 
     # ---- serialisation -----------------------------------------------------------------------
     def to_dict(self) -> dict:
-        return {
+        out = {
             "schema": INSTANCE_SCHEMA,
             "name": self.name,
             "frame_id": self.frame_id,
@@ -169,6 +171,9 @@ class Instance:
             "team": self.team.to_dict(),
             "state": None if self.state is None else self.state.to_dict(),
         }
+        if self.geo is not None:
+            out["geo"] = self.geo.to_dict()
+        return out
 
     def save(self, path) -> None:
         Path(path).write_text(json.dumps(self.to_dict(), indent=1))
@@ -246,6 +251,11 @@ def _required(d: dict, key: str, prefix: str = ""):
     return d[key]
 
 
+def parse_roads(data) -> RoadNetwork:
+    """The `roads` block (also the network of a `coroute.roads/1` file)."""
+    return _parse_roads(data)
+
+
 def _parse_roads(data) -> RoadNetwork:
     d = _obj(data, "roads")
     nodes = _list(_required(d, "nodes", "roads."), "roads.nodes")
@@ -257,19 +267,83 @@ def _parse_roads(data) -> RoadNetwork:
         if not isinstance(node, list) or len(node) != 2:
             raise InstanceError(fld, "must be [x, y]")
         xy.append([_number(node[0], fld, None), _number(node[1], fld, None)])
-    edges = []
+    edges, lengths = [], []
     for i, edge in enumerate(_list(_required(d, "edges", "roads."), "roads.edges")):
         fld = f"roads.edges[{i}]"
-        if not isinstance(edge, list) or len(edge) != 2:
-            raise InstanceError(fld, "must be [from, to]")
-        a, b = (_integer(e, fld) for e in edge)
+        if not isinstance(edge, list) or len(edge) not in (2, 3):
+            raise InstanceError(fld, "must be [from, to] or [from, to, length_m]")
+        a, b = (_integer(e, fld) for e in edge[:2])
         if not (0 <= a < len(xy) and 0 <= b < len(xy)) or a == b:
             raise InstanceError(fld, f"must join two different nodes among 0..{len(xy) - 1}")
         edges.append((a, b))
-    return RoadNetwork(np.array(xy), edges)
+        lengths.append(_edge_length(edge[2], fld, xy[a], xy[b]) if len(edge) == 3 else None)
+    shapes = _parse_shapes(d.get("shapes"), len(edges))
+    node_ids = d.get("node_ids")
+    if node_ids is not None:
+        _list(node_ids, "roads.node_ids")
+        if len(node_ids) != len(xy):
+            raise InstanceError("roads.node_ids", f"must have one id per node ({len(xy)}), got {len(node_ids)}")
+        for i, v in enumerate(node_ids):
+            _integer(v, f"roads.node_ids[{i}]")
+        if len(set(node_ids)) != len(node_ids):
+            raise InstanceError("roads.node_ids", "ids must be unique")
+    return RoadNetwork(np.array(xy), edges, lengths, shapes, node_ids)
 
 
-def _parse_tasks(data, roads: RoadNetwork) -> list:
+def _edge_length(value, fld: str, a: list, b: list) -> float:
+    """A road is never shorter than the straight line between its ends (slack for projection rounding)."""
+    length = _number(value, fld + "[2]")
+    straight = math.hypot(a[0] - b[0], a[1] - b[1])
+    if length < straight * 0.999 - 0.5:
+        raise InstanceError(fld + "[2]", f"length {length:.1f} m is shorter than the straight line "
+                            f"between its ends ({straight:.1f} m)")
+    return length
+
+
+def _parse_shapes(data, edge_count: int):
+    """Optional `roads.shapes`: per edge, null or the [x, y] points the road passes between its ends."""
+    if data is None:
+        return None
+    _list(data, "roads.shapes")
+    if len(data) != edge_count:
+        raise InstanceError("roads.shapes", f"must have one entry per edge ({edge_count}), got {len(data)}")
+    out = []
+    for i, shape in enumerate(data):
+        if shape is None:
+            out.append(None)
+            continue
+        pts = []
+        for j, p in enumerate(_list(shape, f"roads.shapes[{i}]")):
+            fld = f"roads.shapes[{i}][{j}]"
+            if not isinstance(p, list) or len(p) != 2:
+                raise InstanceError(fld, "must be [x, y]")
+            pts.append([_number(p[0], fld, None), _number(p[1], fld, None)])
+        out.append(pts or None)
+    return out
+
+
+def _aerial_position(t: dict, fld: str, geo: GeoFrame | None) -> tuple:
+    """x/y metres, or lat/lon degrees when the instance has a `geo` block."""
+    if "lat" in t or "lon" in t:
+        if geo is None:
+            raise InstanceError(fld + (".lat" if "lat" in t else ".lon"),
+                                "latitude/longitude needs a `geo` block in the instance (a real map)")
+        lat = _required(t, "lat", fld + ".")
+        lon = _required(t, "lon", fld + ".")
+        x, y = geo.to_xy(lat, lon, fld)
+        if "x" in t or "y" in t:
+            gx = _number(_required(t, "x", fld + "."), fld + ".x", None)
+            gy = _number(_required(t, "y", fld + "."), fld + ".y", None)
+            if math.hypot(gx - x, gy - y) > 1.0:
+                raise InstanceError(fld, f"x/y ({gx:.1f}, {gy:.1f}) and lat/lon ({x:.1f}, {y:.1f} in the map "
+                                    "frame) disagree by more than 1 m")
+        return x, y
+    x = _number(_required(t, "x", fld + "."), fld + ".x", None)
+    y = _number(_required(t, "y", fld + "."), fld + ".y", None)
+    return x, y
+
+
+def _parse_tasks(data, roads: RoadNetwork, geo: GeoFrame | None = None) -> list:
     tasks, seen = [], set()
     for i, t in enumerate(_list(data, "tasks")):
         fld = f"tasks[{i}]"
@@ -286,8 +360,7 @@ def _parse_tasks(data, roads: RoadNetwork) -> list:
             x, y = roads.nodes[node]
             tasks.append(Task(tid, GROUND, float(x), float(y), node))
         elif kind == AERIAL:
-            x = _number(_required(t, "x", fld + "."), fld + ".x", None)
-            y = _number(_required(t, "y", fld + "."), fld + ".y", None)
+            x, y = _aerial_position(t, fld, geo)
             tasks.append(Task(tid, AERIAL, x, y))
         else:
             raise InstanceError(fld + ".kind", f"must be 'ground' or 'aerial', got {kind!r}")
@@ -363,7 +436,8 @@ def _parse_instance(data) -> Instance:
         raise InstanceError("frame_id", "must be a non-empty string")
     params = VehicleParams.from_dict(d.get("params"))
     roads = _parse_roads(_required(d, "roads"))
-    tasks = _parse_tasks(_required(d, "tasks"), roads)
+    geo = parse_geo(d.get("geo"))
+    tasks = _parse_tasks(_required(d, "tasks"), roads, geo)
     by_id = {t.id: t for t in tasks}
     depot = _required(d, "depot")
     if not isinstance(depot, str) or depot not in by_id:
@@ -372,7 +446,7 @@ def _parse_instance(data) -> Instance:
         raise InstanceError("depot", f"{depot!r} must be a ground task")
     team = _parse_team(_required(d, "team"))
     state = _parse_state(d.get("state"), by_id, roads, team, params)
-    instance = Instance(name, params, roads, tasks, depot, team, state, frame_id)
+    instance = Instance(name, params, roads, tasks, depot, team, state, frame_id, geo)
     _check_reachable(instance)
     return instance
 

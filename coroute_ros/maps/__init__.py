@@ -1,0 +1,1 @@
+"""Real road maps: OpenStreetMap import, the local metric frame, ground-point choice, roads files."""
