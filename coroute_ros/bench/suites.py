@@ -1,11 +1,14 @@
 """Named benchmark suites: the paper's experiments (Tables 1-4) and a tiny CI smoke suite.
 
 Instance k of a configuration is generate(aerial, ground, uavs, ugvs, dist, seed=seed_base + k), so
-every method (and every team of the same size) sees the same task points.
+every method (and every team of the same size) sees the same task points. With a roads file
+(`coroute bench --map`), the same scenario is generated on that real map (`maps.scenario`).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
 
 from ..problem.errors import InputError
 from ..problem.generator import generate
@@ -21,6 +24,7 @@ class Config:
     uavs: int
     ugvs: int
     dist: str = "uniform"
+    map_file: str = ""  # a coroute.roads/1 file: the scenario on that map instead of the paper's roads
 
     @property
     def size(self) -> str:
@@ -33,14 +37,25 @@ class Config:
     @property
     def group(self) -> str:
         """The table block a configuration belongs to (size and distribution)."""
-        return f"{self.size}-{self.dist}"
+        group = f"{self.size}-{self.dist}"
+        return f"{group}-{Path(self.map_file).stem}" if self.map_file else group
 
     @property
     def name(self) -> str:
         return f"{self.group}-{self.team}"
 
     def instance(self, k: int, seed_base: int = SEED_BASE):
+        if self.map_file:
+            from ..maps.scenario import generate_on_map
+            return generate_on_map(_road_map(self.map_file), self.aerial, self.ground, self.uavs, self.ugvs,
+                                   self.dist, seed=seed_base + k)
         return generate(self.aerial, self.ground, self.uavs, self.ugvs, self.dist, seed=seed_base + k)
+
+
+@lru_cache(maxsize=4)
+def _road_map(path: str):
+    from ..maps.roads_file import RoadMap
+    return RoadMap.load(path)
 
 
 def _grid(sizes, teams, dists=("uniform",)):

@@ -19,6 +19,8 @@ def register(sub):
                                                     "comma-separated patterns, e.g. 'U15G5,4-2'")
     p.add_argument("--time-limit", type=float, default=None, help="time_limit for every method (seconds)")
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1; the machine is shared)")
+    p.add_argument("--map", default=None, help="a roads file (`coroute map import`): run the suite's "
+                                               "configurations on that real map")
     p.add_argument("--seed-base", type=int, default=SEED_BASE, help=f"instance k uses seed SEED_BASE+k (default {SEED_BASE})")
     p.add_argument("--out", default=None, help="output folder (default bench_out/<suite>)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -47,6 +49,16 @@ def run(args) -> int:
         raise InputError("--time-limit", f"must be > 0, got {args.time_limit}")
     specs = parse_methods(args.methods or suite.methods, args.time_limit)
     configs = filter_configs(suite.configs, args.configs)
+    if args.map:
+        import dataclasses
+
+        from ..maps.roads_file import RoadMap
+        road_map = RoadMap.load(args.map)  # refuse a bad file before any run
+        for c in configs:
+            if c.ground > len(road_map.ground_nodes):
+                raise InputError("--map", f"{c.name} needs {c.ground} ground points, the map has "
+                                 f"{len(road_map.ground_nodes)} (coroute map import --ground)")
+        configs = [dataclasses.replace(c, map_file=str(args.map)) for c in configs]
     out = args.out or f"bench_out/{suite.name}"
     counts = run_bench(configs, n, specs, out, jobs=args.jobs, seed_base=args.seed_base,
                        progress=not args.no_progress)

@@ -1,4 +1,4 @@
-"""`coroute generate`: instances of the paper's scenario."""
+"""`coroute generate`: instances of the paper's scenario, on the paper's roads or on a real map."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -10,7 +10,9 @@ from ..problem.generator import DISTRIBUTIONS, generate
 def register(sub):
     p = sub.add_parser("generate", help="generate UxGy instances of the paper's scenario")
     p.add_argument("--tasks", type=int, required=True, help="aerial task points (x of UxGy)")
-    p.add_argument("--ground", type=int, required=True, help="ground task points, 3..28 (y of UxGy)")
+    p.add_argument("--ground", type=int, default=None,
+                   help="ground task points (y of UxGy): 3..28 on the paper's roads; on a map, at most its ground points (default all)")
+    p.add_argument("--map", help="a roads file from `coroute map import`: the scenario on that real map")
     p.add_argument("--uavs", type=int, default=1)
     p.add_argument("--ugvs", type=int, default=1)
     p.add_argument("--dist", choices=DISTRIBUTIONS, default="uniform")
@@ -22,8 +24,21 @@ def register(sub):
 
 def run(args) -> int:
     out = Path(args.output)
+    if args.map:
+        from ..maps.roads_file import RoadMap
+        from ..maps.scenario import generate_on_map
+        road_map = RoadMap.load(args.map)
+
+        def make(seed):
+            return generate_on_map(road_map, args.tasks, args.ground, args.uavs, args.ugvs, args.dist, seed)
+    else:
+        if args.ground is None:
+            raise InputError("--ground", "required without --map")
+
+        def make(seed):
+            return generate(args.tasks, args.ground, args.uavs, args.ugvs, args.dist, seed)
     if args.count is None:
-        inst = generate(args.tasks, args.ground, args.uavs, args.ugvs, args.dist, args.seed)
+        inst = make(args.seed)
         out.parent.mkdir(parents=True, exist_ok=True)
         inst.save(out)
         print(f"wrote {out} ({inst.name}, team {args.uavs}-{args.ugvs})")
@@ -32,7 +47,7 @@ def run(args) -> int:
         raise InputError("--count", f"must be >= 1, got {args.count}")
     out.mkdir(parents=True, exist_ok=True)
     for k in range(args.count):
-        inst = generate(args.tasks, args.ground, args.uavs, args.ugvs, args.dist, args.seed + k)
+        inst = make(args.seed + k)
         inst.save(out / f"{inst.name}.json")
     print(f"wrote {args.count} instances to {out}/")
     return 0

@@ -12,7 +12,7 @@ import sys
 
 from ..problem.errors import CorouteError
 
-SUBCOMMANDS = ["quickstart", "generate", "check", "show", "plan", "bench", "train", "planner", "fleet", "demo",
+SUBCOMMANDS = ["quickstart", "map", "generate", "check", "show", "plan", "bench", "train", "planner", "fleet", "demo",
                "tasks", "team", "status"]
 
 

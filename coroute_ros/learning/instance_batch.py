@@ -27,6 +27,11 @@ from ..problem.params import VehicleParams
 from ..problem.roads import PAPER_ROAD_ENDS_KM, paper_road_network
 
 COORD_SCALE_M = 20000.0  # the paper's area is about 20 km across
+# Centre of the box of the paper's road network (x 3-10 km, y 5-12 km). The encoder's coordinates are
+# shifted so that any instance's roads are centred there: a real map's frame is centred on its own
+# origin, and the policy (trained on the paper's network, batch norm with running statistics) is not
+# translation invariant. The shift is exactly 0 for instances on the paper's network.
+PAPER_ROADS_CENTRE_M = np.array([6500.0, 8500.0])
 BATTERY_SLACK_J = 1e-6  # the simulator's slack on a depleted battery
 FAR = 1e18  # "unreachable" road time / energy (finite so max/min/where stay NaN-free)
 
@@ -124,7 +129,7 @@ class InstanceBatch:
             n = len(inst.tasks)
             dist = inst.flight_distances
             ground = inst.ground_indices
-            t["coords"][b, :n] = inst.positions / COORD_SCALE_M
+            t["coords"][b, :n] = (inst.positions + encoder_shift(inst)) / COORD_SCALE_M
             t["is_ground"][b, :n] = inst.is_ground
             t["node_valid"][b, :n] = True
             t["fly_time"][b, :n, :n] = dist / p.uav_speed
@@ -264,6 +269,12 @@ def _serves(energy, home, is_ground, valid, battery) -> torch.Tensor:
     ok = energy + home[:, None, :] <= battery[:, None, None] + 0.9e-6
     ok &= is_ground[:, :, None] & valid[:, None, :]
     return ok.to(torch.float32)
+
+
+def encoder_shift(inst: Instance) -> np.ndarray:
+    """[2] metres added to positions before scaling: centres the roads' box on the paper's."""
+    nodes = inst.roads.nodes
+    return PAPER_ROADS_CENTRE_M - (nodes.min(axis=0) + nodes.max(axis=0)) / 2.0
 
 
 def _random_offsets(rand, B: int, count: int, dist: str, generator, device) -> torch.Tensor:

@@ -18,7 +18,7 @@ def team_names(uavs: int, ugvs: int) -> Team:
     return Team(tuple(f"uav{i}" for i in range(uavs)), tuple(f"ugv{i}" for i in range(ugvs)))
 
 
-def _offsets(rng: np.random.Generator, count: int, dist: str) -> np.ndarray:
+def aerial_offsets(rng: np.random.Generator, count: int, dist: str) -> np.ndarray:
     """`count` offsets within RADIUS_M, by the named distribution (rejection beyond the radius)."""
     if dist == "uniform":
         r = RADIUS_M * np.sqrt(rng.random(count))
@@ -62,7 +62,7 @@ def generate(aerial: int, ground: int, uavs: int = 1, ugvs: int = 1, dist: str =
              for i, n in enumerate(ground_nodes)]
     if aerial:
         centres = np.repeat(roads.nodes[ground_nodes], aerial, axis=0)
-        candidates = centres + _offsets(rng, len(centres), dist)
+        candidates = centres + aerial_offsets(rng, len(centres), dist)
         keep = rng.choice(len(candidates), size=aerial, replace=False)
         for i, (x, y) in enumerate(candidates[keep]):
             tasks.append(Task(f"a{i}", AERIAL, float(x), float(y)))
