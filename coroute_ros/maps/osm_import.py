@@ -10,6 +10,7 @@ by OSM node id, so the indices are the same on every import of the same file and
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -43,8 +44,10 @@ def read_osm_segments(path, bbox=None) -> tuple:
     except ImportError:
         raise InputError("FILE", "importing OpenStreetMap needs pyrosm (pip install -r requirements.txt)") from None
     try:
-        osm = pyrosm.OSM(str(p), bounding_box=list(bbox) if bbox else None)
-        got = osm.get_network(network_type=NETWORK_TYPE, nodes=True)
+        with warnings.catch_warnings():  # pyrosm warns of an empty area; we refuse it below, naming the field
+            warnings.simplefilter("ignore", UserWarning)
+            osm = pyrosm.OSM(str(p), bounding_box=list(bbox) if bbox else None)
+            got = osm.get_network(network_type=NETWORK_TYPE, nodes=True)
     except Exception as e:  # pyrosm raises bare Exceptions / protobuf errors on files it cannot read
         raise InputError("FILE", f"cannot read {p.name} as an OpenStreetMap extract: {str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
     if got is None or got[0] is None or len(got[1]) == 0:
@@ -133,7 +136,8 @@ def import_osm(path, bbox=None, keep_ids=()) -> tuple:
             chain = chain[::-1]
         line = np.array([xy[n] for n in chain])
         edges.append((index[chain[0]], index[chain[-1]]))
-        lengths.append(round(polyline_length(line), COORD_DECIMALS))
+        # rounded up, so no road is ever shorter than the straight line between its ends
+        lengths.append(math.ceil(polyline_length(line) * 10 ** COORD_DECIMALS) / 10 ** COORD_DECIMALS)
         shapes.append(line[1:-1].tolist() or None)
     roads = RoadNetwork(np.array([xy[n] for n in kept]), edges, lengths, shapes, kept)
     return roads, geo, index

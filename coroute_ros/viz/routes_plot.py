@@ -1,5 +1,7 @@
 """PNG of a plan: roads, task points, each UAV's sorties in its own colour, each UGV's road path,
-the recharge rendezvous, and the mission time in the title."""
+the recharge rendezvous, and the mission time in the title. Roads follow their true shape; on a
+real map whose roads cover a small part of the mission area, an inset zooms on them, and the map's
+attribution (OpenStreetMap contributors, ODbL) is printed on the figure."""
 from __future__ import annotations
 
 import matplotlib
@@ -14,11 +16,27 @@ from ..simulation.simulator import SimResult  # noqa: E402
 KM = 1000.0
 
 
+def _ugv_polylines(inst: Instance, result: SimResult) -> dict:
+    """UGV name -> [k, 2] metres along the true road geometry of everything it drove."""
+    out = {}
+    for name in inst.team.ugvs:
+        nodes = [n for timing in result.timelines.get(name, []) for n in (timing.road_path or [])]
+        parts = [inst.roads.edge_polyline(a, b)[1:] for a, b in zip(nodes, nodes[1:]) if a != b]
+        if nodes:
+            out[name] = np.concatenate([inst.roads.nodes[nodes[0]][None, :]] + parts)
+    return out
+
+
+def _draw_roads(ax, inst: Instance, lw: float) -> None:
+    roads = inst.roads
+    for k in range(len(roads.edges)):
+        line = roads.edge_polyline_by_index(k) / KM
+        ax.plot(line[:, 0], line[:, 1], color="0.7", lw=lw, zorder=1, solid_capstyle="round")
+
+
 def draw_routes(ax, inst: Instance, plan, result: SimResult, title: str | None = None) -> None:
     roads = inst.roads
-    for a, b in roads.edges:
-        ax.plot(roads.nodes[[a, b], 0] / KM, roads.nodes[[a, b], 1] / KM, color="0.75", lw=3, zorder=1,
-                solid_capstyle="round")
+    _draw_roads(ax, inst, 3)
     pos = inst.positions / KM
     g = inst.is_ground
     ax.scatter(pos[~g, 0], pos[~g, 1], s=14, c="k", marker="o", label="aerial point", zorder=3)
@@ -35,12 +53,10 @@ def draw_routes(ax, inst: Instance, plan, result: SimResult, title: str | None =
         xy = np.array(xy) / KM
         ax.plot(xy[:, 0], xy[:, 1], color=uav_colours(k % 10), lw=1.2, alpha=0.9, label=name, zorder=2)
     ugv_styles = ["-", "--", "-.", ":"]
+    ugv_lines = _ugv_polylines(inst, result)
     for k, name in enumerate(inst.team.ugvs):
-        path_nodes = []
-        for timing in result.timelines.get(name, []):
-            path_nodes.extend(timing.road_path or [])
-        if path_nodes:
-            xy = roads.nodes[path_nodes] / KM
+        if name in ugv_lines:
+            xy = ugv_lines[name] / KM
             ax.plot(xy[:, 0], xy[:, 1], color="tab:red", lw=2.2, ls=ugv_styles[k % 4], alpha=0.8,
                     label=f"{name} (road)", zorder=2)
     stops = [(t.point, t.start_s) for name in inst.team.ugvs for t in result.timelines.get(name, [])]
@@ -54,6 +70,30 @@ def draw_routes(ax, inst: Instance, plan, result: SimResult, title: str | None =
     ax.set_ylabel("y (km)")
     ax.grid(alpha=0.3)
     ax.set_title(title or f"{inst.name}: mission time {result.mission_time_s / 60:.1f} min")
+    lo, hi = roads.nodes.min(axis=0), roads.nodes.max(axis=0)
+    span = np.ptp(inst.positions, axis=0).max()
+    if inst.geo is not None and (hi - lo).max() < 0.25 * span:
+        _road_inset(ax, inst, ugv_lines, lo, hi)
+    if inst.geo is not None and inst.geo.attribution:
+        ax.annotate(inst.geo.attribution, (0.99, 0.01), xycoords="axes fraction", ha="right", va="bottom",
+                    fontsize=6, color="0.3", zorder=6)
+
+
+def _road_inset(ax, inst: Instance, ugv_lines: dict, lo, hi) -> None:
+    """A zoom on the road network: its shape, the ground points, the UGVs' drives."""
+    inset = ax.inset_axes([0.645, 0.6, 0.34, 0.34])
+    _draw_roads(inset, inst, 1.2)
+    g = inst.positions[inst.is_ground] / KM
+    inset.scatter(g[:, 0], g[:, 1], s=16, c="tab:green", marker="s", zorder=3)
+    for k, xy in enumerate(ugv_lines.values()):
+        inset.plot(xy[:, 0] / KM, xy[:, 1] / KM, color="tab:red", lw=1.5, alpha=0.8, zorder=2)
+    pad = 0.05 * (hi - lo).max()
+    inset.set_xlim((lo[0] - pad) / KM, (hi[0] + pad) / KM)
+    inset.set_ylim((lo[1] - pad) / KM, (hi[1] + pad) / KM)
+    inset.set_aspect("equal")
+    inset.tick_params(labelsize=6)
+    inset.set_title("roads (zoom)", fontsize=7)
+    ax.indicate_inset_zoom(inset, edgecolor="0.4")
 
 
 def save_routes_png(inst: Instance, plan, result: SimResult, path, title: str | None = None) -> None:
