@@ -54,3 +54,12 @@ def import_road_map(path, bbox=None, ground: int | None = DEFAULT_GROUND, ground
     source = {"file": Path(path).name, "bbox": list(bbox) if bbox else None, "network": "driving",
               "contracted": True, "margin_m": margin_m}
     return RoadMap(name or Path(path).name.split(".")[0], roads, geo, ground_nodes, source)
+
+
+def road_map_for(spec: str) -> RoadMap:
+    """A bundled map by name ('helsinki', imported with DEFAULT_GROUND ground points) or a roads file."""
+    if spec.lower() in BUNDLED:
+        return import_road_map(bundled_extract(spec), ground=DEFAULT_GROUND, name=spec.capitalize())
+    if not Path(spec).is_file():
+        raise InputError("--map", f"neither a bundled map ({', '.join(BUNDLED)}) nor a roads file: {spec!r}")
+    return RoadMap.load(spec)

@@ -48,11 +48,18 @@ def new_task_points(inst, count: int, seed: int) -> list:
 
 
 def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: int, seed: int,
-             timeout: float, budget: float, quiet: bool = False, model: str = "") -> int:
+             timeout: float, budget: float, quiet: bool = False, model: str = "", road_map=None) -> int:
+    """`road_map` (a maps.roads_file.RoadMap): play the case study on that real map instead."""
     out.mkdir(parents=True, exist_ok=True)
     env = C.local_env(domain_id)
     os.environ.update({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": str(domain_id)})
-    inst = generate(45, 15, 2, 1, "uniform", seed)
+    if road_map is not None:
+        from ..maps.scenario import generate_on_map
+        inst = generate_on_map(road_map, 45, 15, 2, 1, "uniform", seed)
+        if not quiet and road_map.geo.attribution:
+            print(f"demo: {road_map.name} roads: {road_map.geo.attribution}", file=sys.stderr)
+    else:
+        inst = generate(45, 15, 2, 1, "uniform", seed)
     inst_path = out / "instance.json"
     inst.save(inst_path)
     py = sys.executable
@@ -87,7 +94,7 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
                                  env=env, stdout=fleet_log, stderr=subprocess.STDOUT)
         if not quiet:
             print(f"demo: mock fleet at {speedup:.0f}x (domain {domain_id}, logs in {out})", file=sys.stderr)
-        code = _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner)
+        code = _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, inst.geo)
     finally:
         node.destroy_node()
         rclpy.shutdown()
@@ -95,7 +102,7 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
     return code
 
 
-def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner) -> int:
+def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, geo=None) -> int:
     tty = sys.stderr.isatty() and not quiet
 
     def say(s, progress=False):
@@ -146,10 +153,10 @@ def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner) 
         say(f"demo: not finished within {timeout:.0f} s")
         return 1
     node.spin_for(0.3)
-    return _summary(node, out, t_wall0, say)
+    return _summary(node, out, t_wall0, say, geo)
 
 
-def _summary(node, out, t_wall0, say) -> int:
+def _summary(node, out, t_wall0, say, geo=None) -> int:
     from ..mission.report import mission_figure
     from ..problem.instance import Instance
 
@@ -169,6 +176,12 @@ def _summary(node, out, t_wall0, say) -> int:
                      "active": d.get("active_team"), "latency_s": d.get("latency_s"), "method": d.get("method")})
     png = out / "mission.png"
     mission_figure(revs, (inst, plan), png)
+    map_png = None
+    if geo is not None:  # on a real map: the executed mission on the true road shapes, with the map's credit
+        from ..viz.routes_plot import save_routes_png
+        inst.geo = inst.geo or geo
+        map_png = out / "map_routes.png"
+        save_routes_png(inst, plan, res, map_png, f"{inst.name}: executed mission, {ex['mission_time_s'] / 60:.1f} min")
     wall = time.monotonic() - t_wall0
     lat = [r["latency_s"] for r in revs[1:]]
     summary = {
@@ -180,6 +193,8 @@ def _summary(node, out, t_wall0, say) -> int:
         "check_mission_time_s": res.mission_time_s, "fleet_violations": ex["fleet_violations"],
         "wall_s": round(wall, 1), "figure": str(png),
     }
+    if map_png is not None:
+        summary["map_figure"] = str(map_png)
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     say("")
     say(f"mission time      {ex['mission_time_s'] / 60:.1f} min (executed by the fleet)")
@@ -199,7 +214,7 @@ def _summary(node, out, t_wall0, say) -> int:
         f"{out / 'executed_plan.json'})")
     if ex["fleet_violations"]:
         say(f"fleet violations  {len(ex['fleet_violations'])}: {ex['fleet_violations'][0]}")
-    say(f"figure            {png}")
+    say(f"figure            {png}" + (f", {map_png} (map data © OpenStreetMap contributors, ODbL)" if map_png else ""))
     say(f"wall time         {wall:.1f} s")
     ok = res.feasible and not ex["unvisited"] and not ex["fleet_violations"]
     return 0 if ok else 1
