@@ -322,7 +322,7 @@ def _parse_shapes(data, edge_count: int):
     return out
 
 
-def _aerial_position(t: dict, fld: str, geo: GeoFrame | None) -> tuple:
+def aerial_position(t: dict, fld: str, geo: GeoFrame | None) -> tuple:
     """x/y metres, or lat/lon degrees when the instance has a `geo` block."""
     if "lat" in t or "lon" in t:
         if geo is None:
@@ -360,7 +360,7 @@ def _parse_tasks(data, roads: RoadNetwork, geo: GeoFrame | None = None) -> list:
             x, y = roads.nodes[node]
             tasks.append(Task(tid, GROUND, float(x), float(y), node))
         elif kind == AERIAL:
-            x, y = _aerial_position(t, fld, geo)
+            x, y = aerial_position(t, fld, geo)
             tasks.append(Task(tid, AERIAL, x, y))
         else:
             raise InstanceError(fld + ".kind", f"must be 'ground' or 'aerial', got {kind!r}")
