@@ -34,10 +34,13 @@ def run(args) -> int:
     from ..planners.registry import available_methods
     if args.method not in available_methods():
         raise InputError("--method", f"unknown method {args.method!r}; choose from {', '.join(available_methods())}")
-    road_map = None
+    road_map, model = None, args.model
     if args.map:
-        from ..maps.importer import road_map_for
+        from ..maps.importer import BUNDLED, road_map_for
         road_map = road_map_for(args.map)
+        tuned = Path(__file__).resolve().parents[2] / "models" / f"coroute_drl_{args.map.lower()}.pt"
+        if not model and args.map.lower() in BUNDLED and tuned.is_file():  # fine-tuned on that map (docs/MAPS.md)
+            model = str(tuned)
     from ..ros.demo import run_demo
     return run_demo(Path(args.out), domain, args.speedup, args.method, args.samples, args.seed, args.timeout,
-                    args.budget, args.quiet, args.model, road_map)
+                    args.budget, args.quiet, model, road_map)
