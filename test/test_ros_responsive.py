@@ -75,11 +75,14 @@ def test_replan_with_no_feasible_plan_is_refused_and_keeps_the_changes(monkeypat
         uav, ugv = "uav0", "ugv0"
         k = next(i for i, s in enumerate(cur.plan.uavs[uav]) if s.action == "recharge")
         t = cur.timelines[uav][k]
-        events.publish(String(data=json.dumps({"seq": 7, "type": "recharge_start", "t": t.start_s, "agent": uav,
-                                               "ugv": ugv, "point": t.point, "end_s": t.end_s})))
-        assert client.wait_for(lambda: any(m.get("release") for m in client.received.get(C.SYNC, [])), 20.0)
-        acks = [m for m in client.received[C.SYNC] if m.get("event") == 7]
-        assert acks and acks[0]["hold_s"] == pytest.approx(t.end_s) and acks[0]["revision"] == 2
+        events.publish(String(data=json.dumps({"run": "f1", "seq": 1, "type": "recharge_start", "t": t.start_s,
+                                               "agent": uav, "ugv": ugv, "point": t.point, "end_s": t.end_s})))
+        # the latched sync: first the hold for revision 2, then no hold with revision 1 still current (released)
+        assert client.wait_for(lambda: any(m["hold"] is None and m["answer"] and m["revision"] == 1
+                                           for m in client.received.get(C.SYNC, [])), 20.0)
+        acks = [m for m in client.received[C.SYNC] if (m.get("answer") or {}).get("event") == 1]
+        assert acks and acks[0]["answer"]["hold_s"] == pytest.approx(t.end_s) and acks[0]["answer"]["revision"] == 2
+        assert acks[0]["hold"]["t"] == pytest.approx(t.end_s) and acks[0]["acked"] == 1
         assert client.wait_for(lambda: not client.status["planning"] and client.status["last_refusal"]
                                and client.status["last_refusal"]["topic"] == "replan", 20.0)
         st = client.status
@@ -114,14 +117,15 @@ def test_replan_is_dropped_when_the_fleet_went_past_the_horizon():
             return node.fleet_state.get("t") == t_s
 
         assert client.wait_for(lambda: fleet_at(t.end_s + 300.0, None), 10.0)
-        events.publish(String(data=json.dumps({"seq": 1, "type": "recharge_start", "t": t.start_s, "agent": "uav0",
-                                               "ugv": "ugv0", "point": t.point, "end_s": t.end_s})))
-        assert client.wait_for(lambda: any(m.get("event") == 1 for m in client.received.get(C.SYNC, [])), 20.0)
+        events.publish(String(data=json.dumps({"run": "f1", "seq": 1, "type": "recharge_start", "t": t.start_s,
+                                               "agent": "uav0", "ugv": "ugv0", "point": t.point, "end_s": t.end_s})))
+        assert client.wait_for(lambda: any((m.get("answer") or {}).get("event") == 1
+                                           for m in client.received.get(C.SYNC, [])), 20.0)
         assert client.wait_for(lambda: not node.planning, 20.0)  # set before the answer went out
         assert node.model.current.number == 1 and node.model.has_pending()
 
         assert client.wait_for(lambda: fleet_at(t.start_s + 1.0, {"t": t.end_s, "revision": 2}), 10.0)
-        events.publish(String(data=json.dumps({"seq": 2, "type": "recharge_start", "t": t.start_s + 1.0,
+        events.publish(String(data=json.dumps({"run": "f1", "seq": 2, "type": "recharge_start", "t": t.start_s + 1.0,
                                                "agent": "uav0", "ugv": "ugv0", "point": t.point, "end_s": t.end_s})))
         assert client.wait_for(lambda: client.status["revision"] == 2 and not client.status["planning"], 20.0)
         assert client.status["pending_changes"] == 0 and node.model.current.effective_s == pytest.approx(t.end_s)

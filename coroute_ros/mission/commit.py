@@ -5,7 +5,8 @@ during the recharge). Every step an agent has *started* before H (UAV: left for 
 left for the recharge) stays as planned, and so does every step those pull in through recharge
 pairing (a committed UAV recharge commits the UGV's side and everything the UGV does before it,
 and vice versa), so a UGV never turns around mid-drive and each committed recharge keeps both
-partners. A UAV that is leaving the team is committed up to its next landing. What follows the
+partners. A UAV that is leaving the team is committed up to its next landing; a lost agent only to
+what the fleet reported it doing. What follows the
 committed prefixes is the new plan, planned from the state `state_after` describes.
 """
 from __future__ import annotations
@@ -92,16 +93,18 @@ class Commitment:
 
 
 def commitment(plan, timelines: dict, horizon_s: float, land: frozenset = frozenset(),
-               lost_started: dict | None = None) -> Commitment:
-    """`committed_counts`, and then recharges that will not happen released: a lost UGV `g` does
-    only the `lost_started[g]` recharges the fleet reported starting; a UAV committed to a later
-    one ends its commitment there (a visit of the point if it has left for it); a UGV committed to a
-    recharge with a UAV whose commitment ends before it is released at that point; and so on until
-    every kept recharge keeps both partners."""
-    lost_started = lost_started or {}
-    if not lost_started:
+               lost_done: dict | None = None) -> Commitment:
+    """`committed_counts`, and then recharges that will not happen released: a lost agent `a` does
+    only the first `lost_done[a]` steps of its route, the ones the fleet reported done or under way
+    (a UGV: the recharges it started; a UAV: its visits, and a recharge it had started); a UAV
+    committed to a later recharge on a lost UGV ends its commitment there (a visit of the point if
+    it has left for it); a UGV committed to a recharge with a UAV whose commitment ends before it
+    (lost, or released) is released at that point; and so on until every kept recharge keeps both
+    partners."""
+    lost_done = lost_done or {}
+    if not lost_done:
         return Commitment(committed_counts(plan, timelines, horizon_s, land))
-    caps = {g: int(n) for g, n in lost_started.items()}
+    caps = {a: int(n) for a, n in lost_done.items()}
     converted, released = {}, {}
     u2g, g2u = _pairs(plan)
     while True:

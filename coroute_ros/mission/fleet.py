@@ -84,12 +84,14 @@ class Fleet:
         done or is doing is refused as a whole (the old plan goes on); returns the problems found."""
         problems = []
         routes = {}
+        for name in instance.team.failed:  # the planner has given up on them: they stop (after a recharge under way)
+            self.kill(name)
         for name in instance.team.uavs + instance.team.ugvs:
             kind = "uav" if name in instance.team.uavs else "ugv"
             route = list((plan.uavs if kind == "uav" else plan.ugvs).get(name, []))
             routes[name] = (kind, route)
             a = self.agents.get(name)
-            if a is not None and not a.dead:
+            if a is not None and not a.dead and not a.dying:
                 done = a.k + (0 if a.mode == IDLE else 1)
                 if _releasable(a) and [_key(s) for s in route[:a.k]] == [_key(s) for s in a.route[:a.k]]:
                     if a.kind == "ugv" or (len(route) > a.k and route[a.k].point == a.route[a.k].point):
@@ -119,8 +121,8 @@ class Fleet:
                 self.agents[name] = a
                 if self.instance is not None:
                     self._pending_events.append(Event(max(self.t, s.ready_s), "joined", name, {"kind": kind}))
-            if a.dead:
-                a.route = route[:a.k] if len(route) >= a.k else a.route[:a.k]
+            if a.dead or a.dying:  # what it has done, and a recharge it is doing
+                a.route = a.route[:a.k + (1 if a.dying else 0)]
             else:
                 self._retarget(a, route)
                 a.route = route
@@ -280,7 +282,7 @@ class Fleet:
         if s.action == VISIT:
             a.mode = IDLE
             a.executed.append({"visit": s.point, "arrive_s": a.t1, "start_s": a.t1, "end_s": a.t1})
-            evs.append(Event(a.t1, "visit", a.name, {"point": s.point, "battery_j": a.battery}))
+            evs.append(Event(a.t1, "visit", a.name, {"point": s.point, "battery_j": a.battery, "step": a.k}))
             a.k += 1
             return
         if not task.is_ground:
@@ -292,7 +294,7 @@ class Fleet:
     def _match_recharges(self, t: float, evs: list):
         p = self.params
         for u in self.agents.values():
-            if u.kind != "uav" or u.mode != WAITING:
+            if u.kind != "uav" or u.mode != WAITING or u.dead:  # a UAV that failed on the ground is not recharged
                 continue
             s = u.route[u.k]
             g = self.agents.get(s.partner)
@@ -308,7 +310,8 @@ class Fleet:
                 a.mode, a.partner, a.rc_end, a.t0 = RECHARGING, partner, start + p.recharge_s, start
             evs.append(Event(start, "recharge_start", u.name,
                              {"ugv": g.name, "point": s.point, "end_s": start + p.recharge_s,
-                              "battery_j": u.battery, "revision": self.revision}, needs_ack=True))
+                              "battery_j": u.battery, "revision": self.revision, "step": u.k, "ugv_step": g.k},
+                             needs_ack=True))
 
     def _end_recharge(self, a: Agent, evs: list):
         if a.mode != RECHARGING:

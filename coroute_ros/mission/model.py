@@ -95,7 +95,9 @@ class MissionModel:
         self.notes: list = []
         self.reported_visited: set = {base.depot}
         self.lost: set = set()  # agents marked lost (silent too long): removed, their unreported visits redone
-        self.recharges_started: dict = {}  # UGV -> recharges the fleet reported it starting (events or state)
+        # agent -> steps the fleet reported it has done, a recharge under way included (events or state):
+        # where a lost agent's route ends (it does what it has started, nothing more)
+        self.progress: dict = {}
         self.error: str | None = None  # the remaining team cannot finish the mission (set, never cleared)
 
     # ---- the mission once queued changes are in ---------------------------------------------
@@ -294,9 +296,9 @@ class MissionModel:
                         removals.extend(c.msg.ids)
                 else:
                     uavs, ugvs = _apply_team(c.msg, uavs, ugvs)
-            leaving = frozenset(set(self.team.uavs) - set(uavs))
-            lost_ugvs = {g: self.recharges_started.get(g, 0) for g in self.lost if g in cur.plan.ugvs}
-            com = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_ugvs)
+            leaving = frozenset(set(self.team.uavs) - set(uavs) - self.lost)  # they fly on to their next landing
+            lost_done = {a: self.progress.get(a, 0) for a in self.lost if a in cur.plan.ugvs or a in cur.plan.uavs}
+            com = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_done)
             counts = com.counts
             pplan, ptl = com.prefixes(cur.plan, cur.timelines)
             for u, ku in sorted(com.converted.items()):
@@ -361,7 +363,9 @@ class MissionModel:
         # every part was validated already (tasks on submission, the state is ours): built directly, which
         # spares a validation over the whole mission on every replan
         b = self.base
-        return Instance(b.name, b.params, b.roads, list(tasks), b.depot, Team(tuple(uavs), tuple(ugvs)), state, b.frame_id)
+        failed = tuple(a for a in uavs + ugvs if a in self.lost)
+        return Instance(b.name, b.params, b.roads, list(tasks), b.depot, Team(tuple(uavs), tuple(ugvs), failed), state,
+                        b.frame_id)
 
     def accept(self, job: Job, plan: Plan, latency_s: float, method: str) -> Revision:
         """Make `plan` (for `job.instance`) current, or raise InputError saying why not."""
@@ -461,11 +465,10 @@ class MissionModel:
         with self.lock:
             self.reported_visited.add(point)
 
-    def report_recharge(self, ugv, started: int | None = None):
-        """A recharge_start on `ugv` (count one more), or the fleet's word that it has started `started`."""
+    def report_progress(self, agent, done: int):
+        """The fleet's word that `agent` has done (or, a recharge, started) its first `done` steps."""
         with self.lock:
-            n = self.recharges_started.get(ugv, 0)
-            self.recharges_started[ugv] = n + 1 if started is None else max(n, int(started))
+            self.progress[agent] = max(self.progress.get(agent, 0), int(done))
 
     def counts(self) -> dict:
         with self.lock:
@@ -486,7 +489,7 @@ class MissionModel:
                 "joined": self.joined, "retired": sorted(self.retired),
                 "all_uavs": self.all_uavs, "all_ugvs": self.all_ugvs,
                 "reported_visited": sorted(self.reported_visited), "lost": sorted(self.lost),
-                "recharges_started": dict(self.recharges_started), "error": self.error, "replans": self.replans,
+                "progress": dict(self.progress), "error": self.error, "replans": self.replans,
                 "waited": self.waited,
                 "notes": self.notes[-20:],
                 "revision": None if cur is None else {
@@ -509,7 +512,7 @@ class MissionModel:
         m.all_uavs, m.all_ugvs = list(d["all_uavs"]), list(d["all_ugvs"])
         m.reported_visited = set(d["reported_visited"])
         m.lost = set(d.get("lost", []))
-        m.recharges_started = {k: int(v) for k, v in d.get("recharges_started", {}).items()}
+        m.progress = {k: int(v) for k, v in d.get("progress", d.get("recharges_started", {})).items()}
         m.error = d.get("error")
         m.waited = bool(d.get("waited", False))
         m.replans = int(d.get("replans", max(0, (d.get("revision") or {}).get("number", 1) - 1)))

@@ -37,7 +37,7 @@ def report(m: MissionModel, events):
         if e.type in ("visit", "recharge_start"):
             m.report_visit(e.data["point"])
         if e.type == "recharge_start":
-            m.report_recharge(e.data["ugv"])
+            m.report_progress(e.data["ugv"], e.data["ugv_step"] + 1)
 
 
 @dataclass

@@ -43,9 +43,15 @@ class Task:
 class Team:
     uavs: tuple
     ugvs: tuple
+    # agents that failed mid-mission (marked lost): their routes end where they stopped, so a UAV of
+    # them need not end on a UGV; what they did before still counts (docs/ROS.md, Reliability)
+    failed: tuple = ()
 
     def to_dict(self) -> dict:
-        return {"uavs": list(self.uavs), "ugvs": list(self.ugvs)}
+        d = {"uavs": list(self.uavs), "ugvs": list(self.ugvs)}
+        if self.failed:
+            d["failed"] = list(self.failed)
+        return d
 
 
 @dataclass(frozen=True)
@@ -310,7 +316,11 @@ def _parse_team(data) -> Team:
                 raise InstanceError(f"team.{key}[{j}]", f"duplicate agent name {n!r}")
             names.add(n)
         out[key] = tuple(items)
-    return Team(out["uavs"], out["ugvs"])
+    failed = _list(d.get("failed", []), "team.failed")
+    for j, n in enumerate(failed):
+        if n not in names:
+            raise InstanceError(f"team.failed[{j}]", f"{n!r} is not an agent of the team")
+    return Team(out["uavs"], out["ugvs"], tuple(failed))
 
 
 def _parse_state(data, tasks_by_id: dict, roads: RoadNetwork, team: Team, params: VehicleParams):

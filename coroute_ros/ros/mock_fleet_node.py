@@ -19,6 +19,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from ..storage.atomic_file import write_text_atomic
+from ..mission.link import EventOutbox
 from ..mission.fleet import FLYING, RECHARGING, Event, Fleet, fleet_from_dict, fleet_to_dict
 from ..problem.errors import InputError
 from ..problem.instance import Instance
@@ -33,7 +34,8 @@ D, I, S, B = (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER, P
 PARAMS = {
     "speedup": (240.0, ("simulated seconds per wall second (240: a 4-hour mission in a minute)", D, False, 0.01, 1e6)),
     "rate_hz": (10.0, ("publication rate of clock, odometry, battery and fleet state (wall Hz)", D, False, 0.5, 200.0)),
-    "ack_timeout": (5.0, ("wall seconds to wait for the planner's answer to a recharge event", D, False, 0.0, 600.0)),
+    "ack_timeout": (5.0, ("wall seconds to wait for the planner's answer to a recharge event (the event is sent "
+                          "again until the planner acknowledges it)", D, False, 0.0, 600.0)),
     "hold_timeout": (60.0, ("wall seconds to hold the clock for a new plan the planner announced", D, False, 0.0, 3600.0)),
     "wait_for_plan": (120.0, ("wall seconds to wait for the first plan before giving up", D, False, 1.0, 86400.0)),
     "out_dir": ("", ("write executed_instance.json and executed_plan.json here at the end; empty: don't", S)),
@@ -53,13 +55,16 @@ class MockFleetNode(Node):
         for name, (default, args) in PARAMS.items():
             self.declare_parameter(name, default, _descr(*args))
         self.fleet: Fleet | None = None
-        self.seq = 0
+        self.outbox = EventOutbox()  # events kept until the planner acknowledges them (docs/ROS.md, The link)
+        self.held = {}  # silent agent -> its events, sent once it reports again
+        self.sync = {}  # the planner's latest latched sync
         self.waiting_ack = None  # (seq, wall deadline)
         self.hold = None  # {"t": horizon, "revision": r, "deadline": wall}
         self.complete = False
         self.started_wall = time.monotonic()
         self.last_wall = None
         self.pending_plan = None
+        self._verdict = None
         from nav_msgs.msg import Odometry
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import BatteryState
@@ -70,7 +75,7 @@ class MockFleetNode(Node):
         self.pub_exec = self.create_publisher(String, C.EXECUTED, C.LATCHED)
         self._odom, self._batt = {}, {}
         self.create_subscription(String, C.PLAN, self._on_plan, C.LATCHED)
-        self.create_subscription(String, C.SYNC, self._on_sync, C.RELIABLE)
+        self.create_subscription(String, C.SYNC, self._on_sync, C.LATCHED)
         self._timer = self.create_timer(1.0 / self.get_parameter("rate_hz").value, self._tick)
         self.state_file = self.get_parameter("state_file").value
         self._last_ack_event = None  # the event we wait an answer for (asked again after a restart)
@@ -84,7 +89,8 @@ class MockFleetNode(Node):
         try:
             d = json.loads(Path(self.state_file).read_text())
             self.fleet = fleet_from_dict(d["fleet"])
-            self.seq = int(d["seq"])
+            self.outbox = EventOutbox.from_dict(d["outbox"])
+            self.held = {k: list(v) for k, v in d.get("held", {}).items()}
         except (InputError, ValueError, KeyError, TypeError) as e:
             self.get_logger().error(f"cannot resume from {self.state_file}: {e}; waiting for a plan")
             self.fleet = None
@@ -94,13 +100,12 @@ class MockFleetNode(Node):
         if d.get("hold") is not None:
             self.hold = {**d["hold"], "deadline": time.monotonic() + self.get_parameter("hold_timeout").value}
         ev = d.get("waiting_event")
-        if ev is not None:  # ask again: the answer may have been lost with the old process
+        if ev is not None:  # still waiting: the event is in the outbox, sent again until answered
             self._last_ack_type = ev["type"]
             self._last_ack_event = ev
-            self.waiting_ack = (ev["seq"], time.monotonic() + self.get_parameter("ack_timeout").value)
-            self.pub_events.publish(C.string_msg(_finite(ev)))
+            self.waiting_ack = (ev["seq"], time.monotonic() + self._answer_timeout(ev["type"]))
         if d.get("complete"):
-            self._finish()
+            self._finish(d.get("verdict"))
 
     def _hold_shown(self):
         """The hold kept, as the state file and /coroute/fleet/state show it (its wall deadline is ours)."""
@@ -114,8 +119,8 @@ class MockFleetNode(Node):
             return
         self._saved_wall = now
         try:
-            data = json.dumps({"fleet": fleet_to_dict(self.fleet), "seq": self.seq,
-                               "hold": self._hold_shown(),
+            data = json.dumps({"fleet": fleet_to_dict(self.fleet), "outbox": self.outbox.to_dict(), "held": self.held,
+                               "hold": self._hold_shown(), "verdict": self._verdict,
                                "waiting_event": self._last_ack_event if self.waiting_ack else None,
                                "complete": self.complete})
             write_text_atomic(self.state_file, data)
@@ -150,37 +155,47 @@ class MockFleetNode(Node):
         if self.hold is not None and rev >= self.hold["revision"]:
             self.hold = None
         self._save(force=True)
+        self._apply_sync()
 
     def _on_sync(self, msg):
         try:
             d = json.loads(msg.data)
         except ValueError:
             return
-        if d.get("event") is None and d.get("hold_s") is not None and self.fleet is not None:
-            # a replan the planner started on its own (an agent was lost): hold at its horizon
-            h, rev = float(d["hold_s"]), int(d.get("revision") or 0)
-            if rev > self.fleet.revision and h > self.fleet.t + 1e-6:
-                self.hold = {"t": h, "revision": rev,
-                             "deadline": time.monotonic() + self.get_parameter("hold_timeout").value}
-                self.get_logger().info(f"holding at {h / 60:.1f} min for revision {rev} ({d.get('reason')})")
-            else:
-                self.get_logger().warning(f"cannot hold at {h / 60:.1f} min for revision {rev}: already at "
-                                          f"{self.fleet.t / 60:.1f} min")
+        if not isinstance(d, dict):
             return
-        if d.get("release"):
-            self.hold = None
-            if self.fleet is not None and self.fleet.done():
-                self.fleet._routes_done_sent = False  # ask again: the planner decides whether it is complete
+        self.sync = d
+        self.outbox.ack(d.get("run"), d.get("acked"))
+        self._apply_sync()
+
+    def _apply_sync(self):
+        """Follow the planner's latched word (docs/ROS.md, The link); called on every sync and plan."""
+        d, f = self.sync, self.fleet
+        if not d or f is None:
             return
-        if self.waiting_ack is not None and d.get("event") == self.waiting_ack[0]:
+        answer = d.get("answer") or {}
+        if self.waiting_ack is not None and answer.get("event") == self.waiting_ack[0]:
             self.waiting_ack = None
-            if d.get("hold_s") is not None:
-                rev = d.get("revision") or 0
-                if self.fleet is None or rev > self.fleet.revision:
-                    self.hold = {"t": float(d["hold_s"]), "revision": rev,
+        hold = d.get("hold")
+        if isinstance(hold, dict) and int(hold.get("revision") or 0) > f.revision:
+            h, rev = float(hold["t"]), int(hold["revision"])
+            if self.hold is None or (self.hold["t"], self.hold["revision"]) != (h, rev):
+                if h >= f.t - 1e-6:
+                    self.hold = {"t": h, "revision": rev,
                                  "deadline": time.monotonic() + self.get_parameter("hold_timeout").value}
-            elif d.get("complete"):
-                self._finish()
+                    self.get_logger().info(f"holding at {h / 60:.1f} min for revision {rev} ({hold.get('reason')})")
+                elif self._past_hold != (h, rev):
+                    self._past_hold = (h, rev)
+                    self.get_logger().warning(f"cannot hold at {h / 60:.1f} min for revision {rev}: already at "
+                                              f"{f.t / 60:.1f} min")
+        elif self.hold is not None and int(d.get("revision") or 0) <= f.revision:
+            self.get_logger().info(f"released: revision {self.hold['revision']} will not come")
+            self.hold = None  # the replan we held for was refused or dropped: carry on
+        verdict = d.get("verdict")
+        if isinstance(verdict, dict) and f.done() and not self.complete and int(d.get("revision") or 0) <= f.revision:
+            self._finish(verdict)
+
+    _past_hold = None
 
     # ---- time -----------------------------------------------------------------------------------
     def _tick(self):
@@ -192,6 +207,7 @@ class MockFleetNode(Node):
                 self.get_logger().error("no plan arrived; giving up")
                 raise SystemExit(3)
             return
+        self._resend(now)
         if self.complete:
             self._publish_streams()
             return
@@ -199,10 +215,11 @@ class MockFleetNode(Node):
             if now < self.waiting_ack[1]:
                 self._publish_streams()
                 return
-            self.get_logger().warning(f"no answer from the planner to event {self.waiting_ack[0]}; carrying on")
+            self.get_logger().warning(f"no answer from the planner to event {self.waiting_ack[0]}; carrying on "
+                                      "(the event is sent again until the planner acknowledges it)")
             self.waiting_ack = None
             if self._last_ack_type == "routes_done":
-                self._finish()
+                self._finish(None)
                 return
         target = self.fleet.t + dt * self.get_parameter("speedup").value
         before = False
@@ -213,24 +230,47 @@ class MockFleetNode(Node):
                 self.hold = None
             elif target >= self.hold["t"]:
                 target, before = self.hold["t"], True
-        for name in self._names("dead"):
+        dead = self._names("dead")
+        for name in dead:
             if name in self.fleet.agents and not self.fleet.agents[name].dead:
                 self.fleet.kill(name)
                 self.get_logger().warning(f"{name} fails (parameter dead): it stops for good")
         events = self.fleet.advance(target, before)
         silent = self._silent()
+        out = []
         for ev in events:
-            if ev.agent in silent:
+            if ev.agent in dead:
+                continue  # a failed agent reports nothing
+            d = _finite({**ev.to_dict()})
+            if ev.agent in silent:  # kept, and reported once the agent is heard again
+                self.held.setdefault(ev.agent, []).append({**d, "late": True})
                 continue
-            d = self._publish_event(ev)
+            d = self.outbox.add(d)
+            out.append(d)
             if ev.needs_ack:
                 self._last_ack_type = ev.type
                 self._last_ack_event = d
-                self.waiting_ack = (self.seq, now + self.get_parameter("ack_timeout").value)
-        self._save(force=bool(events))
+                self.waiting_ack = (d["seq"], now + self._answer_timeout(ev.type))
+        for name in [n for n in self.held if n not in silent]:
+            self.get_logger().info(f"{name} reports again: {len(self.held[name])} event(s) it kept")
+            out.extend(self.outbox.add(d) for d in self.held.pop(name))
+        self._save(force=bool(out) or bool(events))  # saved before sent: nothing the planner hears is forgotten
+        for d in out:
+            self._send_event(d)
+        if out:
+            self.outbox.sent_now(now)
         self._publish_streams()
 
     _last_ack_type = None
+
+    def _answer_timeout(self, event_type) -> float:
+        """Wall seconds to wait for the answer: a recharge goes on after `ack_timeout`; at the end of every
+        route the fleet waits up to `hold_timeout` for the planner's verdict (nothing moves meanwhile)."""
+        return self.get_parameter("hold_timeout" if event_type == "routes_done" else "ack_timeout").value
+
+    def _resend(self, now):
+        for d in self.outbox.due(now):
+            self.pub_events.publish(C.string_msg(d))
 
     def _names(self, param) -> set:
         return {s.strip() for s in self.get_parameter(param).value.split(",") if s.strip()}
@@ -238,13 +278,10 @@ class MockFleetNode(Node):
     def _silent(self) -> set:
         return self._names("silent") | self._names("dead")
 
-    def _publish_event(self, ev):
-        self.seq += 1
-        d = _finite({"seq": self.seq, **ev.to_dict()})
-        if ev.type == "violation":
-            self.get_logger().error(f"BROKEN RULE {ev.agent}: {ev.data.get('rule')}: {ev.data.get('message')}")
+    def _send_event(self, d):
+        if d.get("type") == "violation":
+            self.get_logger().error(f"BROKEN RULE {d.get('agent')}: {d.get('rule')}: {d.get('message')}")
         self.pub_events.publish(C.string_msg(d))
-        return d
 
     def _publish_streams(self):
         from rosgraph_msgs.msg import Clock
@@ -289,13 +326,16 @@ class MockFleetNode(Node):
             agents[name] = info
         self.pub_state.publish(C.string_msg({"t": round(t, 3), "revision": f.revision, "agents": agents,
                                              "violations": len(f.violations), "complete": self.complete,
-                                             "hold": self._hold_shown()}))
+                                             "routes_done": f.done(), "hold": self._hold_shown(),
+                                             "run": self.outbox.run, "unacked": len(self.outbox.unacked)}))
 
     # ---- the end ---------------------------------------------------------------------------------
-    def _finish(self):
+    def _finish(self, verdict):
+        """The mission is over: the planner's verdict (None: the planner did not answer at the end)."""
         if self.complete:
             return
         self.complete = True
+        self._verdict = verdict
         f = self.fleet
         executed = f.executed_for_check()
         res = simulate(f.instance, executed)
@@ -307,25 +347,33 @@ class MockFleetNode(Node):
         report = {"instance": f.instance.to_dict(), "plan": executed.to_dict(),
                   "mission_time_s": measured, "check_mission_time_s": res.mission_time_s, "check_feasible": res.feasible,
                   "check_violations": [str(v) for v in res.violations], "fleet_violations": f.violations,
-                  "unvisited": missing, "revision": f.revision}
+                  "unvisited": missing, "revision": f.revision,
+                  "mission_complete": bool(verdict and verdict.get("complete")), "verdict": verdict}
         out = self.get_parameter("out_dir").value
         if out:
             Path(out).mkdir(parents=True, exist_ok=True)
             f.instance.save(Path(out) / "executed_instance.json")
             executed.save(Path(out) / "executed_plan.json")
         self.pub_exec.publish(C.string_msg(_finite(report)))
+        done = bool(verdict and verdict.get("complete"))
+        d = self.outbox.add(_finite(Event(f.t, "mission_complete" if done else "mission_failed", "fleet",
+                                          {"mission_time_s": measured, "check_feasible": res.feasible,
+                                           "verdict": verdict}).to_dict()))
         self._save(force=True)
-        self._publish_event(Event(f.t, "mission_complete", "fleet", {"mission_time_s": measured,
-                                                                     "check_feasible": res.feasible}))
-        level = self.get_logger().info if res.feasible and not f.violations else self.get_logger().error
-        level(f"mission complete at {measured / 60:.1f} min; executed mission "
-              f"{'passes' if res.feasible else 'FAILS'} the simulator"
+        self._send_event(d)
+        level = self.get_logger().info if res.feasible and not f.violations and done else self.get_logger().error
+        level(f"mission {'complete' if done else 'ENDED INCOMPLETE'} at {measured / 60:.1f} min"
+              + ("" if done else f" ({(verdict or {}).get('reason') or 'no verdict from the planner'})")
+              + f"; executed mission {'passes' if res.feasible else 'FAILS'} the simulator"
               + ("" if res.feasible else f": {res.violations[0]}"))
         if self.get_parameter("exit_on_complete").value:
-            self.create_timer(1.0, self._exit)
+            self._exit_after = time.monotonic() + 5.0
+            self.create_timer(0.2, self._exit)
 
     def _exit(self):
-        raise SystemExit(0)
+        """Exit once the planner has acknowledged every event (at most 5 s after the end)."""
+        if not self.outbox.unacked or time.monotonic() > self._exit_after:
+            raise SystemExit(0)
 
 
 def _finite(obj):

@@ -23,6 +23,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from ..storage.atomic_file import write_text_atomic
+from ..mission.link import EventInbox, new_run_id, sync_message
 from ..mission.messages import MessageError
 from ..mission.model import MissionModel
 from ..planners import registry
@@ -89,6 +90,15 @@ class PlannerNode(Node):
         self.add_on_set_parameters_callback(self._on_params)
         self.frame_id = self.get_parameter("frame_id").value
         self.state_file = self.get_parameter("state_file").value
+        # the link to the fleet (docs/ROS.md, The link): events processed, and what the latched sync says
+        self.inbox = EventInbox()
+        self.sync_seq = 0
+        self.answer = None  # to the last event the fleet waits on
+        self.hold = None  # {"t", "revision", "reason"} while a replan the fleet holds for is under way
+        self.verdict = None  # {"complete", "reason"} once the mission is over
+        self._run = new_run_id()
+        self._acks_due = False
+        self._stopping = threading.Event()
         self.model = self._load_model()
         self.sim_t = 0.0
         self.fleet_revision = 0
@@ -106,7 +116,6 @@ class PlannerNode(Node):
         self._last_seen = {}  # agent -> wall time it was last in /coroute/fleet/state
         self._fleet_clock = []  # (wall, mission time) samples from /coroute/fleet/state: the fleet's speed
         self._steps = {}  # agent -> last step index the fleet reported
-        self._answers = {}  # (event type, agent, t) -> our reply (a fleet that restarted may ask again)
         self._fleet_seen = None  # wall time of the last /coroute/fleet/state
         self._lost_replan_rev = None  # revision at which we last replanned on our own for lost agents
         self._jobs = queue.Queue()
@@ -114,7 +123,7 @@ class PlannerNode(Node):
         self._paths = {}
         self.pub_status = self.create_publisher(String, C.STATUS, C.LATCHED)
         self.pub_plan = self.create_publisher(String, C.PLAN, C.LATCHED)
-        self.pub_sync = self.create_publisher(String, C.SYNC, C.RELIABLE)
+        self.pub_sync = self.create_publisher(String, C.SYNC, C.LATCHED)
         from visualization_msgs.msg import MarkerArray
         from diagnostic_msgs.msg import DiagnosticArray
         self.pub_markers = self.create_publisher(MarkerArray, C.MARKERS, C.LATCHED)
@@ -124,6 +133,7 @@ class PlannerNode(Node):
         self.create_subscription(String, C.EVENTS, self._on_event, C.RELIABLE)
         self.create_subscription(String, C.FLEET_STATE, self._on_fleet_state, C.STREAM)
         self._timer = self.create_timer(self.get_parameter("status_period").value, self._periodic)
+        self._ack_timer = self.create_timer(0.1, self._flush_acks)
         self._worker = threading.Thread(target=self._work, name="coroute-planner", daemon=True)
         self._worker.start()
         if self.model.current is None:
@@ -133,15 +143,27 @@ class PlannerNode(Node):
             self.get_logger().info(f"resumed revision {self.model.current.number} from {self.state_file} "
                                    f"({len(self.model.pending)} change(s) queued)")
             self.latencies = [round(r.latency_s, 4) for r in self.model.history]
+            self.complete = bool(self.verdict and self.verdict.get("complete"))
             self._publish_plan(self.model.current)
-            self._release()  # a fleet holding for a replan that died with the old process carries on
+            hold = self.hold
+            if hold is not None and hold["revision"] > self.model.current.number and self.model.has_pending():
+                # the replan died with the old process: do it again at the same horizon (the fleet holds there)
+                self.planning = True
+                self.horizon_s = float(hold["t"])
+                self._jobs.put(("replan", self.horizon_s, f"{hold.get('reason')} (again, after a restart)"))
+            else:
+                self.hold = None
+        self._send_sync()  # latched: a fleet that holds for a replan that died with the old process is released
         self._publish_status()
 
     # ---- set-up ---------------------------------------------------------------------------
     def _load_model(self) -> MissionModel:
         if self.state_file and Path(self.state_file).exists():
             try:
-                return MissionModel.from_dict(json.loads(Path(self.state_file).read_text()))
+                d = json.loads(Path(self.state_file).read_text())
+                model = MissionModel.from_dict(d)
+                self._load_link(d.get("link") or {})
+                return model
             except (InputError, ValueError, KeyError, TypeError) as e:
                 self.get_logger().error(f"cannot resume from {self.state_file}: {e}; starting afresh")
         path = self.get_parameter("instance_file").value
@@ -200,8 +222,6 @@ class PlannerNode(Node):
             for name, a in d.get("agents", {}).items():
                 self._last_seen[name] = now
                 self._progress(cur, name, a, d.get("revision"))
-            if d.get("complete"):
-                self.complete = True
         except (ValueError, TypeError, AttributeError, KeyError):
             pass
 
@@ -215,8 +235,7 @@ class PlannerNode(Node):
         steps = {**cur.plan.uavs, **cur.plan.ugvs}.get(name, [])
         for s in steps[:k]:
             self.model.report_visit(s.point)
-        if name in cur.plan.ugvs:
-            self.model.report_recharge(name, k + (1 if a.get("mode") == "recharging" else 0))
+        self.model.report_progress(name, k + (1 if a.get("mode") == "recharging" else 0))
 
     def _check_lost(self):
         timeout = float(self.get_parameter("lost_timeout").value)
@@ -259,16 +278,25 @@ class PlannerNode(Node):
             return  # e.g. just restarted: without the fleet's speed the hold could land in its past; next period
         hold = self.sim_t + max(60.0, 1.5 * speed)
         self._lost_replan_rev = cur.number
-        self.planning = True
-        self.horizon_s = hold
-        self.pub_sync.publish(C.string_msg({"event": None, "hold_s": hold, "revision": cur.number + 1,
-                                            "reason": reason}))
-        self._jobs.put(("replan", hold, reason))
+        self._start_replan(hold, reason)
         self._publish_status()
+
+    def _start_replan(self, horizon_s, reason):
+        """Ask the fleet to hold at `horizon_s` for the next revision, and plan it. The hold is saved
+        before it is sent, so a planner restarted from its state file plans the same revision again."""
+        self.planning = True
+        self.horizon_s = horizon_s
+        self.hold = {"t": horizon_s, "revision": self._next_rev(), "reason": reason}
+        self._save()
+        self._send_sync()
+        self._jobs.put(("replan", horizon_s, reason))
 
     def _on_event(self, msg):
         try:
             ev = json.loads(msg.data)
+            if not isinstance(ev, dict) or not self.inbox.accept(ev):
+                return  # a repeat, or out of order: the fleet sends every event again until we ack it
+            self._acks_due = True
             etype = ev["type"]
             self.sim_t = max(self.sim_t, float(ev.get("t", 0.0)))
             if etype in ("visit", "recharge_start"):
@@ -287,23 +315,18 @@ class PlannerNode(Node):
     def _handle_event(self, ev, etype):
         if etype == "visit" or etype == "recharge_start":
             self.model.report_visit(ev.get("point"))
-        if etype == "recharge_start" and (ev.get("type"), ev.get("agent"), ev.get("t")) not in self._answers:
-            self.model.report_recharge(ev.get("ugv"))
+        for who, key in (("agent", "step"), ("ugv", "ugv_step")):  # steps done (or under way: a recharge)
+            if isinstance(ev.get(key), int) and isinstance(ev.get(who), str):
+                self.model.report_progress(ev[who], ev[key] + (0 if etype == "visit" else 1))
         if etype == "violation":
             self.get_logger().error(f"fleet reports a broken rule: {ev.get('agent')}: {ev.get('rule')}: "
                                     f"{ev.get('message')}")
-        if etype == "mission_complete":
-            self.complete = True
-            self._publish_status()
         if etype in ("recharge_start", "routes_done"):
-            self._ack(ev)
+            self._answer(ev)
 
-    def _ack(self, ev):
-        key = (ev.get("type"), ev.get("agent"), ev.get("t"))
-        if key in self._answers:  # asked again (the fleet restarted): the same answer
-            self.pub_sync.publish(C.string_msg({**self._answers[key], "event": ev.get("seq")}))
-            return
-        seq = ev.get("seq")
+    def _answer(self, ev):
+        """Answer an event the fleet waits on: hold for a replan (changes are queued), or carry on;
+        at `routes_done` also the verdict: complete only if every task has been reported visited."""
         cur = self.model.current
         hold = None
         gave_up = ev["type"] == "routes_done" and self._failed_at is not None and abs(self._failed_at - ev["t"]) < 1e-6
@@ -312,17 +335,55 @@ class PlannerNode(Node):
                 hold = float(ev.get("end_s", ev["t"] + self.model.base.params.recharge_s))
             else:
                 hold = float(ev["t"])
-            self.planning = True
-            self.horizon_s = hold
-            self._jobs.put(("replan", hold, f"{ev['type']} of {ev.get('agent')} at {ev['t'] / 60:.1f} min"))
-        reply = {"event": seq, "hold_s": hold, "revision": None if hold is None else cur.number + 1,
-                 "complete": ev["type"] == "routes_done" and hold is None and not self.planning}
-        self.pub_sync.publish(C.string_msg(reply))
-        self._answers[key] = reply
-        if len(self._answers) > 1000:
-            self._answers.pop(next(iter(self._answers)))
+        self.answer = {"event": ev.get("seq"), "hold_s": hold, "revision": None if hold is None else cur.number + 1}
+        if ev["type"] == "routes_done" and hold is None and not self.planning:
+            self._decide_end()
         if hold is not None:
-            self._publish_status()
+            self._start_replan(hold, f"{ev['type']} of {ev.get('agent')} at {ev['t'] / 60:.1f} min")
+        else:
+            self._save()
+            self._send_sync()
+        self._publish_status()
+
+    def _decide_end(self):
+        """The fleet has run every route and nothing is queued: the mission is complete if every task
+        was reported visited; failed if the remaining team cannot finish (status error); else not
+        over (e.g. a silent agent not yet marked lost: its work is planned again once it is)."""
+        remaining = self.model.counts()["remaining"]
+        error = self.model.error or (self.last_error if self.model.lost else None)
+        if remaining == 0:
+            self.verdict = {"complete": True, "reason": None}
+            self.complete = True
+        elif error:
+            self.verdict = {"complete": False, "reason": f"{remaining} task(s) unvisited: {error}"}
+        else:
+            self.get_logger().warning(f"every route is done but {remaining} task(s) are not reported visited; "
+                                      "waiting for the fleet (lost agents are planned around after lost_timeout)")
+
+    # ---- the latched sync (docs/ROS.md, The link) --------------------------------------------------
+    def _send_sync(self):
+        with self._pub_lock:
+            self.sync_seq += 1
+            cur = self.model.current
+            self.pub_sync.publish(C.string_msg(sync_message(
+                self.sync_seq, self.inbox, self.answer, self.hold, None if cur is None else cur.number,
+                self.verdict, self._run)))
+
+    def _flush_acks(self):
+        """Acknowledge the events processed since the last sync (saved first: an acked event is never lost)."""
+        if self._acks_due:
+            self._acks_due = False
+            self._save()
+            self._send_sync()
+
+    def _link_dict(self) -> dict:
+        return {"inbox": self.inbox.to_dict(), "sync_seq": self.sync_seq, "answer": self.answer,
+                "hold": self.hold, "verdict": self.verdict}
+
+    def _load_link(self, d: dict):
+        self.inbox = EventInbox.from_dict(d.get("inbox"))
+        self.sync_seq = int(d.get("sync_seq", 0))
+        self.answer, self.hold, self.verdict = d.get("answer"), d.get("hold"), d.get("verdict")
 
     # ---- planning (worker thread) ----------------------------------------------------------------
     def _work(self):
@@ -359,10 +420,12 @@ class PlannerNode(Node):
             self.get_logger().warning(f"the fleet did not hold at {horizon / 60:.1f} min for revision "
                                       f"{job.revision}; dropped that replan, the changes stay queued")
             self._lost_replan_rev = None
+            self._release()
             return
         try:
             with self.model.lock:  # persisted before anyone can see the new revision
                 rev = self.model.accept(job, plan, latency, used)
+                self.hold = None
                 self._save()
         except InputError as e:
             if used != FALLBACK:
@@ -372,6 +435,7 @@ class PlannerNode(Node):
                 try:
                     with self.model.lock:
                         rev = self.model.accept(job, plan, latency, FALLBACK)
+                        self.hold = None
                         self._save()
                     self.fallback_reason = f"{used} plan refused: {e}"
                 except InputError as e2:
@@ -395,6 +459,7 @@ class PlannerNode(Node):
         for name in list(rev.instance.team.uavs) + list(rev.instance.team.ugvs):
             self._last_seen.setdefault(name, now)
         self._publish_plan(rev)
+        self._send_sync()  # no hold: the fleet carries on once it has this revision
 
     def _fleet_holds_for(self, revision, horizon_s, wait_s=1.0) -> bool:
         """False when /coroute/fleet/state shows the fleet past `horizon_s` without holding for
@@ -422,8 +487,11 @@ class PlannerNode(Node):
             self.get_logger().error(self.last_error)
 
     def _next_rev(self):
+        return self._current_number() + 1
+
+    def _current_number(self) -> int:
         cur = self.model.current
-        return 1 if cur is None else cur.number + 1
+        return 0 if cur is None else cur.number
 
     def _run_planner(self, inst):
         method = self.get_parameter("method").value
@@ -450,9 +518,11 @@ class PlannerNode(Node):
         return plan, used
 
     def _release(self):
+        """The replan the fleet holds for will not come: no hold any more (the revision stays)."""
         self._failed_at = self.horizon_s
-        cur = self.model.current
-        self.pub_sync.publish(C.string_msg({"release": True, "revision": None if cur is None else cur.number}))
+        self.hold = None
+        self._save()
+        self._send_sync()
 
     # ---- outputs ---------------------------------------------------------------------------------
     def _publish_plan(self, rev):
@@ -514,6 +584,13 @@ class PlannerNode(Node):
 
     def _periodic(self):
         self._check_lost()
+        fs = self.fleet_state or {}
+        if (self.verdict is None and fs.get("routes_done") and fs.get("revision") == self._current_number()
+                and not self.planning and not self.model.has_pending()):
+            self._decide_end()  # e.g. the last lost agent's verdict, after the fleet's routes_done was answered
+            if self.verdict is not None:
+                self._save()
+                self._send_sync()
         self._publish_status()
         cur = self.model.current
         n = len(self.model.reported_visited)
@@ -528,7 +605,7 @@ class PlannerNode(Node):
         if not self.state_file:
             return
         try:
-            data = json.dumps(self.model.to_dict())
+            data = json.dumps({**self.model.to_dict(), "link": self._link_dict()})
             write_text_atomic(self.state_file, data)
         except OSError as e:
             self.get_logger().error(f"cannot save the mission to {self.state_file}: {e}")

@@ -155,7 +155,7 @@ def simulate(inst: Instance, plan: Plan, check_claim: bool = True) -> SimResult:
             violations.append(Violation(a.name, a.k, "deadlock", f"agents wait on each other in a cycle ({waits})"))
     for u in uavs.values():
         flew = bool(u.steps) or u.airborne_at_start
-        if flew and (not u.steps or u.steps[-1].action != RECHARGE) and not stuck:
+        if flew and u.name not in inst.team.failed and (not u.steps or u.steps[-1].action != RECHARGE) and not stuck:
             violations.append(Violation(u.name, len(u.steps) - 1 if u.steps else None, "final_recharge",
                                         "the UAV flew but does not end with a recharge on a UGV"))
     missing = [t.id for t in inst.tasks if t.id not in visited]
