@@ -37,7 +37,9 @@ def client_session(args, name="coroute_cli", follow=None):
             rclpy.shutdown()
 
 
-def ros_args(params: dict, params_file=None) -> list:
+def ros_args(params: dict, params_file=None, extra=()) -> list:
+    """rclpy arguments: the params file, then our options as -p, then the user's own --ros-args
+    (which come last, so they win, as on a `ros2 run` command line)."""
     out = ["--ros-args"]
     if params_file:
         out += ["--params-file", str(params_file)]
@@ -47,4 +49,5 @@ def ros_args(params: dict, params_file=None) -> list:
         if isinstance(v, bool):
             v = "true" if v else "false"
         out += ["-p", f"{k}:={v}"]
-    return out
+    extra = list(extra)
+    return out + (extra[1:] if extra[:1] == ["--ros-args"] else extra)

@@ -5,11 +5,17 @@ from . import _ros
 
 
 def register(sub):
-    p = sub.add_parser("fleet", help="run the mock fleet node (ROS 2): plays the plan in simulated time")
+    p = sub.add_parser("fleet", help="run the mock fleet node (ROS 2): plays the plan in simulated time",
+                       description="Run the mock fleet node. Any --ros-args ... at the end go to rclpy as they are.")
     p.add_argument("--params-file", help="ROS parameters file, e.g. config/fleet.yaml")
     p.add_argument("--speedup", type=float, help="simulated seconds per wall second (default 240)")
     p.add_argument("--out", help="write the executed mission here at the end")
     p.add_argument("--exit-on-complete", action="store_true")
+    p.add_argument("--state-file", help="persist the fleet's record here and resume from it")
+    p.add_argument("--dead", help="comma-separated agents that fail for good (also settable live)")
+    p.add_argument("--silent", help="comma-separated agents that stop reporting (also settable live)")
+    p.add_argument("--ack-timeout", type=float, help="wall seconds to wait for the planner's answer to a recharge")
+    p.add_argument("--hold-timeout", type=float, help="wall seconds to hold for a revision the planner announced")
     _ros.add_domain_arg(p)
     p.set_defaults(func=run)
 
@@ -18,5 +24,7 @@ def run(args) -> int:
     _ros.setup_env(args)
     from ..ros.mock_fleet_node import main
     params = {"speedup": None if args.speedup is None else float(args.speedup), "out_dir": args.out,
-              "exit_on_complete": True if args.exit_on_complete else None}
-    return main(["fleet"] + _ros.ros_args(params, args.params_file))
+              "exit_on_complete": True if args.exit_on_complete else None, "state_file": args.state_file,
+              "dead": args.dead, "silent": args.silent, "ack_timeout": args.ack_timeout,
+              "hold_timeout": args.hold_timeout}
+    return main(["fleet"] + _ros.ros_args(params, args.params_file, args.ros_args))

@@ -5,7 +5,9 @@ from . import _ros
 
 
 def register(sub):
-    p = sub.add_parser("planner", help="run the planner node (ROS 2)")
+    p = sub.add_parser("planner", help="run the planner node (ROS 2)",
+                       description="Run the planner node. Any --ros-args ... at the end go to rclpy as they are "
+                       "(-p name:=value, --params-file, -r from:=to, -r __ns:=/team_a).")
     p.add_argument("--params-file", help="ROS parameters file, e.g. config/planner.yaml")
     p.add_argument("--instance", help="instance file to plan (else --scenario)")
     p.add_argument("--scenario", help="generated scenario UxGy[-dist][-sSEED], e.g. U45G15-uniform-s0")
@@ -26,4 +28,4 @@ def run(args) -> int:
               "method": args.method, "samples": args.samples,
               "replan_time_budget": None if args.budget is None else float(args.budget),
               "state_file": args.state_file}
-    return main(["planner"] + _ros.ros_args(params, args.params_file))
+    return main(["planner"] + _ros.ros_args(params, args.params_file, args.ros_args))

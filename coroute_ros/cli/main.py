@@ -31,9 +31,19 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+ROS_COMMANDS = ("planner", "fleet")  # the node commands: what follows --ros-args goes to rclpy as it is
+
+
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ros = argv[argv.index("--ros-args"):] if "--ros-args" in argv else []
+    args = parser.parse_args(argv[:len(argv) - len(ros)])
+    if ros and args.command not in ROS_COMMANDS:
+        print(f"coroute {args.command}: error: --ros-args: only {' and '.join(ROS_COMMANDS)} take ROS arguments",
+              file=sys.stderr)
+        return 2
+    args.ros_args = ros
     try:
         code = args.func(args)
     except CorouteError as e:

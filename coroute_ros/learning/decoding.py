@@ -19,6 +19,9 @@ from .policy import PolicyCache
 _CENTRE = 0.5
 
 
+FIRST_CHUNK = 64  # rows per instance that an anytime decode always finishes (a few % of the usual time)
+
+
 def symmetry_coords(coords: torch.Tensor) -> torch.Tensor:
     """[B, N, 2] -> [8B, N, 2]: the dihedral group's 8 transforms, view v of instance b at row b*8+v."""
     c = coords - _CENTRE
@@ -30,13 +33,14 @@ def symmetry_coords(coords: torch.Tensor) -> torch.Tensor:
 
 def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: str = "sample",
             generator: torch.Generator | None = None, state=None, temperature: float = 1.0,
-            greedy_first: bool = False):
+            greedy_first: bool = False, abort_at: float | None = None):
     """Decode `samples` rollouts per instance of `batch` with one shared cache.
 
     Sampling divides the scores by `temperature`; with `greedy_first` the first sample of each
     instance is the greedy rollout (no noise), so best-of-N is never worse than greedy.
     Returns (cost [S], sum of log-probabilities [S], final state). Gradients flow through the
-    log-probabilities unless called under no_grad/inference_mode.
+    log-probabilities unless called under no_grad/inference_mode. With `abort_at` (a
+    time.perf_counter() value) the rollout stops unfinished once the clock passes it and returns None.
     """
     first = None
     if state is None:
@@ -46,6 +50,8 @@ def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: st
     for _ in range(steps):
         if env.all_done(state):
             break
+        if abort_at is not None and time.perf_counter() > abort_at:
+            return None
         obs = env.observe(state)
         mask = obs["mask"]
         if bool((mask.sum(1) <= 1).all()):
@@ -114,8 +120,9 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = 1024, augmen
     `env` may be a list of environments (e.g. the two UAV-to-UGV assignment rules): the samples
     are split between them, chunks taken in turn, all decoded with the one shared cache, and the
     best over all kept. Returns (best_cost [B], list of Plan or None per instance, info dict).
-    With `deadline` (a time.perf_counter() value) sampling stops after the chunk that passes it
-    and returns the best found so far (anytime mode); at least one chunk always runs.
+    With `deadline` (a time.perf_counter() value) sampling is anytime: a small first chunk always
+    runs to the end, every later chunk stops unfinished (and is dropped) once the clock passes the
+    deadline, and the best found so far is returned.
     """
     t0 = time.perf_counter()
     envs = list(env) if isinstance(env, (list, tuple)) else [env]
@@ -142,14 +149,20 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = 1024, augmen
                     sizes = [1]
                 else:
                     per_env = max(1, -(-max(1, -(-samples // views)) // len(envs)))
-                    sizes = [min(chunk, per_env - i) for i in range(0, per_env, max(1, chunk))]
+                    first = min(per_env, FIRST_CHUNK) if deadline is not None else 0
+                    sizes = ([first] if first else []) + [min(chunk, per_env - i)
+                                                         for i in range(first, per_env, max(1, chunk))]
                 queues.append([(e, k, i == 0) for i, k in enumerate(sizes)])
             jobs = [q[i] for i in range(max(len(q) for q in queues)) for q in queues if i < len(q)]
             done = 0
             timed_out = False
             for n_job, (e, k, first) in enumerate(jobs):
-                cost, _, state = rollout(policy, e, env_batch, cache, k, mode, generator,
-                                         temperature=temperature, greedy_first=greedy_first and first)
+                out = rollout(policy, e, env_batch, cache, k, mode, generator, temperature=temperature,
+                              greedy_first=greedy_first and first, abort_at=deadline if n_job > 0 else None)
+                if out is None:
+                    timed_out = True
+                    break
+                cost, _, state = out
                 cost = cost.detach().float().cpu().view(nb, views * k)
                 c, j = cost.min(1)
                 for i in range(nb):

@@ -180,6 +180,11 @@ class Fleet:
         ts = [t for t in (self._next_time(a) for a in self.agents.values()) if t is not None]
         return min(ts) if ts else None
 
+    def stalled(self) -> bool:
+        """Nothing will happen any more under this plan (every route done, or the rest waits for an
+        agent that failed)."""
+        return self.next_event_time() is None
+
     def done(self) -> bool:
         return all(a.mode == IDLE and a.k >= len(a.route) for a in self.agents.values() if a.active and not a.dead)
 
@@ -196,7 +201,9 @@ class Fleet:
                 self._pending_events = []
             nxt = self.next_event_time()
             if nxt is None or nxt > limit or (before and nxt >= limit):
-                if nxt is None and not self._routes_done_sent:
+                if nxt is None and not self.done() and any(a.dead for a in self.agents.values()):
+                    pass  # agents wait for one that failed: no deadlock of the plan; the planner plans around it
+                elif nxt is None and not self._routes_done_sent:
                     self._routes_done_sent = True
                     if not self.done():
                         stuck = ", ".join(f"{a.name} at step {a.k} ({a.mode})" for a in self.agents.values()

@@ -192,7 +192,7 @@ class MockFleetNode(Node):
             self.get_logger().info(f"released: revision {self.hold['revision']} will not come")
             self.hold = None  # the replan we held for was refused or dropped: carry on
         verdict = d.get("verdict")
-        if isinstance(verdict, dict) and f.done() and not self.complete and int(d.get("revision") or 0) <= f.revision:
+        if isinstance(verdict, dict) and f.stalled() and not self.complete and int(d.get("revision") or 0) <= f.revision:
             self._finish(verdict)
 
     _past_hold = None
@@ -326,7 +326,7 @@ class MockFleetNode(Node):
             agents[name] = info
         self.pub_state.publish(C.string_msg({"t": round(t, 3), "revision": f.revision, "agents": agents,
                                              "violations": len(f.violations), "complete": self.complete,
-                                             "routes_done": f.done(), "hold": self._hold_shown(),
+                                             "stalled": f.stalled(), "hold": self._hold_shown(),
                                              "run": self.outbox.run, "unacked": len(self.outbox.unacked)}))
 
     # ---- the end ---------------------------------------------------------------------------------
@@ -386,9 +386,19 @@ def _finite(obj):
     return obj
 
 
+USAGE = """usage: fleet [--ros-args -p NAME:=VALUE ... --params-file FILE -r FROM:=TO ...]
+
+The coroute mock fleet (docs/ROS.md): plays the planner's plan with simulated vehicles. Parameters:
+config/fleet.yaml (speedup, out_dir, state_file, dead, silent, ...). Stops cleanly on SIGINT or SIGTERM."""
+
+
 def main(args=None):
+    args = list(args if args is not None else sys.argv)
+    if any(a in ("-h", "--help") for a in args[1:args.index("--ros-args") if "--ros-args" in args else None]):
+        print(USAGE)
+        return 0
     C.ensure_local_discovery()
-    rclpy.init(args=args if args is not None else sys.argv)
+    rclpy.init(args=args)
     node = None
     code = 0
     try:
@@ -402,6 +412,7 @@ def main(args=None):
         code = int(e.code or 0)
     finally:
         if node is not None:
+            node._save(force=True)  # a clean stop leaves the latest record
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()

@@ -10,6 +10,7 @@ import json
 import os
 import queue
 import re
+import signal
 import sys
 import threading
 import time
@@ -18,7 +19,8 @@ from pathlib import Path
 import rclpy
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
                                 SetParametersResult)
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 from std_msgs.msg import String
 
@@ -36,6 +38,7 @@ from . import common as C
 SCENARIO_RE = re.compile(r"^U(\d+)G(\d+)(?:-(uniform|gaussian|rayleigh))?(?:-s(\d+))?$")
 FALLBACK = "greedy-construct"
 LATENCIES_KEEP = 100
+BOOKKEEPING_SHARE = 0.1  # of replan_time_budget kept for the whole-mission check and the state file
 
 
 def parse_scenario(text: str, uavs: int, ugvs: int, params: VehicleParams) -> Instance:
@@ -99,6 +102,8 @@ class PlannerNode(Node):
         self._run = new_run_id()
         self._acks_due = False
         self._stopping = threading.Event()
+        self._waiting_said = None  # revision at which we said the mission is stalled, not over
+        self._save_lock = threading.Lock()
         self.model = self._load_model()
         self.sim_t = 0.0
         self.fleet_revision = 0
@@ -356,12 +361,15 @@ class PlannerNode(Node):
             self.complete = True
         elif error:
             self.verdict = {"complete": False, "reason": f"{remaining} task(s) unvisited: {error}"}
-        else:
-            self.get_logger().warning(f"every route is done but {remaining} task(s) are not reported visited; "
+        elif self._waiting_said != self._current_number():
+            self._waiting_said = self._current_number()
+            self.get_logger().warning(f"nothing moves any more but {remaining} task(s) are not reported visited; "
                                       "waiting for the fleet (lost agents are planned around after lost_timeout)")
 
     # ---- the latched sync (docs/ROS.md, The link) --------------------------------------------------
     def _send_sync(self):
+        if self._stopping.is_set():
+            return
         with self._pub_lock:
             self.sync_seq += 1
             cur = self.model.current
@@ -395,6 +403,8 @@ class PlannerNode(Node):
             try:
                 self._plan_once(kind, horizon, reason)
             except Exception as e:  # keep the node alive and say why
+                if self._stopping.is_set():
+                    return
                 self.get_logger().error(f"replan failed: {type(e).__name__}: {e}")
                 self.last_error = f"{type(e).__name__}: {e}"
                 self._release()
@@ -412,7 +422,11 @@ class PlannerNode(Node):
             self._release()
             return
         t0 = time.perf_counter()
-        plan, used = self._run_planner(job.instance)
+        # the budget is for the whole replan: what folding took, and a reserve for the check and the save
+        budget = float(self.get_parameter("replan_time_budget").value)
+        plan, used = self._run_planner(job.instance, max(0.05, (1.0 - BOOKKEEPING_SHARE) * budget - (t0 - t_start)))
+        if self._stopping.is_set():
+            return  # shutting down: the state file keeps the revision (and the hold) as they were
         latency = time.perf_counter() - t0
         if kind != "initial" and not self._fleet_holds_for(job.revision, horizon):
             # the fleet went past the horizon (it could not hold there): this plan would rewrite what
@@ -493,10 +507,9 @@ class PlannerNode(Node):
         cur = self.model.current
         return 0 if cur is None else cur.number
 
-    def _run_planner(self, inst):
+    def _run_planner(self, inst, time_limit: float):
         method = self.get_parameter("method").value
-        opts = {"samples": int(self.get_parameter("samples").value),
-                "time_limit": float(self.get_parameter("replan_time_budget").value)}
+        opts = {"samples": int(self.get_parameter("samples").value), "time_limit": time_limit}
         model = self.get_parameter("model").value
         if model:
             opts["model"] = model
@@ -526,6 +539,8 @@ class PlannerNode(Node):
 
     # ---- outputs ---------------------------------------------------------------------------------
     def _publish_plan(self, rev):
+        if self._stopping.is_set():
+            return
         with self._pub_lock:
             alt = float(self.get_parameter("uav_altitude").value)
             from nav_msgs.msg import Path as PathMsg
@@ -573,6 +588,8 @@ class PlannerNode(Node):
         return d
 
     def _publish_status(self):
+        if self._stopping.is_set():
+            return
         st = self.status()
         self.pub_status.publish(C.string_msg(st))
         level = 2 if (self.model.error or (self.last_error and self.model.lost)) else (
@@ -585,9 +602,9 @@ class PlannerNode(Node):
     def _periodic(self):
         self._check_lost()
         fs = self.fleet_state or {}
-        if (self.verdict is None and fs.get("routes_done") and fs.get("revision") == self._current_number()
+        if (self.verdict is None and fs.get("stalled") and fs.get("revision") == self._current_number()
                 and not self.planning and not self.model.has_pending()):
-            self._decide_end()  # e.g. the last lost agent's verdict, after the fleet's routes_done was answered
+            self._decide_end()  # nothing moves any more (e.g. the rest waits for the last UAV, which failed)
             if self.verdict is not None:
                 self._save()
                 self._send_sync()
@@ -605,10 +622,19 @@ class PlannerNode(Node):
         if not self.state_file:
             return
         try:
-            data = json.dumps({**self.model.to_dict(), "link": self._link_dict()})
-            write_text_atomic(self.state_file, data)
+            with self._save_lock:  # the executor and the worker both save; one temporary file name per process
+                data = json.dumps({**self.model.to_dict(), "link": self._link_dict()})
+                write_text_atomic(self.state_file, data)
         except OSError as e:
             self.get_logger().error(f"cannot save the mission to {self.state_file}: {e}")
+
+    def stop(self):
+        """Stop planning, wait for a change being saved (the model's lock), save, and leave the graph."""
+        self._stopping.set()
+        self._jobs.put(None)
+        with self.model.lock:
+            self._save()
+        self.destroy_node()
 
     def destroy_node(self):
         self._jobs.put(None)
@@ -616,25 +642,44 @@ class PlannerNode(Node):
 
 
 def main(args=None):
+    """Run the node until SIGINT or SIGTERM, then stop cleanly: exit status 0, the state file as the
+    last completed change left it (a replan under way is given up; a restart plans it again)."""
+    args = list(args if args is not None else sys.argv)
+    if any(a in ("-h", "--help") for a in args[1:args.index("--ros-args") if "--ros-args" in args else None]):
+        print(USAGE)
+        return 0
     C.ensure_local_discovery()
-    rclpy.init(args=args if args is not None else sys.argv)
+    stop = threading.Event()
+    # our own handlers: rclpy's would raise inside the executor while the worker thread is in torch,
+    # and tearing the process down under a running torch thread aborts it
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
     node = None
     try:
         node = PlannerNode()
         ex = SingleThreadedExecutor()
         ex.add_node(node)
-        ex.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        while not stop.is_set() and rclpy.ok():
+            ex.spin_once(timeout_sec=0.1)
     except InputError as e:
         print(f"planner: error: {e}", file=sys.stderr)
         return 2
     finally:
         if node is not None:
-            node.destroy_node()
+            node.stop()
         if rclpy.ok():
             rclpy.shutdown()
-    return 0
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)  # the worker may still be deep in torch: no interpreter teardown under it
+
+
+USAGE = """usage: planner [--ros-args -p NAME:=VALUE ... --params-file FILE -r FROM:=TO ...]
+
+The coroute planner node (docs/ROS.md): keeps the mission, folds task and team changes in at
+recharge events, publishes the plan per agent. Parameters: config/planner.yaml. Stops cleanly
+on SIGINT or SIGTERM."""
 
 
 if __name__ == "__main__":

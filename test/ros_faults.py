@@ -1,0 +1,134 @@
+"""A planner and a mock fleet as real processes over localhost DDS, a client node beside them, and the
+faults a fleet has: SIGKILL and restart of either, agents that fail (the fleet's `dead`, set live as
+`ros2 param set` would), signals. Shared by the fault tests (test_ros_faults.py)."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = sys.executable
+
+
+def domain_for(salt: int) -> int:
+    return 1 + (os.getpid() * 7 + salt) % 100
+
+
+def ros_args(params: dict) -> list:
+    out = ["--ros-args"]
+    for k, v in params.items():
+        out += ["-p", f"{k}:={'true' if v is True else 'false' if v is False else v}"]
+    return out
+
+
+class Mission:
+    """Processes started with `start(role)`, stopped by `close()`; logs under `tmp`."""
+
+    def __init__(self, tmp: Path, salt: int, planner: dict, fleet: dict):
+        self.tmp = tmp
+        self.domain = domain_for(salt)
+        self.env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(self.domain),
+                        PYTHONUNBUFFERED="1")
+        os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(self.domain))
+        self.params = {"planner": {"state_file": str(tmp / "mission.json"), "status_period": 0.2, **planner},
+                       "fleet": {"state_file": str(tmp / "fleet.json"), "out_dir": str(tmp), "exit_on_complete": True,
+                                 **fleet}}
+        self.procs = {}
+        self.logs = []
+        self.starts = {"planner": 0, "fleet": 0}
+        import rclpy
+
+        from coroute_ros.ros import common as C
+        from coroute_ros.ros.client import Client
+        self.C = C
+        rclpy.init(args=[])
+        self.client = Client(f"coroute_test_faults_{salt}", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE))
+
+    def start(self, role: str):
+        self.starts[role] += 1
+        log = open(self.tmp / f"{role}{self.starts[role]}.log", "w")
+        self.logs.append(log)
+        module = {"planner": "coroute_ros.ros.planner_node", "fleet": "coroute_ros.ros.mock_fleet_node"}[role]
+        self.procs[role] = subprocess.Popen([PY, "-m", module] + ros_args(self.params[role]), cwd=ROOT, env=self.env,
+                                            stdout=log, stderr=subprocess.STDOUT)
+        return self.procs[role]
+
+    def kill(self, role: str, sig=signal.SIGKILL):
+        p = self.procs[role]
+        p.send_signal(sig)
+        return p.wait(20)
+
+    def log(self, role: str) -> str:
+        return "".join((self.tmp / f"{role}{i}.log").read_text() for i in range(1, self.starts[role] + 1))
+
+    # ---- what the client sees ---------------------------------------------------------------------
+    @property
+    def status(self) -> dict:
+        return self.client.status or {}
+
+    @property
+    def fleet_state(self) -> dict:
+        return self.client.last.get(self.C.FLEET_STATE) or {}
+
+    def wait(self, pred, timeout: float, what: str):
+        assert self.client.wait_for(pred, timeout), f"timed out ({timeout:.0f} s) waiting for {what}; " \
+            f"status {json.dumps(self.status)[:600]}"
+
+    def add_task(self, task: dict):
+        for _ in range(10):  # a killed planner may still look subscribed for a while; a repeated id is harmless
+            v = self.client.send("tasks", json.dumps({"op": "add", "tasks": [task]}), 2.0)
+            if v["accepted"] is not None:
+                break
+        assert v["accepted"], v
+
+    def set_fleet_param(self, name: str, value: str, timeout: float = 10.0):
+        """What `ros2 param set /coroute_mock_fleet NAME VALUE` does."""
+        import rclpy
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+
+        cli = self.client.create_client(SetParameters, "/coroute_mock_fleet/set_parameters")
+        try:
+            assert cli.wait_for_service(timeout_sec=timeout), "the fleet's parameter service is not up"
+            req = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
+                type=ParameterType.PARAMETER_STRING, string_value=value))])
+            fut = cli.call_async(req)
+            end = time.monotonic() + timeout
+            while not fut.done() and time.monotonic() < end:
+                rclpy.spin_once(self.client, timeout_sec=0.05)
+            assert fut.done() and fut.result().results[0].successful, "setting the fleet parameter failed"
+        finally:
+            self.client.destroy_client(cli)
+
+    def executed(self, timeout: float = 90.0) -> dict:
+        C = self.C
+        self.wait(lambda: C.EXECUTED in self.client.last, timeout, "the executed mission")
+        self.client.spin_for(0.5)  # the planner's last status
+        return self.client.last[C.EXECUTED]
+
+    def check_executed(self) -> subprocess.CompletedProcess:
+        return subprocess.run([PY, "-m", "coroute_ros.cli.main", "check", str(self.tmp / "executed_instance.json"),
+                               str(self.tmp / "executed_plan.json")], cwd=ROOT, capture_output=True, text=True,
+                              timeout=60)
+
+    def close(self):
+        import rclpy
+
+        from coroute_ros.ros.processes import stop_processes
+        try:
+            self.client.destroy_node()
+        finally:
+            if rclpy.ok():
+                rclpy.shutdown()
+            stop_processes(list(self.procs.values()), self.logs)
+
+
+def aerial_visits(executed: dict) -> list:
+    """Every visit of an aerial task in an executed mission, in order (one per visit)."""
+    aerial = {t["id"] for t in executed["instance"]["tasks"] if t["kind"] == "aerial"}
+    return [s["visit"] for steps in executed["plan"]["uavs"].values() for s in steps if s.get("visit") in aerial]
