@@ -190,6 +190,24 @@ def test_anytime_deadline_stops_early():
     assert info["timed_out"] and info["samples"] == 8 and torch.isfinite(costs).all()
 
 
+def test_anytime_deadline_stops_a_chunk_under_way():
+    """Past the deadline a later chunk stops unfinished and is dropped: only the first, small chunk
+    (always finished) counts; a rollout told to stop at a time already past returns None."""
+    import time
+
+    from coroute_ros.learning.decoding import FIRST_CHUNK, rollout
+
+    batch = InstanceBatch.from_instances([generate(6, 3, 1, 1, seed=8)])
+    policy = small_policy()
+    costs, _, info = decode(policy, FakeEnv(), batch, "sample", samples=10_000, chunk=1000,
+                            deadline=time.perf_counter(), want_plans=False)
+    assert info["timed_out"] and info["samples"] == FIRST_CHUNK and torch.isfinite(costs).all()
+    with torch.inference_mode():
+        cache = policy.encode(batch)
+        assert rollout(policy, FakeEnv(), batch, cache, 4, abort_at=time.perf_counter() - 1.0) is None
+        assert rollout(policy, FakeEnv(), batch, cache, 4, abort_at=time.perf_counter() + 60.0) is not None
+
+
 def test_symmetry_coords_are_isometries():
     c = torch.rand(2, 7, 2)
     v = symmetry_coords(c).view(2, 8, 7, 2)

@@ -39,6 +39,9 @@ def play(m, script=(), until=math.inf, silent=(), lost_at=None, late=False):
         for e in evs:
             if e.type in ("visit", "recharge_start") and e.agent not in silent:
                 m.report_visit(e.data["point"])
+        for name, a in f.agents.items():  # what the node reads from /coroute/fleet/state
+            if name not in silent:
+                m.report_progress(name, a.k + (1 if a.mode == "recharging" else 0))
         if lost_at is not None and f.t >= lost_at:
             for a in silent:
                 m.mark_lost(a, "silent")

@@ -149,7 +149,7 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = 1024, augmen
                     sizes = [1]
                 else:
                     per_env = max(1, -(-max(1, -(-samples // views)) // len(envs)))
-                    first = min(per_env, FIRST_CHUNK) if deadline is not None else 0
+                    first = min(per_env, chunk, FIRST_CHUNK) if deadline is not None else 0
                     sizes = ([first] if first else []) + [min(chunk, per_env - i)
                                                          for i in range(first, per_env, max(1, chunk))]
                 queues.append([(e, k, i == 0) for i, k in enumerate(sizes)])

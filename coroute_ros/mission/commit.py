@@ -19,7 +19,7 @@ from ..simulation.plan import RECHARGE, VISIT, Plan, Step
 EPS_S = 1e-3
 
 
-def _pairs(plan):
+def recharge_pairs(plan):
     """(uav, k_uav) <-> (ugv, k_ugv) for every recharge, by order of appearance (as the simulator pairs them)."""
     u2g, g2u = {}, {}
     for u, usteps in plan.uavs.items():
@@ -52,7 +52,7 @@ def committed_counts(plan, timelines: dict, horizon_s: float, land: frozenset = 
             while k < len(steps) and steps[k].action != RECHARGE:
                 k += 1
             n[u] = min(k + 1, len(steps), caps.get(u, len(steps)))
-    u2g, g2u = _pairs(plan)
+    u2g, g2u = recharge_pairs(plan)
     changed = True
     while changed:
         changed = False
@@ -106,7 +106,7 @@ def commitment(plan, timelines: dict, horizon_s: float, land: frozenset = frozen
         return Commitment(committed_counts(plan, timelines, horizon_s, land))
     caps = {a: int(n) for a, n in lost_done.items()}
     converted, released = {}, {}
-    u2g, g2u = _pairs(plan)
+    u2g, g2u = recharge_pairs(plan)
     while True:
         n = committed_counts(plan, timelines, horizon_s, land, caps, set(converted.items()))
         bad = None

@@ -24,7 +24,7 @@ from ..problem.instance import (AERIAL, GROUND, Instance, MissionState, Task, Te
                                 UgvState)
 from ..simulation.plan import Plan
 from ..simulation.simulator import StepTiming, simulate
-from .commit import Commitment, commitment, state_after
+from .commit import Commitment, commitment, recharge_pairs, state_after
 from .messages import MessageError, TaskMessage, TeamMessage, parse_task_message, parse_team_message
 
 ROAD_TOLERANCE_M = 1.0
@@ -297,8 +297,7 @@ class MissionModel:
                 else:
                     uavs, ugvs = _apply_team(c.msg, uavs, ugvs)
             leaving = frozenset(set(self.team.uavs) - set(uavs) - self.lost)  # they fly on to their next landing
-            lost_done = {a: self.progress.get(a, 0) for a in self.lost if a in cur.plan.ugvs or a in cur.plan.uavs}
-            com = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_done)
+            com = commitment(cur.plan, cur.timelines, horizon_s, leaving, self._lost_done(cur.plan))
             counts = com.counts
             pplan, ptl = com.prefixes(cur.plan, cur.timelines)
             for u, ku in sorted(com.converted.items()):
@@ -349,6 +348,16 @@ class MissionModel:
             retired = set(self.retired) | (set(self.team.uavs) - set(uavs)) | (set(self.team.ugvs) - set(ugvs))
             return Job(cur.number + 1, horizon_s, plan_inst, counts, last_seq, team, task_list, joined, retired, notes,
                        com, pplan, ptl, full)
+
+    def _lost_done(self, plan: Plan) -> dict:
+        """Lost agent -> the steps of its route it has done (or started: a recharge), as the fleet
+        reported them for it or for its partners: a recharge its partner reports is one it did too."""
+        done = {a: self.progress.get(a, 0) for a in self.lost if a in plan.uavs or a in plan.ugvs}
+        u2g, g2u = recharge_pairs(plan)
+        for (a, ka), (b, kb) in list(u2g.items()) + list(g2u.items()):
+            if a in done and kb < self.progress.get(b, 0):
+                done[a] = max(done[a], ka + 1)
+        return done
 
     def _whole_instance(self, tasks: list, joined: dict, team: Team) -> Instance:
         uavs = list(self.all_uavs) + [a for a in team.uavs if a not in self.all_uavs]
