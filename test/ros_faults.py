@@ -19,8 +19,8 @@ def domain_for(salt: int) -> int:
     return 1 + (os.getpid() * 7 + salt) % 100
 
 
-def ros_args(params: dict) -> list:
-    out = ["--ros-args"]
+def ros_args(params: dict, namespace: str = "") -> list:
+    out = ["--ros-args"] + (["-r", f"__ns:={namespace}"] if namespace else [])
     for k, v in params.items():
         out += ["-p", f"{k}:={'true' if v is True else 'false' if v is False else v}"]
     return out
@@ -29,8 +29,10 @@ def ros_args(params: dict) -> list:
 class Mission:
     """Processes started with `start(role)`, stopped by `close()`; logs under `tmp`."""
 
-    def __init__(self, tmp: Path, salt: int, planner: dict, fleet: dict):
+    def __init__(self, tmp: Path, salt: int, planner: dict, fleet: dict, namespace: str = ""):
+        tmp.mkdir(parents=True, exist_ok=True)
         self.tmp = tmp
+        self.namespace = namespace
         self.domain = domain_for(salt)
         self.env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(self.domain),
                         PYTHONUNBUFFERED="1")
@@ -46,15 +48,19 @@ class Mission:
         from coroute_ros.ros import common as C
         from coroute_ros.ros.client import Client
         self.C = C
-        rclpy.init(args=[])
-        self.client = Client(f"coroute_test_faults_{salt}", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE))
+        self.owns_rclpy = not rclpy.ok()  # several missions in one test share one rclpy context
+        if self.owns_rclpy:
+            rclpy.init(args=[])
+        self.client = Client(f"coroute_test_faults_{salt}", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE),
+                             namespace=namespace)
 
     def start(self, role: str):
         self.starts[role] += 1
         log = open(self.tmp / f"{role}{self.starts[role]}.log", "w")
         self.logs.append(log)
         module = {"planner": "coroute_ros.ros.planner_node", "fleet": "coroute_ros.ros.mock_fleet_node"}[role]
-        self.procs[role] = subprocess.Popen([PY, "-m", module] + ros_args(self.params[role]), cwd=ROOT, env=self.env,
+        self.procs[role] = subprocess.Popen([PY, "-m", module] + ros_args(self.params[role], self.namespace), cwd=ROOT,
+                                            env=self.env,
                                             stdout=log, stderr=subprocess.STDOUT)
         return self.procs[role]
 
@@ -92,7 +98,7 @@ class Mission:
         from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
 
-        cli = self.client.create_client(SetParameters, "/coroute_mock_fleet/set_parameters")
+        cli = self.client.create_client(SetParameters, "coroute_mock_fleet/set_parameters")
         try:
             assert cli.wait_for_service(timeout_sec=timeout), "the fleet's parameter service is not up"
             req = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
@@ -123,7 +129,7 @@ class Mission:
         try:
             self.client.destroy_node()
         finally:
-            if rclpy.ok():
+            if self.owns_rclpy and rclpy.ok():
                 rclpy.shutdown()
             stop_processes(list(self.procs.values()), self.logs)
 

@@ -186,8 +186,8 @@ def test_command_line_talks_to_the_planner(mission):
     status, far, team = mission["cli"]
     assert status.returncode == 0, status.stderr
     assert json.loads(status.stdout.splitlines()[-1])["mission_complete"] is True
-    assert far.returncode == 1 and "refused" in far.stdout and "reach" in far.stdout, far.stdout + far.stderr
-    assert team.returncode == 1 and "no UGV" in team.stdout, team.stdout + team.stderr
+    assert far.returncode == 2 and "refused" in far.stdout and "reach" in far.stdout, far.stdout + far.stderr
+    assert team.returncode == 2 and "no UGV" in team.stdout, team.stdout + team.stderr
 
 
 def test_parameters_have_ranges_and_read_only_ones(mission):

@@ -5,9 +5,26 @@ import contextlib
 import os
 
 
-def add_domain_arg(p):
+def add_domain_arg(p, namespace=True):
     p.add_argument("--domain-id", type=int, default=None,
                    help="ROS_DOMAIN_ID to use (default: the environment's, else 0)")
+    if namespace:
+        p.add_argument("--namespace", default="",
+                       help="the mission's ROS namespace, e.g. /team_a (the nodes' -r __ns:=/team_a)")
+
+
+def namespace(args) -> str:
+    """The --namespace as a ROS namespace ('' for the root), or InputError naming it."""
+    import re
+
+    from ..problem.errors import InputError
+    ns = (getattr(args, "namespace", "") or "").strip()
+    if ns in ("", "/"):
+        return ""
+    ns = "/" + ns.strip("/")
+    if not re.fullmatch(r"(/[A-Za-z][A-Za-z0-9_]*)+", ns) or "__" in ns:
+        raise InputError("--namespace", f"must be a ROS namespace such as /team_a, got {args.namespace!r}")
+    return ns
 
 
 def setup_env(args):
@@ -28,7 +45,7 @@ def client_session(args, name="coroute_cli", follow=None):
     rclpy.init(args=[])
     node = None
     try:
-        node = Client(name, follow=follow or (C.STATUS,))
+        node = Client(name, follow=follow or (C.STATUS,), namespace=namespace(args))
         yield node
     finally:
         if node is not None:

@@ -58,11 +58,12 @@ def send(args, topic: str, text: str) -> int:
             return 2
         out = node.send(topic, text, args.timeout)
     if out["accepted"] is None:
-        print(f"coroute {topic}: sent, but the planner did not say whether it accepted")
+        print(f"coroute {topic}: sent, but no result came from the planner within {args.timeout:.0f} s")
         return 2
     d = out["detail"]
     if out["accepted"]:
-        print(f"accepted: {d['queued']} queued, {d['unchanged']} unchanged; folded in at the next recharge event")
+        print(f"{d['status']} (request {d['request_id']}): {d['queued']} queued, {d['unchanged']} unchanged; "
+              "folded in at the next recharge event")
         return 0
-    print(f"refused: {d['field']}: {d['reason']}")
-    return 1
+    print(f"refused (request {d['request_id']}): {d['field']}: {d['reason']}")
+    return 2

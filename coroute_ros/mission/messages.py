@@ -13,7 +13,15 @@ from dataclasses import dataclass
 
 from ..problem.errors import InputError
 
-NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9_]{0,62}$")
+# Agent names become ROS graph names (coroute/<agent>/path): a valid name token, letter first, letters
+# and digits with single underscores between them, at most NAME_MAX characters.
+NAME_MAX = 40
+NAME_RE = re.compile(r"^[A-Za-z][A-Za-z0-9]*(_[A-Za-z0-9]+)*$")
+ID_MAX = 64
+REQUEST_ID_MAX = 64
+MESSAGE_MAX_BYTES = 1_000_000
+TASKS_PER_MESSAGE = 1000
+TEAM_MAX = 64  # agents of each kind in one message
 TASK_OPS = ("add", "remove")
 TEAM_OPS = ("set", "add", "remove")
 KINDS = ("aerial", "ground")
@@ -37,6 +45,7 @@ class TaskMessage:
     op: str  # add | remove
     tasks: tuple = ()  # TaskSpec, for add
     ids: tuple = ()  # for remove
+    request_id: str | None = None  # the sender's, echoed in its results
 
 
 @dataclass(frozen=True)
@@ -44,12 +53,13 @@ class TeamMessage:
     op: str  # set | add | remove
     uavs: tuple = ()
     ugvs: tuple = ()
+    request_id: str | None = None
 
 
 def _loads(text) -> object:
     if not isinstance(text, str):
         raise MessageError("message", "must be a JSON string")
-    if len(text) > 1_000_000:
+    if len(text) > MESSAGE_MAX_BYTES:
         raise MessageError("message", "longer than 1 MB")
     try:
         return json.loads(text)
@@ -70,14 +80,36 @@ def _number(v, fld: str) -> float:
 
 
 def _id(v, fld: str) -> str:
-    if not isinstance(v, str) or not v or len(v) > 64 or not v.isprintable() or v.strip() != v:
-        raise MessageError(fld, "must be a printable string of 1..64 characters without surrounding spaces")
+    if (not isinstance(v, str) or not v or len(v) > ID_MAX or not v.isprintable() or v.strip() != v
+            or "/" in v):
+        raise MessageError(fld, f"must be a printable string of 1..{ID_MAX} characters without '/' or "
+                           "surrounding spaces")
     return v
 
 
 def _name(v, fld: str) -> str:
-    if not isinstance(v, str) or not NAME_RE.match(v):
-        raise MessageError(fld, f"agent names are letters, digits and _ (letter first, <= 63 chars); got {v!r}")
+    if not isinstance(v, str) or len(v) > NAME_MAX or not NAME_RE.match(v):
+        raise MessageError(fld, f"agent names are ROS name tokens: a letter first, then letters and digits with "
+                           f"single underscores between them, at most {NAME_MAX} characters; got {v!r}")
+    return v
+
+
+def request_id_of(text) -> str | None:
+    """The `request_id` of a task or team message, if it is readable (so a refusal can echo it)."""
+    try:
+        d = json.loads(text) if isinstance(text, str) and len(text) <= MESSAGE_MAX_BYTES else None
+    except (ValueError, RecursionError):
+        return None
+    rid = d.get("request_id") if isinstance(d, dict) else None
+    return rid if isinstance(rid, str) and 0 < len(rid) <= REQUEST_ID_MAX and rid.isprintable() else None
+
+
+def _request_id(d: dict):
+    if "request_id" not in d:
+        return None
+    v = d["request_id"]
+    if not isinstance(v, str) or not v or len(v) > REQUEST_ID_MAX or not v.isprintable():
+        raise MessageError("request_id", f"must be a printable string of 1..{REQUEST_ID_MAX} characters")
     return v
 
 
@@ -116,30 +148,36 @@ def parse_task_message(text) -> TaskMessage:
     if not isinstance(d, dict):
         raise MessageError("message", "must be a JSON object")
     if "op" not in d and "id" in d:  # a bare task object
-        return TaskMessage("add", (_task(d, "task"),))
+        rid = _request_id(d)
+        return TaskMessage("add", (_task({k: v for k, v in d.items() if k != "request_id"}, "task"),),
+                           request_id=rid)
     op = d.get("op")
     if op not in TASK_OPS:
         raise MessageError("op", f"must be one of {', '.join(TASK_OPS)}, got {op!r}")
-    unknown = sorted(set(d) - {"op", "tasks", "ids"})
+    unknown = sorted(set(d) - {"op", "tasks", "ids", "request_id"})
     if unknown:
         raise MessageError(unknown[0], "unknown field")
+    rid = _request_id(d)
     if op == "add":
         tasks = d.get("tasks")
         if not isinstance(tasks, list) or not tasks:
             raise MessageError("tasks", "must be a non-empty list of tasks")
-        if len(tasks) > 1000:
-            raise MessageError("tasks", "at most 1000 tasks per message")
+        if len(tasks) > TASKS_PER_MESSAGE:
+            raise MessageError("tasks", f"at most {TASKS_PER_MESSAGE} tasks per message")
         specs = tuple(_task(t, f"tasks[{i}]") for i, t in enumerate(tasks))
         seen = {}
         for i, s in enumerate(specs):
             if s.id in seen and seen[s.id] != s:
                 raise MessageError(f"tasks[{i}].id", f"duplicate id {s.id!r} with other coordinates in one message")
             seen[s.id] = s
-        return TaskMessage("add", tuple(dict.fromkeys(specs)))
+        return TaskMessage("add", tuple(dict.fromkeys(specs)), request_id=rid)
     ids = d.get("ids")
     if not isinstance(ids, list) or not ids:
         raise MessageError("ids", "must be a non-empty list of task ids")
-    return TaskMessage("remove", ids=tuple(dict.fromkeys(_id(v, f"ids[{i}]") for i, v in enumerate(ids))))
+    if len(ids) > TASKS_PER_MESSAGE:
+        raise MessageError("ids", f"at most {TASKS_PER_MESSAGE} ids per message")
+    return TaskMessage("remove", ids=tuple(dict.fromkeys(_id(v, f"ids[{i}]") for i, v in enumerate(ids))),
+                       request_id=rid)
 
 
 def parse_team_message(text) -> TeamMessage:
@@ -147,9 +185,10 @@ def parse_team_message(text) -> TeamMessage:
     d = _loads(text)
     if not isinstance(d, dict):
         raise MessageError("message", "must be a JSON object")
-    unknown = sorted(set(d) - {"op", "uavs", "ugvs"})
+    unknown = sorted(set(d) - {"op", "uavs", "ugvs", "request_id"})
     if unknown:
         raise MessageError(unknown[0], "unknown field")
+    rid = _request_id(d)
     op = d.get("op", "set")
     if op not in TEAM_OPS:
         raise MessageError("op", f"must be one of {', '.join(TEAM_OPS)}, got {op!r}")
@@ -159,8 +198,8 @@ def parse_team_message(text) -> TeamMessage:
         v = d.get(key, [])
         if not isinstance(v, list):
             raise MessageError(key, "must be a list of agent names")
-        if len(v) > 64:
-            raise MessageError(key, "at most 64 agents")
+        if len(v) > TEAM_MAX:
+            raise MessageError(key, f"at most {TEAM_MAX} agents")
         items = []
         for i, n in enumerate(v):
             n = _name(n, f"{key}[{i}]")
@@ -176,7 +215,7 @@ def parse_team_message(text) -> TeamMessage:
             raise MessageError("ugvs", "a team with no UGV: at least one UGV is needed")
     elif not out["uavs"] and not out["ugvs"]:
         raise MessageError("message", f"'{op}' names no agent")
-    return TeamMessage(op, out["uavs"], out["ugvs"])
+    return TeamMessage(op, out["uavs"], out["ugvs"], rid)
 
 
 def task_message(tasks: list, op: str = "add") -> str:

@@ -14,6 +14,7 @@ the whole executed mission can be checked with `coroute check` afterwards.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -86,6 +87,7 @@ class MissionModel:
         self.all_uavs = list(base.team.uavs)
         self.all_ugvs = list(base.team.ugvs)
         self.pending: list = []  # Change
+        self.folded: list = []  # Change: those the last accepted revision folded in
         self._seq = 0
         self.current: Revision | None = None
         self.history: list = []  # Revision: the first and the last HISTORY_KEEP (memory stays flat)
@@ -117,6 +119,12 @@ class MissionModel:
                 uavs, ugvs = _apply_team(c.msg, uavs, ugvs)
         return tasks, uavs, ugvs
 
+    def projected_team(self) -> tuple:
+        """(uavs, ugvs) once every queued change is in."""
+        with self.lock:
+            _, uavs, ugvs = self._projected()
+            return uavs, ugvs
+
     def visited_or_committed(self) -> set:
         done = set(self.reported_visited)
         cur = self.current
@@ -126,11 +134,12 @@ class MissionModel:
         return done
 
     # ---- input ----------------------------------------------------------------------------
-    def submit_tasks(self, text) -> dict:
-        """Validate and queue a task message; returns {"queued": n, "unchanged": m}."""
+    def submit_tasks(self, text, request_id: str | None = None) -> dict:
+        """Validate and queue a task message; returns {"queued": n, "unchanged": m}. `request_id`
+        names the change when the message does not (its results echo it)."""
         with self.lock:
             try:
-                msg = parse_task_message(text)
+                msg = _named(parse_task_message(text), request_id)
                 return self._submit_tasks(msg)
             except MessageError as e:
                 self._refuse("tasks", e)
@@ -173,7 +182,7 @@ class MissionModel:
                                    f"aerial task {t.id!r} at ({t.x:.0f}, {t.y:.0f}) is out of every UAV's reach: "
                                    f"farther than {half:.0f} m from every ground point")
         if new:
-            self._queue("tasks", TaskMessage("add", tuple(new)))
+            self._queue("tasks", TaskMessage("add", tuple(new), request_id=msg.request_id))
         return {"queued": len(new), "unchanged": same}
 
     def _task_from_spec(self, spec, fld: str) -> Task:
@@ -203,10 +212,10 @@ class MissionModel:
         half = self.base.params.range_m / 2 + 1e-6
         return any(math.hypot(x - g.x, y - g.y) <= half for g in ground)
 
-    def submit_team(self, text) -> dict:
+    def submit_team(self, text, request_id: str | None = None) -> dict:
         with self.lock:
             try:
-                msg = parse_team_message(text)
+                msg = _named(parse_team_message(text), request_id)
                 return self._submit_team(msg)
             except MessageError as e:
                 self._refuse("team", e)
@@ -450,6 +459,7 @@ class MissionModel:
             self.joined = dict(job.joined)
             self.retired = set(job.retired)
             self.waited = waited
+            self.folded = [c for c in self.pending if c.seq <= job.last_seq]  # for the node's results
             self.pending = [c for c in self.pending if c.seq > job.last_seq]
             self.notes.extend(job.notes)
             del self.notes[:-NOTES_KEEP]
@@ -565,14 +575,19 @@ def _timing_dict(t: StepTiming) -> dict:
 
 def _change_dict(c: Change) -> dict:
     import json
+    rid = {"request_id": c.msg.request_id} if c.msg.request_id else {}
     if c.kind == "tasks":
         if c.msg.op == "add":
-            text = json.dumps({"op": "add", "tasks": [t.to_dict() for t in c.msg.tasks]})
+            text = json.dumps({"op": "add", "tasks": [t.to_dict() for t in c.msg.tasks], **rid})
         else:
-            text = json.dumps({"op": "remove", "ids": list(c.msg.ids)})
+            text = json.dumps({"op": "remove", "ids": list(c.msg.ids), **rid})
     else:
-        text = json.dumps({"op": c.msg.op, "uavs": list(c.msg.uavs), "ugvs": list(c.msg.ugvs)})
+        text = json.dumps({"op": c.msg.op, "uavs": list(c.msg.uavs), "ugvs": list(c.msg.ugvs), **rid})
     return {"kind": c.kind, "text": text}
+
+
+def _named(msg, request_id):
+    return msg if msg.request_id or not request_id else dataclasses.replace(msg, request_id=request_id)
 
 
 def _apply_team(msg: TeamMessage, uavs: list, ugvs: list):

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import time
+import uuid
 
 import rclpy
 from rclpy.node import Node
@@ -12,8 +13,10 @@ from . import common as C
 
 
 class Client(Node):
-    def __init__(self, name: str = "coroute_client", follow=(C.STATUS,)):
-        super().__init__(name)
+    def __init__(self, name: str = "coroute_client", follow=(C.STATUS,), namespace: str = ""):
+        super().__init__(name, namespace=namespace or "")
+        self.results = []  # every result the planner published since we started
+        self.create_subscription(String, C.RESULTS, self._on_result, C.RELIABLE)
         self.status = None
         self.status_count = 0
         self.last = {}
@@ -63,25 +66,52 @@ class Client(Node):
         return self.wait_for(lambda: self.pub_tasks.get_subscription_count() > 0 and
                              self.pub_team.get_subscription_count() > 0 and self.status is not None, timeout)
 
+    def _on_result(self, msg):
+        try:
+            d = json.loads(msg.data)
+        except ValueError:
+            return
+        if isinstance(d, dict):
+            self.results.append(d)
+            del self.results[:-1000]
+
+    def result_for(self, request_id: str, status=None) -> dict | None:
+        for r in reversed(self.results):
+            if r.get("request_id") == request_id and (status is None or r.get("status") in status):
+                return r
+        return None
+
     def send(self, topic: str, text: str, timeout: float = 5.0) -> dict:
-        """Publish and wait for the planner's verdict: {"accepted": bool, "status": ..., "detail": ...}."""
+        """Publish and wait for the planner's result of this message (docs/ROS.md, Results):
+        {"accepted": True (queued or unchanged) | False (refused) | None (no answer), "detail": the
+        result, "status": the latest status}. A JSON object gets a request_id if it has none; a
+        message that is not one is matched to the next refusal on its topic."""
         pub = self.pub_tasks if topic == "tasks" else self.pub_team
-        before_ok = (self.status or {}).get("last_accepted")
-        before_no = (self.status or {}).get("last_refusal")
-        t_sent = time.time()
+        try:
+            d = json.loads(text)
+        except (ValueError, RecursionError):
+            d = None
+        rid = None
+        if isinstance(d, dict):
+            rid = d.get("request_id") if isinstance(d.get("request_id"), str) else None
+            if rid is None and "request_id" not in d:
+                rid = f"client-{uuid.uuid4().hex[:12]}"
+                text = json.dumps({**d, "request_id": rid})
+        seen = len(self.results)
         msg = String()
         msg.data = text
         pub.publish(msg)
 
-        def verdict():
-            st = self.status or {}
-            ok, no = st.get("last_accepted"), st.get("last_refusal")
-            if ok and ok != before_ok and ok.get("time", 0) >= t_sent - 1.0:
-                return {"accepted": True, "detail": ok, "status": st}
-            if no and no != before_no and no.get("time", 0) >= t_sent - 1.0:
-                return {"accepted": False, "detail": no, "status": st}
-            return None
+        def mine():
+            if rid is not None:
+                return self.result_for(rid, ("queued", "unchanged", "refused"))
+            return next((r for r in self.results[seen:] if r.get("topic") == topic and r.get("status") == "refused"),
+                        None)
 
         out = [None]
-        self.wait_for(lambda: out.__setitem__(0, verdict()) or out[0] is not None, timeout)
-        return out[0] or {"accepted": None, "detail": None, "status": self.status}
+        self.wait_for(lambda: out.__setitem__(0, mine()) or out[0] is not None, timeout)
+        r = out[0]
+        if r is None:
+            return {"accepted": None, "detail": None, "status": self.status}
+        self.spin_for(0.05)  # the status that follows the result
+        return {"accepted": r["status"] != "refused", "detail": r, "status": self.status}

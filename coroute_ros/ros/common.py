@@ -1,6 +1,6 @@
 """Topic names, QoS profiles and message conversion shared by the planner, the mock fleet and the CLI.
 
-Mission time is seconds since the start of the mission; the mock fleet publishes it on /clock,
+Mission time is seconds since the start of the mission; the mock fleet publishes it on `clock`,
 and every stamp here is that time (sec + nanosec).
 """
 from __future__ import annotations
@@ -9,9 +9,11 @@ import json
 import math
 import os
 
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-NS = "/coroute"
+# Relative names: `-r __ns:=/team_a` on a node (or `--namespace` on a coroute command) moves every
+# topic of its mission under /team_a; in the root namespace they resolve to /coroute/..., /clock, ...
+NS = "coroute"
 TASKS = f"{NS}/tasks"
 TEAM = f"{NS}/team"
 STATUS = f"{NS}/status"
@@ -21,8 +23,11 @@ SYNC = f"{NS}/planner/sync"
 EVENTS = f"{NS}/fleet/events"
 FLEET_STATE = f"{NS}/fleet/state"
 EXECUTED = f"{NS}/fleet/executed"
-DIAGNOSTICS = "/diagnostics"
-CLOCK = "/clock"
+RESULTS = f"{NS}/results"
+TASK_POSES = f"{NS}/tasks/poses"
+CLICKED_POINT = "clicked_point"  # what RViz's Publish Point tool sends
+DIAGNOSTICS = "diagnostics"
+CLOCK = "clock"
 
 
 def path_topic(agent: str) -> str:
@@ -43,7 +48,10 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=Relia
 # Commands and events: every message matters, none is replayed to late joiners.
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)
-# Streams (odometry, battery, fleet state, clock).
+# Sensor streams (odometry, battery): the standard sensor-data profile (best effort, keep last 5), so
+# RViz and rosbag take them with their defaults and a slow reader never holds the fleet back.
+SENSOR = qos_profile_sensor_data
+# Streams the planner reads (fleet state) and the clock.
 STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
 

@@ -299,9 +299,9 @@ class MockFleetNode(Node):
             x, y, yaw, vx, vy = f.pose(name)
             z = alt if (a.kind == "uav" and a.mode == FLYING) else 0.0
             if name not in self._odom:
-                self._odom[name] = self.create_publisher(self._Odometry, C.odom_topic(name), C.STREAM)
+                self._odom[name] = self.create_publisher(self._Odometry, C.odom_topic(name), C.SENSOR)
                 if a.kind == "uav":
-                    self._batt[name] = self.create_publisher(self._BatteryState, C.battery_topic(name), C.STREAM)
+                    self._batt[name] = self.create_publisher(self._BatteryState, C.battery_topic(name), C.SENSOR)
             od = self._Odometry()
             od.header.stamp = C.stamp(t)
             od.header.frame_id = frame

@@ -22,11 +22,12 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from std_msgs.msg import String
 
 from ..storage.atomic_file import write_text_atomic
 from ..mission.link import EventInbox, new_run_id, sync_message
-from ..mission.messages import MessageError
+from ..mission.messages import MessageError, request_id_of
 from ..mission.model import MissionModel
 from ..planners import registry
 from ..problem.errors import InputError
@@ -38,6 +39,7 @@ from . import common as C
 SCENARIO_RE = re.compile(r"^U(\d+)G(\d+)(?:-(uniform|gaussian|rayleigh))?(?:-s(\d+))?$")
 FALLBACK = "greedy-construct"
 LATENCIES_KEEP = 100
+TEAM_PARAMS = {"team.uavs": "uavs", "team.ugvs": "ugvs"}
 BOOKKEEPING_SHARE = 0.1  # of replan_time_budget kept for the whole-mission check and the state file
 
 
@@ -102,6 +104,7 @@ class PlannerNode(Node):
         self._run = new_run_id()
         self._acks_due = False
         self._stopping = threading.Event()
+        self._requests = 0  # request ids assigned to messages that carry none
         self._waiting_said = None  # revision at which we said the mission is stalled, not over
         self._save_lock = threading.Lock()
         self.model = self._load_model()
@@ -133,8 +136,18 @@ class PlannerNode(Node):
         from diagnostic_msgs.msg import DiagnosticArray
         self.pub_markers = self.create_publisher(MarkerArray, C.MARKERS, C.LATCHED)
         self.pub_diag = self.create_publisher(DiagnosticArray, C.DIAGNOSTICS, 10)
+        self.pub_results = self.create_publisher(String, C.RESULTS, C.RELIABLE)
         self.create_subscription(String, C.TASKS, self._on_tasks, C.RELIABLE)
         self.create_subscription(String, C.TEAM, self._on_team, C.RELIABLE)
+        from geometry_msgs.msg import PointStamped, PoseArray
+        self.create_subscription(PointStamped, C.CLICKED_POINT, self._on_clicked_point, C.RELIABLE)
+        self.create_subscription(PoseArray, C.TASK_POSES, self._on_task_poses, C.RELIABLE)
+        self._showing_team = True  # declared with the team in force; no change queued
+        for name, key in TEAM_PARAMS.items():
+            self.declare_parameter(name, list(getattr(self.model.team, key)), ParameterDescriptor(
+                description=f"the {key[:-1].upper()}s in force; set it to queue a team change (as a team `set`)",
+                type=ParameterType.PARAMETER_STRING_ARRAY), ignore_override=True)
+        self._showing_team = False
         self.create_subscription(String, C.EVENTS, self._on_event, C.RELIABLE)
         self.create_subscription(String, C.FLEET_STATE, self._on_fleet_state, C.STREAM)
         self._timer = self.create_timer(self.get_parameter("status_period").value, self._periodic)
@@ -182,11 +195,32 @@ class PlannerNode(Node):
         return MissionModel(inst)
 
     def _on_params(self, params):
+        team = {}
         for p in params:
             if p.name == "method" and p.value not in registry.available_methods():
                 return SetParametersResult(successful=False, reason=f"unknown method {p.value!r}; choose from "
                                            f"{', '.join(registry.available_methods())}")
+            if p.name in TEAM_PARAMS:
+                team[TEAM_PARAMS[p.name]] = list(p.value or [])
+        if team and not self._showing_team:
+            # the same change as a team `set` message: queued for the next recharge event, or refused now
+            uavs, ugvs = self.model.projected_team()
+            text = json.dumps({"op": "set", "uavs": team.get("uavs", uavs), "ugvs": team.get("ugvs", ugvs)})
+            result = self._submit("parameters", self.model.submit_team, text)
+            if result["status"] == "refused":
+                return SetParametersResult(successful=False, reason=f"{result['field']}: {result['reason']}")
         return SetParametersResult(successful=True)
+
+    def _show_team(self):
+        """team.uavs and team.ugvs read the team in force (a `set` of them is queued, then in force)."""
+        want = {"team.uavs": list(self.model.team.uavs), "team.ugvs": list(self.model.team.ugvs)}
+        if all(list(self.get_parameter(k).value or []) == v for k, v in want.items()):
+            return
+        self._showing_team = True
+        try:
+            self.set_parameters([Parameter(k, Parameter.Type.STRING_ARRAY, v) for k, v in want.items()])
+        finally:
+            self._showing_team = False
 
     # ---- inputs (validate and queue only) ------------------------------------------------------
     def _on_tasks(self, msg):
@@ -195,21 +229,56 @@ class PlannerNode(Node):
     def _on_team(self, msg):
         self._submit("team", self.model.submit_team, msg.data)
 
-    def _submit(self, topic, fn, text):
+    def _on_clicked_point(self, msg):
+        """RViz's Publish Point tool: one aerial task where the user clicked."""
+        p = msg.point
+        self._submit_tasks_at("clicked_point", msg.header.frame_id, [(p.x, p.y)], "click")
+
+    def _on_task_poses(self, msg):
+        """A PoseArray: one aerial task per pose."""
+        self._submit_tasks_at("tasks/poses", msg.header.frame_id, [(q.position.x, q.position.y) for q in msg.poses],
+                              "pose")
+
+    def _submit_tasks_at(self, topic, frame_id, points, prefix):
+        if frame_id != self.frame_id:
+            self._result({"request_id": self._new_request_id(), "topic": topic, "status": "refused",
+                          "field": "header.frame_id", "reason": f"must be the planner's frame {self.frame_id!r} "
+                          f"(no transform is looked up), got {frame_id!r}"})
+            return
+        # ids from the position (to the cm): the same click twice changes nothing
+        tasks = [{"id": f"{prefix}_{x:.2f}_{y:.2f}", "kind": "aerial", "x": x, "y": y} for x, y in points]
+        self._submit(topic, self.model.submit_tasks, json.dumps({"op": "add", "tasks": tasks}))
+
+    def _new_request_id(self) -> str:
+        self._requests += 1
+        return f"{self._run}-{self._requests}"
+
+    def _submit(self, topic, fn, text) -> dict:
+        """Validate and queue one message; publish its result (docs/ROS.md, Results) and return it."""
+        rid = request_id_of(text) or self._new_request_id()
+        result = {"request_id": rid, "topic": topic}
         try:
-            out = fn(text)
+            out = fn(text, request_id=rid)
             self.last_accepted = {"topic": topic, **out, "time": round(time.time(), 3)}
+            result.update(status="queued" if out["queued"] else "unchanged", **out)
             self.get_logger().info(f"{topic}: queued {out['queued']}, unchanged {out['unchanged']}")
             self._save()
-        except MessageError as e:
-            self.get_logger().warning(f"refused {topic} message: {e}")
         except InputError as e:
-            self.model.refuse(topic, e.field, e.reason)
+            if not isinstance(e, MessageError):
+                self.model.refuse(topic, e.field, e.reason)
+            result.update(status="refused", field=e.field, reason=e.reason)
             self.get_logger().warning(f"refused {topic} message: {e}")
         except Exception as e:  # never let a message kill the node
             self.model.refuse(topic, "message", f"internal error: {type(e).__name__}: {e}")
+            result.update(status="refused", field="message", reason=f"internal error: {type(e).__name__}: {e}")
             self.get_logger().error(f"error handling {topic} message: {e!r}")
+        self._result(result)
         self._publish_status()
+        return result
+
+    def _result(self, result: dict):
+        if not self._stopping.is_set():
+            self.pub_results.publish(C.string_msg({**result, "time": round(time.time(), 3)}))
 
     def _on_fleet_state(self, msg):
         try:
@@ -474,6 +543,10 @@ class PlannerNode(Node):
             self._last_seen.setdefault(name, now)
         self._publish_plan(rev)
         self._send_sync()  # no hold: the fleet carries on once it has this revision
+        for c in self.model.folded:
+            if c.msg.request_id:
+                self._result({"request_id": c.msg.request_id, "topic": c.kind, "status": "folded",
+                              "revision": rev.number})
 
     def _fleet_holds_for(self, revision, horizon_s, wait_s=1.0) -> bool:
         """False when /coroute/fleet/state shows the fleet past `horizon_s` without holding for
@@ -601,6 +674,7 @@ class PlannerNode(Node):
 
     def _periodic(self):
         self._check_lost()
+        self._show_team()
         fs = self.fleet_state or {}
         if (self.verdict is None and fs.get("stalled") and fs.get("revision") == self._current_number()
                 and not self.planning and not self.model.has_pending()):
