@@ -16,14 +16,15 @@ FAST_FLEET = {"speedup": 1200.0, "ack_timeout": 3.0, "hold_timeout": 40.0}
 
 
 def _assert_finished_cleanly(m: Mission, ex: dict):
+    st = m.status
+    assert st["remaining"] == 0 and st["visited"] == st["tasks"], st  # every visit reached the planner
     assert ex["check_feasible"], ex["check_violations"]
     assert ex["fleet_violations"] == [], ex["fleet_violations"]
     assert ex["unvisited"] == [] and ex["mission_complete"], ex["verdict"]
     r = m.check_executed()
     assert r.returncode == 0, r.stdout + r.stderr
     assert "BROKEN" not in m.log("fleet")
-    st = m.status
-    assert st["mission_complete"] and st["remaining"] == 0 and st["visited"] == st["tasks"], st
+    assert st["mission_complete"], st
 
 
 def test_planner_killed_while_planning_after_answering_a_hold(tmp_path):
@@ -94,7 +95,7 @@ def test_an_agent_that_dies_mid_mission(tmp_path, team, victim, moment):
         m.start("planner")
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
         m.start("fleet")
-        m.wait(lambda: m.fleet_state.get("t", 0.0) > 1200.0
+        m.wait(lambda: m.fleet_state.get("t", 0.0) > 600.0
                and m.fleet_state["agents"][victim]["mode"] == moment, 60.0, f"{victim} {moment}")
         m.set_fleet_param("dead", victim)
         m.wait(lambda: victim in m.status["lost"], 20.0, f"{victim} marked lost")
