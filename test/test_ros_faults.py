@@ -2,6 +2,7 @@
 (docs/ROS.md, The link and Reliability): either process SIGKILLed and restarted from its state
 file, agents that fail for good mid-mission, a team that cannot finish, signals during planning."""
 import json
+import os
 import signal
 import time
 
@@ -12,6 +13,14 @@ from ros_faults import Mission, aerial_visits
 pytest.importorskip("rclpy")
 
 NEW_TASK = {"id": "n0", "kind": "aerial", "x": 7200.0, "y": 9400.0}
+
+
+def record(what: str, **values):
+    """Measurements for bench/fault_scenarios.sh (a JSON line each, when COROUTE_FAULT_LOG names a file)."""
+    path = os.environ.get("COROUTE_FAULT_LOG")
+    if path:
+        with open(path, "a") as fh:
+            fh.write(json.dumps({"what": what, **values}) + "\n")
 FAST_FLEET = {"speedup": 1200.0, "ack_timeout": 3.0, "hold_timeout": 40.0}
 
 
@@ -30,7 +39,7 @@ def _assert_finished_cleanly(m: Mission, ex: dict):
 def test_planner_killed_while_planning_after_answering_a_hold(tmp_path):
     """SIGKILL between the hold and the revision: the restarted planner plans that revision again at the
     same horizon, so the fleet, holding there, gets it within seconds (never waits for hold_timeout)."""
-    m = Mission(tmp_path, 11, {"method": "drl", "samples": 100000, "replan_time_budget": 3.0,
+    m = Mission(tmp_path, 11, {"method": "drl", "samples": 100000, "replan_time_budget": 2.0,
                                "scenario": "U15G5-uniform-s2", "uavs": 2, "ugvs": 1},
                 {**FAST_FLEET, "speedup": 600.0})
     try:
@@ -45,9 +54,11 @@ def test_planner_killed_while_planning_after_answering_a_hold(tmp_path):
         killed = time.monotonic()
         m.wait(lambda: (m.fleet_state.get("hold") or {}).get("t") == pytest.approx(horizon), 10.0,
                "the fleet holding at the horizon")
+        restarted = time.monotonic()
         m.start("planner")
         m.wait(lambda: m.fleet_state.get("revision", 0) >= 2, 45.0, "revision 2 at the fleet")
-        held = time.monotonic() - killed
+        held, after_restart = time.monotonic() - killed, time.monotonic() - restarted
+        record("planner_restart_hold", held_s=round(held, 2), after_restart_s=round(after_restart, 2))
         assert held < 40.0, f"the fleet held {held:.1f} s"
         ex = m.executed()
     finally:
@@ -73,6 +84,8 @@ def test_fleet_killed_and_restarted_reports_every_visit(tmp_path):
         ex = m.executed()
     finally:
         m.close()
+    # every event of the restarted fleet reached the planner, and every one it waits on was answered
+    assert "no answer from the planner" not in m.log("fleet"), m.log("fleet")[-1500:]
     _assert_finished_cleanly(m, ex)
     assert len(aerial_visits(ex)) == len(set(aerial_visits(ex)))
 
