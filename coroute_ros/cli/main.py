@@ -13,7 +13,7 @@ import sys
 from ..problem.errors import CorouteError
 
 SUBCOMMANDS = ["quickstart", "generate", "check", "show", "plan", "bench", "train", "planner", "fleet", "demo",
-               "tasks", "team", "status"]
+               "tasks", "team", "status", "record"]
 
 
 def build_parser() -> argparse.ArgumentParser:
