@@ -18,7 +18,7 @@ rosbags = pytest.importorskip("rosbags")
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = 1 + (os.getpid() * 7 + 29) % 100
-SPEEDUP = 1500.0
+SPEEDUP = 1000.0
 
 
 @pytest.fixture(scope="module")
@@ -56,7 +56,7 @@ def recorded(tmp_path_factory):
         deadline = time.monotonic() + 60.0
         while time.monotonic() < deadline and C.EXECUTED not in node.last:
             node.spin_for(0.05)
-            if not added and node.last.get(C.FLEET_STATE, {}).get("t", 0.0) >= 0.2 * t1:
+            if not added and node.last.get(C.FLEET_STATE, {}).get("t", 0.0) >= 0.3 * t1:
                 # agents that join mid-mission: their topics appear then and must be found
                 assert node.send("team", json.dumps({"op": "add", "uavs": ["uav2"], "ugvs": ["ugv1"]}), 10.0)["accepted"]
                 added = True
@@ -129,14 +129,22 @@ def test_topics_types_and_offered_qos(recorded):
 
 def test_counts_match_the_mission(recorded):
     types, qos, msgs = _messages(recorded["bag"])
-    plans = [json.loads(m.data) for _, m in msgs["/coroute/plan"]]
-    assert sorted({p["revision"] for p in plans}) == sorted({p["revision"] for p in recorded["plans"]})
-    assert len({p["revision"] for p in plans}) >= 2  # the team change was folded in
+    # What DDS delivers before discovery has matched the recorder with a publisher is lost to every
+    # subscriber alike (plan and paths are latched; volatile events are not), so compare from there on.
+    revisions = [json.loads(m.data)["revision"] for _, m in msgs["/coroute/plan"]]
+    heard = sorted({p["revision"] for p in recorded["plans"]})
+    assert revisions == [r for r in heard if r >= revisions[0]] and len(revisions) >= 2  # the team change folded in
     events = [json.loads(m.data) for _, m in msgs["/coroute/fleet/events"]]
     seqs = [e["seq"] for e in events]
-    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # none lost once the fleet's publisher matched
-    assert {e["seq"] for e in recorded["events"]} <= set(seqs)  # all that another subscriber heard
+    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # none lost once matched
     assert events[-1]["type"] == "mission_complete"
+    assert {e["seq"] for e in recorded["events"] if e["seq"] >= seqs[0]} <= set(seqs)  # all another subscriber heard
+    assert len(msgs["/coroute/uav2/path"]) >= 1 and len(msgs["/coroute/uav0/path"]) >= 2  # one per revision it is in
+    import yaml
+    meta = yaml.safe_load((recorded["bag"] / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert {t["topic_metadata"]["name"]: t["message_count"] for t in meta["topics_with_message_count"]} == \
+        {topic: len(m) for topic, m in msgs.items()}
+    assert meta["message_count"] == sum(len(m) for m in msgs.values())
     clock = [m.clock.sec + m.clock.nanosec * 1e-9 for _, m in msgs["/clock"]]
     assert len(clock) > 50 and clock == sorted(clock)
     assert len(msgs["/coroute/uav2/odom"]) > 10

@@ -20,6 +20,7 @@ def register(sub):
     p.add_argument("--timeout", type=float, default=115.0, help="give up after this many wall seconds")
     p.add_argument("--model", default="", help="drl model file (default: the shipped one)")
     p.add_argument("--quiet", action="store_true", help="no progress lines, only the summary")
+    p.add_argument("--no-bag", action="store_true", help="do not record the mission to OUT/mission_bag")
     p.set_defaults(func=run)
 
 
@@ -34,4 +35,4 @@ def run(args) -> int:
         raise InputError("--method", f"unknown method {args.method!r}; choose from {', '.join(available_methods())}")
     from ..ros.demo import run_demo
     return run_demo(Path(args.out), domain, args.speedup, args.method, args.samples, args.seed, args.timeout,
-                    args.budget, args.quiet, args.model)
+                    args.budget, args.quiet, args.model, record=not args.no_bag)

@@ -20,6 +20,7 @@ from ..problem.generator import generate
 from ..simulation.plan import Plan
 from ..simulation.simulator import simulate
 from . import common as C
+from .demo_recording import DemoRecording
 from .processes import stop_processes
 
 
@@ -48,7 +49,7 @@ def new_task_points(inst, count: int, seed: int) -> list:
 
 
 def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: int, seed: int,
-             timeout: float, budget: float, quiet: bool = False, model: str = "") -> int:
+             timeout: float, budget: float, quiet: bool = False, model: str = "", record: bool = True) -> int:
     out.mkdir(parents=True, exist_ok=True)
     env = C.local_env(domain_id)
     os.environ.update({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": str(domain_id)})
@@ -58,6 +59,7 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
     py = sys.executable
     t_wall0 = time.monotonic()
     fleet_log, planner_log = open(out / "fleet.log", "w"), open(out / "planner.log", "w")
+    recording = DemoRecording(out, env) if record else None
     planner = subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args", "-p", f"instance_file:={inst_path}",
                                 "-p", f"method:={method}", "-p", f"samples:={int(samples)}",
                                 "-p", f"replan_time_budget:={float(budget)}"] + (["-p", f"model:={model}"] if model else []),
@@ -87,15 +89,17 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
                                  env=env, stdout=fleet_log, stderr=subprocess.STDOUT)
         if not quiet:
             print(f"demo: mock fleet at {speedup:.0f}x (domain {domain_id}, logs in {out})", file=sys.stderr)
-        code = _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner)
+        code = _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, recording)
     finally:
         node.destroy_node()
         rclpy.shutdown()
+        if recording is not None:
+            recording.stop()
         stop_processes((planner, fleet), (fleet_log, planner_log), grace_s=5.0)
     return code
 
 
-def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner) -> int:
+def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, recording) -> int:
     tty = sys.stderr.isatty() and not quiet
 
     def say(s, progress=False):
@@ -146,10 +150,10 @@ def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner) 
         say(f"demo: not finished within {timeout:.0f} s")
         return 1
     node.spin_for(0.3)
-    return _summary(node, out, t_wall0, say)
+    return _summary(node, out, t_wall0, say, recording)
 
 
-def _summary(node, out, t_wall0, say) -> int:
+def _summary(node, out, t_wall0, say, recording=None) -> int:
     from ..mission.report import mission_figure
     from ..problem.instance import Instance
 
@@ -169,6 +173,7 @@ def _summary(node, out, t_wall0, say) -> int:
                      "active": d.get("active_team"), "latency_s": d.get("latency_s"), "method": d.get("method")})
     png = out / "mission.png"
     mission_figure(revs, (inst, plan), png)
+    bag = recording.stop() if recording is not None else None
     wall = time.monotonic() - t_wall0
     lat = [r["latency_s"] for r in revs[1:]]
     summary = {
@@ -178,7 +183,7 @@ def _summary(node, out, t_wall0, say) -> int:
         "tasks": len(inst.tasks), "unvisited": ex["unvisited"], "all_visited": not ex["unvisited"],
         "check_feasible": res.feasible, "check_violations": [str(v) for v in res.violations],
         "check_mission_time_s": res.mission_time_s, "fleet_violations": ex["fleet_violations"],
-        "wall_s": round(wall, 1), "figure": str(png),
+        "wall_s": round(wall, 1), "figure": str(png), "bag": bag,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     say("")
@@ -200,6 +205,9 @@ def _summary(node, out, t_wall0, say) -> int:
     if ex["fleet_violations"]:
         say(f"fleet violations  {len(ex['fleet_violations'])}: {ex['fleet_violations'][0]}")
     say(f"figure            {png}")
+    if bag is not None:
+        say(f"mission bag       {bag['bag']} ({bag['messages']} messages on {bag['topics']} topics, MCAP)" if bag["ok"]
+            else f"mission bag       FAILED (see {out / 'recorder.log'})")
     say(f"wall time         {wall:.1f} s")
-    ok = res.feasible and not ex["unvisited"] and not ex["fleet_violations"]
+    ok = res.feasible and not ex["unvisited"] and not ex["fleet_violations"] and (bag is None or bag["ok"])
     return 0 if ok else 1
