@@ -27,7 +27,9 @@ setup(
     maintainer_email="dev@coroute.invalid",
     description="Energy-constrained cooperative routing of UAV and UGV teams (Mondal et al.)",
     license="Apache-2.0",
-    tests_require=["pytest"],
+    # colcon test runs pytest when it finds pytest among the test dependencies; setuptools >= 72 no
+    # longer keeps tests_require, so it is declared as the "test" extra, which colcon also reads.
+    extras_require={"test": ["pytest"]},
     entry_points={
         "console_scripts": [
             "coroute = coroute_ros.cli.main:main",
