@@ -188,3 +188,23 @@ def test_last_path_of_each_agent_is_the_last_plans_route(recorded):
 
 def _same(pose, point):
     return abs(pose[0] - point[0]) < 1e-6 and abs(pose[1] - point[1]) < 1e-6 and abs(pose[2] - point[2]) < 1e-2
+
+
+def test_sigterm_on_an_idle_domain_leaves_an_empty_readable_bag(tmp_path):
+    from rosbags.highlevel import AnyReader
+
+    bag = tmp_path / "empty_bag"
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", PYTHONUNBUFFERED="1")
+    p = subprocess.Popen([sys.executable, "-m", "coroute_ros", "record", "--out", str(bag),
+                          "--domain-id", str((DOMAIN + 1) % 100)], cwd=ROOT, env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        lines = iter(p.stdout.readline, "")
+        assert any("coroute record: recording" in line for line in lines)  # subscribed: the start line
+        p.send_signal(signal.SIGTERM)
+        assert p.wait(20.0) == 0
+    finally:
+        if p.poll() is None:
+            p.kill()
+    with AnyReader([bag]) as reader:
+        assert reader.message_count == 0 and list(reader.messages()) == []

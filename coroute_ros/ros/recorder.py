@@ -20,8 +20,8 @@ from ..bags.names import AGENT, TopicSelection, resolve
 from ..bags.writer import BagError, MissionBag, OfferedQos
 from . import common as C
 
-# The lead adds C.RESULTS (issue 11, item 3); recorded once it exists.
-RESULTS = getattr(C, "RESULTS", "/coroute/results")
+# The planner's per-command results (issue 11, item 3), beside the status until common names them.
+RESULTS = getattr(C, "RESULTS", C.STATUS.rsplit("/", 1)[0] + "/results")
 
 STRING = "std_msgs/msg/String"
 RECORDED = {C.CLOCK: "rosgraph_msgs/msg/Clock", C.STATUS: STRING, C.PLAN: STRING, C.EVENTS: STRING,
