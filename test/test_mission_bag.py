@@ -15,6 +15,7 @@ from coroute_ros.ros.processes import stop_processes
 
 rclpy = pytest.importorskip("rclpy")
 rosbags = pytest.importorskip("rosbags")
+from coroute_ros.ros import common as C  # noqa: E402  (needs rclpy)
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = int(os.environ.get("ROS_DOMAIN_ID") or 1 + (os.getpid() * 7 + 29) % 100)
@@ -43,7 +44,6 @@ def recorded(tmp_path_factory):
                           "-p", "scenario:=U15G5-uniform-s3"],
                          cwd=ROOT, env=env, stdout=logs["planner"], stderr=subprocess.STDOUT),
     ]
-    from coroute_ros.ros import common as C
     from coroute_ros.ros.client import Client
 
     rclpy.init(args=[])
@@ -208,3 +208,42 @@ def test_sigterm_on_an_idle_domain_leaves_an_empty_readable_bag(tmp_path):
             p.kill()
     with AnyReader([bag]) as reader:
         assert reader.message_count == 0 and list(reader.messages()) == []
+
+
+@pytest.mark.skipif(C.STATUS.startswith("/"), reason="topic names are still absolute (issue 11, item 1 makes them relative)")
+def test_namespace_records_that_mission_only(tmp_path):
+    from nav_msgs.msg import Path as PathMsg
+    from rosbags.highlevel import AnyReader
+    from std_msgs.msg import String
+
+    domain = (DOMAIN + 2) % 100
+    os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain))
+    bag = tmp_path / "team_a_bag"
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    p = subprocess.Popen([sys.executable, "-m", "coroute_ros", "record", "--out", str(bag), "--namespace", "/team_a",
+                          "--domain-id", str(domain)], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True)
+    rclpy.init(args=[])
+    nodes = []
+    try:
+        assert any("coroute record: recording" in line for line in iter(p.stdout.readline, ""))
+        for ns in ("/team_a", "/team_b", "/"):  # two missions beside ours, one in the root
+            node = rclpy.create_node("fake_planner", namespace=ns)
+            node.create_publisher(String, C.STATUS, C.LATCHED).publish(String(data=f'{{"ns": "{ns}"}}'))
+            node.create_publisher(PathMsg, C.path_topic("uav0"), C.LATCHED).publish(PathMsg())
+            nodes.append(node)
+        end = time.monotonic() + 3.0  # the recorder finds the paths by polling, every 0.2 s
+        while time.monotonic() < end:
+            for node in nodes:
+                rclpy.spin_once(node, timeout_sec=0.05)
+        p.send_signal(signal.SIGINT)
+        assert p.wait(20.0) == 0
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.shutdown()
+        if p.poll() is None:
+            p.kill()
+    with AnyReader([bag]) as reader:
+        got = sorted((c.topic, c.msgcount) for c in reader.connections)
+    assert got == [("/team_a/coroute/status", 1), ("/team_a/coroute/uav0/path", 1)]
