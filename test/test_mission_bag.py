@@ -210,7 +210,8 @@ def test_sigterm_on_an_idle_domain_leaves_an_empty_readable_bag(tmp_path):
         assert reader.message_count == 0 and list(reader.messages()) == []
 
 
-@pytest.mark.skipif(C.STATUS.startswith("/"), reason="topic names are still absolute (issue 11, item 1 makes them relative)")
+@pytest.mark.skipif(C.STATUS.startswith("/"),
+                    reason="topic names are still absolute (issue 11, item 1 makes them relative)")
 def test_namespace_records_that_mission_only(tmp_path):
     from nav_msgs.msg import Path as PathMsg
     from rosbags.highlevel import AnyReader
