@@ -135,9 +135,9 @@ def test_counts_match_the_mission(recorded):
     heard = sorted({p["revision"] for p in recorded["plans"]})
     assert revisions == [r for r in heard if r >= revisions[0]] and len(revisions) >= 2  # the team change folded in
     events = [json.loads(m.data) for _, m in msgs["/coroute/fleet/events"]]
-    seqs = [e["seq"] for e in events]
-    assert seqs == list(range(seqs[0], seqs[0] + len(seqs)))  # none lost once matched
-    assert events[-1]["type"] == "mission_complete"
+    seqs = sorted({e["seq"] for e in events})  # the fleet sends an event again until the planner acknowledges it
+    assert seqs == list(range(seqs[0], seqs[-1] + 1))  # none lost once matched
+    assert "mission_complete" in {e["type"] for e in events}
     assert {e["seq"] for e in recorded["events"] if e["seq"] >= seqs[0]} <= set(seqs)  # all another subscriber heard
     assert len(msgs["/coroute/uav2/path"]) >= 1 and len(msgs["/coroute/uav0/path"]) >= 2  # one per revision it is in
     import yaml
