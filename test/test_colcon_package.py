@@ -18,7 +18,7 @@ PACKAGE_FILES = ["setup.py", "setup.cfg", "package.xml", "pytest.ini", "resource
 def _colcon():
     exe = shutil.which("colcon", path=str(Path(sys.executable).parent)) or shutil.which("colcon")
     if exe is None:
-        pytest.fail("colcon is not installed: scripts/bootstrap.sh installs requirements.txt (colcon-common-extensions)")
+        pytest.fail("colcon is not installed: scripts/bootstrap.sh installs it (requirements.txt)")
     return exe
 
 

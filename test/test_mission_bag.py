@@ -58,7 +58,8 @@ def recorded(tmp_path_factory):
             node.spin_for(0.05)
             if not added and node.last.get(C.FLEET_STATE, {}).get("t", 0.0) >= 0.3 * t1:
                 # agents that join mid-mission: their topics appear then and must be found
-                assert node.send("team", json.dumps({"op": "add", "uavs": ["uav2"], "ugvs": ["ugv1"]}), 10.0)["accepted"]
+                change = json.dumps({"op": "add", "uavs": ["uav2"], "ugvs": ["ugv1"]})
+                assert node.send("team", change, 10.0)["accepted"]
                 added = True
         assert C.EXECUTED in node.last, f"the mission did not finish; logs in {out}"
         node.spin_for(0.5)
