@@ -14,17 +14,10 @@ def add_domain_arg(p, namespace=True):
 
 
 def namespace(args) -> str:
-    """The --namespace as a ROS namespace ('' for the root), or InputError naming it."""
-    import re
-
-    from ..problem.errors import InputError
-    ns = (getattr(args, "namespace", "") or "").strip()
-    if ns in ("", "/"):
-        return ""
-    ns = "/" + ns.strip("/")
-    if not re.fullmatch(r"(/[A-Za-z][A-Za-z0-9_]*)+", ns) or "__" in ns:
-        raise InputError("--namespace", f"must be a ROS namespace such as /team_a, got {args.namespace!r}")
-    return ns
+    """The --namespace as a node namespace ('' for the root), or InputError naming it."""
+    from ..bags.names import validate_namespace
+    ns = validate_namespace((getattr(args, "namespace", "") or "").strip())
+    return "" if ns == "/" else ns
 
 
 def setup_env(args):

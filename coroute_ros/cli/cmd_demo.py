@@ -5,6 +5,7 @@ import os
 from pathlib import Path
 
 from ..problem.errors import InputError
+from . import _ros
 
 
 def register(sub):
@@ -21,6 +22,7 @@ def register(sub):
     p.add_argument("--model", default="", help="drl model file (default: the shipped one)")
     p.add_argument("--quiet", action="store_true", help="no progress lines, only the summary")
     p.add_argument("--no-bag", action="store_true", help="do not record the mission to OUT/mission_bag")
+    p.add_argument("--namespace", default="", help="run the mission's nodes in this ROS namespace, e.g. /team_a")
     p.set_defaults(func=run)
 
 
@@ -35,4 +37,4 @@ def run(args) -> int:
         raise InputError("--method", f"unknown method {args.method!r}; choose from {', '.join(available_methods())}")
     from ..ros.demo import run_demo
     return run_demo(Path(args.out), domain, args.speedup, args.method, args.samples, args.seed, args.timeout,
-                    args.budget, args.quiet, args.model, record=not args.no_bag)
+                    args.budget, args.quiet, args.model, record=not args.no_bag, namespace=_ros.namespace(args))

@@ -14,7 +14,6 @@ def register(sub):
                                    "offered QoS, until SIGINT or SIGTERM (exit 0, the bag complete). The bag "
                                    "opens with `ros2 bag info/play`, Foxglove and rosbags.")
     p.add_argument("--out", required=True, help="bag folder to create (must not exist)")
-    p.add_argument("--namespace", default="/", help="the mission's namespace (default: the root)")
     p.add_argument("--duration", type=float, default=None, help="stop after this many wall seconds")
     p.add_argument("--quiet", action="store_true", help="no start and end lines")
     _ros.add_domain_arg(p)

@@ -49,7 +49,8 @@ def new_task_points(inst, count: int, seed: int) -> list:
 
 
 def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: int, seed: int,
-             timeout: float, budget: float, quiet: bool = False, model: str = "", record: bool = True) -> int:
+             timeout: float, budget: float, quiet: bool = False, model: str = "", record: bool = True,
+             namespace: str = "") -> int:
     out.mkdir(parents=True, exist_ok=True)
     env = C.local_env(domain_id)
     os.environ.update({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": str(domain_id)})
@@ -59,8 +60,9 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
     py = sys.executable
     t_wall0 = time.monotonic()
     fleet_log, planner_log = open(out / "fleet.log", "w"), open(out / "planner.log", "w")
-    recording = DemoRecording(out, env) if record else None
-    planner = subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args", "-p", f"instance_file:={inst_path}",
+    recording = DemoRecording(out, env, namespace or "/") if record else None
+    in_ns = ["-r", f"__ns:={namespace}"] if namespace else []  # every topic of the mission under it
+    planner = subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args"] + in_ns + ["-p", f"instance_file:={inst_path}",
                                 "-p", f"method:={method}", "-p", f"samples:={int(samples)}",
                                 "-p", f"replan_time_budget:={float(budget)}"] + (["-p", f"model:={model}"] if model else []),
                                env=env, stdout=planner_log, stderr=subprocess.STDOUT)
@@ -70,7 +72,7 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
     from .client import Client
 
     rclpy.init(args=[])
-    node = Client("coroute_demo", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE))
+    node = Client("coroute_demo", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE), namespace=namespace)
     code = 1
     fleet = None
     try:
@@ -83,7 +85,7 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
             return 1
         if speedup is None:
             speedup = min(3000.0, max(100.0, node.last[C.PLAN]["mission_time_s"] * 1.3 / 65.0))
-        fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args",
+        fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args"] + in_ns + [
                                   "-p", f"speedup:={float(speedup)}", "-p", f"out_dir:={out}",
                                   "-p", "exit_on_complete:=true"],
                                  env=env, stdout=fleet_log, stderr=subprocess.STDOUT)
