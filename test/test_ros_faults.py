@@ -37,8 +37,9 @@ def _assert_finished_cleanly(m: Mission, ex: dict):
 
 
 def test_planner_killed_while_planning_after_answering_a_hold(tmp_path):
-    """SIGKILL between the hold and the revision: the restarted planner plans that revision again at the
-    same horizon, so the fleet, holding there, gets it within seconds (never waits for hold_timeout)."""
+    """SIGKILL between the hold and the revision: the restarted planner releases the fleet as soon as
+    it is up (never after hold_timeout); the change stays queued and is folded in at the next
+    recharge event; nothing is lost or visited twice."""
     m = Mission(tmp_path, 11, {"method": "drl", "samples": 100000, "replan_time_budget": 2.0,
                                "scenario": "U15G5-uniform-s2", "uavs": 2, "ugvs": 1},
                 {**FAST_FLEET, "speedup": 600.0})
@@ -56,10 +57,12 @@ def test_planner_killed_while_planning_after_answering_a_hold(tmp_path):
                "the fleet holding at the horizon")
         restarted = time.monotonic()
         m.start("planner")
-        m.wait(lambda: m.fleet_state.get("revision", 0) >= 2, 45.0, "revision 2 at the fleet")
+        m.wait(lambda: m.fleet_state.get("hold") is None or m.fleet_state.get("revision", 0) >= 2, 35.0,
+               "the fleet released")
         held, after_restart = time.monotonic() - killed, time.monotonic() - restarted
         record("planner_restart_hold", held_s=round(held, 2), after_restart_s=round(after_restart, 2))
-        assert held < 40.0, f"the fleet held {held:.1f} s"
+        assert held < 35.0, f"the fleet held {held:.1f} s"
+        m.wait(lambda: m.fleet_state.get("revision", 0) >= 2, 45.0, "revision 2 at the fleet")
         ex = m.executed()
     finally:
         m.close()

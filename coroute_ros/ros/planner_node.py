@@ -163,14 +163,13 @@ class PlannerNode(Node):
             self.latencies = [round(r.latency_s, 4) for r in self.model.history]
             self.complete = bool(self.verdict and self.verdict.get("complete"))
             self._publish_plan(self.model.current)
-            hold = self.hold
-            if hold is not None and hold["revision"] > self.model.current.number and self.model.has_pending():
-                # the replan died with the old process: do it again at the same horizon (the fleet holds there)
-                self.planning = True
-                self.horizon_s = float(hold["t"])
-                self._jobs.put(("replan", self.horizon_s, f"{hold.get('reason')} (again, after a restart)"))
-            else:
+            if self.hold is not None:
+                # the replan died with the old process: give it up at once rather than hold the fleet while the
+                # policy loads again (seconds under load); the changes stay queued for the next recharge event
+                self.get_logger().warning(f"the replan for revision {self.hold['revision']} died with the old "
+                                          "process: releasing the fleet; its changes wait for the next recharge event")
                 self.hold = None
+                self._save()
         self._send_sync()  # latched: a fleet that holds for a replan that died with the old process is released
         self._publish_status()
 
