@@ -5,9 +5,19 @@ import contextlib
 import os
 
 
-def add_domain_arg(p):
+def add_domain_arg(p, namespace=True):
     p.add_argument("--domain-id", type=int, default=None,
                    help="ROS_DOMAIN_ID to use (default: the environment's, else 0)")
+    if namespace:
+        p.add_argument("--namespace", default="",
+                       help="the mission's ROS namespace, e.g. /team_a (the nodes' -r __ns:=/team_a)")
+
+
+def namespace(args) -> str:
+    """The --namespace as a node namespace ('' for the root), or InputError naming it."""
+    from ..bags.names import validate_namespace
+    ns = validate_namespace((getattr(args, "namespace", "") or "").strip())
+    return "" if ns == "/" else ns
 
 
 def setup_env(args):
@@ -28,7 +38,7 @@ def client_session(args, name="coroute_cli", follow=None):
     rclpy.init(args=[])
     node = None
     try:
-        node = Client(name, follow=follow or (C.STATUS,))
+        node = Client(name, follow=follow or (C.STATUS,), namespace=namespace(args))
         yield node
     finally:
         if node is not None:
@@ -37,7 +47,9 @@ def client_session(args, name="coroute_cli", follow=None):
             rclpy.shutdown()
 
 
-def ros_args(params: dict, params_file=None) -> list:
+def ros_args(params: dict, params_file=None, extra=()) -> list:
+    """rclpy arguments: the params file, then our options as -p, then the user's own --ros-args
+    (which come last, so they win, as on a `ros2 run` command line)."""
     out = ["--ros-args"]
     if params_file:
         out += ["--params-file", str(params_file)]
@@ -47,4 +59,5 @@ def ros_args(params: dict, params_file=None) -> list:
         if isinstance(v, bool):
             v = "true" if v else "false"
         out += ["-p", f"{k}:={v}"]
-    return out
+    extra = list(extra)
+    return out + (extra[1:] if extra[:1] == ["--ros-args"] else extra)

@@ -14,6 +14,7 @@ the whole executed mission can be checked with `coroute check` afterwards.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 import time
@@ -24,7 +25,7 @@ from ..problem.instance import (AERIAL, GROUND, Instance, MissionState, Task, Te
                                 UgvState)
 from ..simulation.plan import Plan
 from ..simulation.simulator import StepTiming, simulate
-from .commit import Commitment, commitment, state_after
+from .commit import Commitment, commitment, recharge_pairs, state_after
 from .messages import MessageError, TaskMessage, TeamMessage, parse_task_message, parse_team_message
 
 ROAD_TOLERANCE_M = 1.0
@@ -86,6 +87,7 @@ class MissionModel:
         self.all_uavs = list(base.team.uavs)
         self.all_ugvs = list(base.team.ugvs)
         self.pending: list = []  # Change
+        self.folded: list = []  # Change: those the last accepted revision folded in
         self._seq = 0
         self.current: Revision | None = None
         self.history: list = []  # Revision: the first and the last HISTORY_KEEP (memory stays flat)
@@ -95,7 +97,9 @@ class MissionModel:
         self.notes: list = []
         self.reported_visited: set = {base.depot}
         self.lost: set = set()  # agents marked lost (silent too long): removed, their unreported visits redone
-        self.recharges_started: dict = {}  # UGV -> recharges the fleet reported it starting (events or state)
+        # agent -> steps the fleet reported it has done, a recharge under way included (events or state):
+        # where a lost agent's route ends (it does what it has started, nothing more)
+        self.progress: dict = {}
         self.error: str | None = None  # the remaining team cannot finish the mission (set, never cleared)
 
     # ---- the mission once queued changes are in ---------------------------------------------
@@ -115,6 +119,12 @@ class MissionModel:
                 uavs, ugvs = _apply_team(c.msg, uavs, ugvs)
         return tasks, uavs, ugvs
 
+    def projected_team(self) -> tuple:
+        """(uavs, ugvs) once every queued change is in."""
+        with self.lock:
+            _, uavs, ugvs = self._projected()
+            return uavs, ugvs
+
     def visited_or_committed(self) -> set:
         done = set(self.reported_visited)
         cur = self.current
@@ -124,11 +134,12 @@ class MissionModel:
         return done
 
     # ---- input ----------------------------------------------------------------------------
-    def submit_tasks(self, text) -> dict:
-        """Validate and queue a task message; returns {"queued": n, "unchanged": m}."""
+    def submit_tasks(self, text, request_id: str | None = None) -> dict:
+        """Validate and queue a task message; returns {"queued": n, "unchanged": m}. `request_id`
+        names the change when the message does not (its results echo it)."""
         with self.lock:
             try:
-                msg = parse_task_message(text)
+                msg = _named(parse_task_message(text), request_id)
                 return self._submit_tasks(msg)
             except MessageError as e:
                 self._refuse("tasks", e)
@@ -171,7 +182,7 @@ class MissionModel:
                                    f"aerial task {t.id!r} at ({t.x:.0f}, {t.y:.0f}) is out of every UAV's reach: "
                                    f"farther than {half:.0f} m from every ground point")
         if new:
-            self._queue("tasks", TaskMessage("add", tuple(new)))
+            self._queue("tasks", TaskMessage("add", tuple(new), request_id=msg.request_id))
         return {"queued": len(new), "unchanged": same}
 
     def _task_from_spec(self, spec, fld: str) -> Task:
@@ -201,10 +212,10 @@ class MissionModel:
         half = self.base.params.range_m / 2 + 1e-6
         return any(math.hypot(x - g.x, y - g.y) <= half for g in ground)
 
-    def submit_team(self, text) -> dict:
+    def submit_team(self, text, request_id: str | None = None) -> dict:
         with self.lock:
             try:
-                msg = parse_team_message(text)
+                msg = _named(parse_team_message(text), request_id)
                 return self._submit_team(msg)
             except MessageError as e:
                 self._refuse("team", e)
@@ -294,9 +305,8 @@ class MissionModel:
                         removals.extend(c.msg.ids)
                 else:
                     uavs, ugvs = _apply_team(c.msg, uavs, ugvs)
-            leaving = frozenset(set(self.team.uavs) - set(uavs))
-            lost_ugvs = {g: self.recharges_started.get(g, 0) for g in self.lost if g in cur.plan.ugvs}
-            com = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_ugvs)
+            leaving = frozenset(set(self.team.uavs) - set(uavs) - self.lost)  # they fly on to their next landing
+            com = commitment(cur.plan, cur.timelines, horizon_s, leaving, self._lost_done(cur.plan))
             counts = com.counts
             pplan, ptl = com.prefixes(cur.plan, cur.timelines)
             for u, ku in sorted(com.converted.items()):
@@ -348,6 +358,16 @@ class MissionModel:
             return Job(cur.number + 1, horizon_s, plan_inst, counts, last_seq, team, task_list, joined, retired, notes,
                        com, pplan, ptl, full)
 
+    def _lost_done(self, plan: Plan) -> dict:
+        """Lost agent -> the steps of its route it has done (or started: a recharge), as the fleet
+        reported them for it or for its partners: a recharge its partner reports is one it did too."""
+        done = {a: self.progress.get(a, 0) for a in self.lost if a in plan.uavs or a in plan.ugvs}
+        u2g, g2u = recharge_pairs(plan)
+        for (a, ka), (b, kb) in list(u2g.items()) + list(g2u.items()):
+            if a in done and kb < self.progress.get(b, 0):
+                done[a] = max(done[a], ka + 1)
+        return done
+
     def _whole_instance(self, tasks: list, joined: dict, team: Team) -> Instance:
         uavs = list(self.all_uavs) + [a for a in team.uavs if a not in self.all_uavs]
         ugvs = list(self.all_ugvs) + [a for a in team.ugvs if a not in self.all_ugvs]
@@ -361,7 +381,9 @@ class MissionModel:
         # every part was validated already (tasks on submission, the state is ours): built directly, which
         # spares a validation over the whole mission on every replan
         b = self.base
-        return Instance(b.name, b.params, b.roads, list(tasks), b.depot, Team(tuple(uavs), tuple(ugvs)), state, b.frame_id)
+        failed = tuple(a for a in uavs + ugvs if a in self.lost)
+        return Instance(b.name, b.params, b.roads, list(tasks), b.depot, Team(tuple(uavs), tuple(ugvs), failed), state,
+                        b.frame_id)
 
     def accept(self, job: Job, plan: Plan, latency_s: float, method: str) -> Revision:
         """Make `plan` (for `job.instance`) current, or raise InputError saying why not."""
@@ -437,6 +459,7 @@ class MissionModel:
             self.joined = dict(job.joined)
             self.retired = set(job.retired)
             self.waited = waited
+            self.folded = [c for c in self.pending if c.seq <= job.last_seq]  # for the node's results
             self.pending = [c for c in self.pending if c.seq > job.last_seq]
             self.notes.extend(job.notes)
             del self.notes[:-NOTES_KEEP]
@@ -461,11 +484,10 @@ class MissionModel:
         with self.lock:
             self.reported_visited.add(point)
 
-    def report_recharge(self, ugv, started: int | None = None):
-        """A recharge_start on `ugv` (count one more), or the fleet's word that it has started `started`."""
+    def report_progress(self, agent, done: int):
+        """The fleet's word that `agent` has done (or, a recharge, started) its first `done` steps."""
         with self.lock:
-            n = self.recharges_started.get(ugv, 0)
-            self.recharges_started[ugv] = n + 1 if started is None else max(n, int(started))
+            self.progress[agent] = max(self.progress.get(agent, 0), int(done))
 
     def counts(self) -> dict:
         with self.lock:
@@ -486,7 +508,7 @@ class MissionModel:
                 "joined": self.joined, "retired": sorted(self.retired),
                 "all_uavs": self.all_uavs, "all_ugvs": self.all_ugvs,
                 "reported_visited": sorted(self.reported_visited), "lost": sorted(self.lost),
-                "recharges_started": dict(self.recharges_started), "error": self.error, "replans": self.replans,
+                "progress": dict(self.progress), "error": self.error, "replans": self.replans,
                 "waited": self.waited,
                 "notes": self.notes[-20:],
                 "revision": None if cur is None else {
@@ -509,7 +531,7 @@ class MissionModel:
         m.all_uavs, m.all_ugvs = list(d["all_uavs"]), list(d["all_ugvs"])
         m.reported_visited = set(d["reported_visited"])
         m.lost = set(d.get("lost", []))
-        m.recharges_started = {k: int(v) for k, v in d.get("recharges_started", {}).items()}
+        m.progress = {k: int(v) for k, v in d.get("progress", d.get("recharges_started", {})).items()}
         m.error = d.get("error")
         m.waited = bool(d.get("waited", False))
         m.replans = int(d.get("replans", max(0, (d.get("revision") or {}).get("number", 1) - 1)))
@@ -553,14 +575,19 @@ def _timing_dict(t: StepTiming) -> dict:
 
 def _change_dict(c: Change) -> dict:
     import json
+    rid = {"request_id": c.msg.request_id} if c.msg.request_id else {}
     if c.kind == "tasks":
         if c.msg.op == "add":
-            text = json.dumps({"op": "add", "tasks": [t.to_dict() for t in c.msg.tasks]})
+            text = json.dumps({"op": "add", "tasks": [t.to_dict() for t in c.msg.tasks], **rid})
         else:
-            text = json.dumps({"op": "remove", "ids": list(c.msg.ids)})
+            text = json.dumps({"op": "remove", "ids": list(c.msg.ids), **rid})
     else:
-        text = json.dumps({"op": c.msg.op, "uavs": list(c.msg.uavs), "ugvs": list(c.msg.ugvs)})
+        text = json.dumps({"op": c.msg.op, "uavs": list(c.msg.uavs), "ugvs": list(c.msg.ugvs), **rid})
     return {"kind": c.kind, "text": text}
+
+
+def _named(msg, request_id):
+    return msg if msg.request_id or not request_id else dataclasses.replace(msg, request_id=request_id)
 
 
 def _apply_team(msg: TeamMessage, uavs: list, ugvs: list):

@@ -20,6 +20,7 @@ from ..problem.generator import generate
 from ..simulation.plan import Plan
 from ..simulation.simulator import simulate
 from . import common as C
+from .demo_recording import DemoRecording
 from .processes import stop_processes
 
 
@@ -48,7 +49,8 @@ def new_task_points(inst, count: int, seed: int) -> list:
 
 
 def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: int, seed: int,
-             timeout: float, budget: float, quiet: bool = False, model: str = "", road_map=None) -> int:
+             timeout: float, budget: float, quiet: bool = False, model: str = "", record: bool = True,
+             namespace: str = "", road_map=None) -> int:
     """`road_map` (a maps.roads_file.RoadMap): play the case study on that real map instead."""
     out.mkdir(parents=True, exist_ok=True)
     env = C.local_env(domain_id)
@@ -65,7 +67,9 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
     py = sys.executable
     t_wall0 = time.monotonic()
     fleet_log, planner_log = open(out / "fleet.log", "w"), open(out / "planner.log", "w")
-    planner = subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args", "-p", f"instance_file:={inst_path}",
+    recording = DemoRecording(out, env, namespace or "/") if record else None
+    in_ns = ["-r", f"__ns:={namespace}"] if namespace else []  # every topic of the mission under it
+    planner = subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args"] + in_ns + ["-p", f"instance_file:={inst_path}",
                                 "-p", f"method:={method}", "-p", f"samples:={int(samples)}",
                                 "-p", f"replan_time_budget:={float(budget)}"] + (["-p", f"model:={model}"] if model else []),
                                env=env, stdout=planner_log, stderr=subprocess.STDOUT)
@@ -75,7 +79,7 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
     from .client import Client
 
     rclpy.init(args=[])
-    node = Client("coroute_demo", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE))
+    node = Client("coroute_demo", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE), namespace=namespace)
     code = 1
     fleet = None
     try:
@@ -88,21 +92,23 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
             return 1
         if speedup is None:
             speedup = min(3000.0, max(100.0, node.last[C.PLAN]["mission_time_s"] * 1.3 / 65.0))
-        fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args",
+        fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args"] + in_ns + [
                                   "-p", f"speedup:={float(speedup)}", "-p", f"out_dir:={out}",
                                   "-p", "exit_on_complete:=true"],
                                  env=env, stdout=fleet_log, stderr=subprocess.STDOUT)
         if not quiet:
             print(f"demo: mock fleet at {speedup:.0f}x (domain {domain_id}, logs in {out})", file=sys.stderr)
-        code = _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, inst.geo)
+        code = _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, recording, inst.geo)
     finally:
         node.destroy_node()
         rclpy.shutdown()
+        if recording is not None:
+            recording.stop()
         stop_processes((planner, fleet), (fleet_log, planner_log), grace_s=5.0)
     return code
 
 
-def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, geo=None) -> int:
+def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, recording, geo=None) -> int:
     tty = sys.stderr.isatty() and not quiet
 
     def say(s, progress=False):
@@ -153,10 +159,10 @@ def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, 
         say(f"demo: not finished within {timeout:.0f} s")
         return 1
     node.spin_for(0.3)
-    return _summary(node, out, t_wall0, say, geo)
+    return _summary(node, out, t_wall0, say, recording, geo)
 
 
-def _summary(node, out, t_wall0, say, geo=None) -> int:
+def _summary(node, out, t_wall0, say, recording=None, geo=None) -> int:
     from ..mission.report import mission_figure
     from ..problem.instance import Instance
 
@@ -182,6 +188,7 @@ def _summary(node, out, t_wall0, say, geo=None) -> int:
         inst.geo = inst.geo or geo
         map_png = out / "map_routes.png"
         save_routes_png(inst, plan, res, map_png, f"{inst.name}: executed mission, {ex['mission_time_s'] / 60:.1f} min")
+    bag = recording.stop() if recording is not None else None
     wall = time.monotonic() - t_wall0
     lat = [r["latency_s"] for r in revs[1:]]
     summary = {
@@ -191,7 +198,7 @@ def _summary(node, out, t_wall0, say, geo=None) -> int:
         "tasks": len(inst.tasks), "unvisited": ex["unvisited"], "all_visited": not ex["unvisited"],
         "check_feasible": res.feasible, "check_violations": [str(v) for v in res.violations],
         "check_mission_time_s": res.mission_time_s, "fleet_violations": ex["fleet_violations"],
-        "wall_s": round(wall, 1), "figure": str(png),
+        "wall_s": round(wall, 1), "figure": str(png), "bag": bag,
     }
     if map_png is not None:
         summary["map_figure"] = str(map_png)
@@ -215,6 +222,9 @@ def _summary(node, out, t_wall0, say, geo=None) -> int:
     if ex["fleet_violations"]:
         say(f"fleet violations  {len(ex['fleet_violations'])}: {ex['fleet_violations'][0]}")
     say(f"figure            {png}" + (f", {map_png} (map data © OpenStreetMap contributors, ODbL)" if map_png else ""))
+    if bag is not None:
+        say(f"mission bag       {bag['bag']} ({bag['messages']} messages on {bag['topics']} topics, MCAP)" if bag["ok"]
+            else f"mission bag       FAILED (see {out / 'recorder.log'})")
     say(f"wall time         {wall:.1f} s")
-    ok = res.feasible and not ex["unvisited"] and not ex["fleet_violations"]
+    ok = res.feasible and not ex["unvisited"] and not ex["fleet_violations"] and (bag is None or bag["ok"])
     return 0 if ok else 1
