@@ -43,8 +43,8 @@ def main(argv=None) -> int:
         r = simulate(inst, result_plan)
         walls.append(wall)
         cpus.append(cpu)
-        print(f"{a.seed_base + k},{r.mission_time_s / 60:.3f},{wall:.3f},{cpu:.3f},{r.feasible},{os.getloadavg()[0]:.2f}",
-              flush=True)
+        print(f"{a.seed_base + k},{r.mission_time_s / 60:.3f},{wall:.3f},{cpu:.3f},{r.feasible},"
+              f"{os.getloadavg()[0]:.2f}", flush=True)
     print(f"# wall median {statistics.median(walls):.3f} max {max(walls):.3f}; "
           f"cpu median {statistics.median(cpus):.3f} max {max(cpus):.3f}", file=sys.stderr)
     return 0

@@ -248,8 +248,41 @@ def test_cli_import_generate_plan_check(tmp_path, capsys):
     capsys.readouterr()
     assert main(["check", str(inst), str(plan)]) == 0
     assert "feasible" in capsys.readouterr().out
+    assert main(["show", str(inst), str(plan), "-o", str(tmp_path / "routes.png")]) == 0
+    assert (tmp_path / "routes.png").stat().st_size > 10_000
     assert main(["map", "import", "helsinki", "--bbox", "24.9,60.1", "-o", str(roads)]) == 2
     assert main(["map", "import", "helsinki", "--bbox", "10,10,10.001,10.001", "-o", str(tmp_path / "x.json")]) == 2
     assert main(["generate", "--map", str(roads), "--tasks", "8", "--ground", "9", "-o", str(inst)]) == 2
     err = capsys.readouterr().err
     assert "--bbox" in err and "ground" in err and "Traceback" not in err
+
+
+def test_encoder_input_is_centred_on_the_paper_roads(road_map):
+    from coroute_ros.learning.instance_batch import InstanceBatch, encoder_shift
+    from coroute_ros.problem.generator import generate
+    assert encoder_shift(generate(15, 5, 1, 1, seed=3)).tolist() == [0.0, 0.0]  # the paper's network: unchanged
+    inst = generate_on_map(road_map, 10, 6, 2, 1, seed=5)
+    d = inst.to_dict()  # the same mission moved 30 km east and 5 km south
+    d["roads"]["nodes"] = [[x + 30000.0, y - 5000.0] for x, y in d["roads"]["nodes"]]
+    d["roads"]["shapes"] = [None if s is None else [[x + 30000.0, y - 5000.0] for x, y in s]
+                            for s in d["roads"]["shapes"]]
+    for t in d["tasks"]:
+        if t["kind"] == "aerial":
+            t["x"], t["y"] = t["x"] + 30000.0, t["y"] - 5000.0
+    d.pop("geo")
+    moved = Instance.from_dict(d)
+    a, b = InstanceBatch.from_instances([inst]), InstanceBatch.from_instances([moved])
+    assert np.allclose(a.coords.numpy(), b.coords.numpy(), atol=1e-6)
+    lo, hi = road_map.roads.nodes.min(axis=0), road_map.roads.nodes.max(axis=0)
+    centre = ((lo + hi) / 2 + encoder_shift(inst)) / 20000.0
+    assert centre.tolist() == pytest.approx([6500.0 / 20000.0, 8500.0 / 20000.0])
+
+
+def test_bench_configs_on_a_map(road_map, tmp_path):
+    from coroute_ros.bench.suites import Config
+    path = tmp_path / "helsinki.json"
+    road_map.save(path)
+    config = Config(12, 6, 2, 1, map_file=str(path))
+    assert config.name == "U12G6-uniform-helsinki-2-1"
+    inst = config.instance(3)
+    assert inst.geo == road_map.geo and inst.to_dict() == generate_on_map(road_map, 12, 6, 2, 1, seed=10003).to_dict()

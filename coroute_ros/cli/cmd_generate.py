@@ -11,7 +11,8 @@ def register(sub):
     p = sub.add_parser("generate", help="generate UxGy instances of the paper's scenario")
     p.add_argument("--tasks", type=int, required=True, help="aerial task points (x of UxGy)")
     p.add_argument("--ground", type=int, default=None,
-                   help="ground task points (y of UxGy): 3..28 on the paper's roads; on a map, at most its ground points (default all)")
+                   help="ground task points (y of UxGy): 3..28 on the paper's roads; "
+                        "on a map, at most its ground points (default all)")
     p.add_argument("--map", help="a roads file from `coroute map import`: the scenario on that real map")
     p.add_argument("--uavs", type=int, default=1)
     p.add_argument("--ugvs", type=int, default=1)

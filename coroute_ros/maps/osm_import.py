@@ -49,9 +49,11 @@ def read_osm_segments(path, bbox=None) -> tuple:
             osm = pyrosm.OSM(str(p), bounding_box=list(bbox) if bbox else None)
             got = osm.get_network(network_type=NETWORK_TYPE, nodes=True)
     except Exception as e:  # pyrosm raises bare Exceptions / protobuf errors on files it cannot read
-        raise InputError("FILE", f"cannot read {p.name} as an OpenStreetMap extract: {str(e).splitlines()[0] if str(e) else type(e).__name__}") from None
+        why = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise InputError("FILE", f"cannot read {p.name} as an OpenStreetMap extract: {why}") from None
     if got is None or got[0] is None or len(got[1]) == 0:
-        raise InputError("--bbox" if bbox else "FILE", f"no drivable roads in {p.name}" + (" inside the bounding box" if bbox else ""))
+        where = " inside the bounding box" if bbox else ""
+        raise InputError("--bbox" if bbox else "FILE", f"no drivable roads in {p.name}{where}")
     nodes, edges = got
     lonlat = dict(zip(nodes["id"].astype(np.int64).tolist(), zip(nodes["lon"].tolist(), nodes["lat"].tolist())))
     segments = [(int(u), int(v)) for u, v in zip(edges["u"].tolist(), edges["v"].tolist())
