@@ -15,6 +15,8 @@ METHODS = {
     "bilevel-gls": ("coroute_ros.heuristics.bilevel", "plan_bilevel", {"metaheuristic": "gls"}),
     "bilevel-ts": ("coroute_ros.heuristics.bilevel", "plan_bilevel", {"metaheuristic": "ts"}),
     "bilevel-sa": ("coroute_ros.heuristics.bilevel", "plan_bilevel", {"metaheuristic": "sa"}),
+    "exact": ("coroute_ros.exact.planner", "plan_exact", {}),
+    "lower-bound": ("coroute_ros.exact.planner", "plan_lower_bound", {}),
 }
 
 

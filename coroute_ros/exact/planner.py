@@ -1,0 +1,170 @@
+"""`exact` and `lower-bound`: references to measure the other planners against, on small missions.
+
+exact (1 UAV, 1 UGV): with one UAV and one UGV every recharge starts with both vehicles at the same
+ground point and battery full, and the next recharge starts at the later of the two arrivals at the
+next landing point (simulate(): max(UAV landing, UGV arrival)). So the mission time is the sum over
+sorties of max(flight / uav_speed, road / ugv_speed) + recharge_s, and the shortest path over
+(visited set, ground point) is the optimum of every plan the simulator accepts.
+
+lower-bound (m UAVs, 1 UGV): with one UGV the recharges form one sequence p_1..p_k on it, and every
+plan satisfies both
+  A: T >= max(road(depot, p_1) / ugv_speed, L_1 / uav_speed) + sum_j recharge_s
+          + sum_j road(p_j, p_j+1) / ugv_speed                      (the UGV's own timeline)
+  B: T >= sum_j (L_j / uav_speed + recharge_s) / m                   (the UAVs' timelines, averaged)
+where L_j is sortie j's flight. Hence T >= lam A + (1 - lam) B for every lam in [0, 1]; the DP
+minimises that over relaxed sortie sequences (each sortie may take off from any ground point) and
+the bound is the best over a grid of lam. It is a bound, not an optimum: the plan returned beside it
+is the better of the one-UAV optimum and greedy-construct.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..planners.greedy_construct import plan_greedy_construct
+from ..problem.errors import InputError
+from ..problem.instance import Instance
+from ..simulation.plan import Plan, recharge, visit
+from ..simulation.simulator import simulate
+from .dp import solve
+from .sorties import SortieTable, build_sortie_table
+
+MAX_TASKS = 10
+HARD_MAX_TASKS = 13  # 3^13 moves: minutes, and tables of 8192 sets per pair of ground points
+BATTERY_MARGIN_J = 1e-7  # inside the simulator's 1e-6 J slack, so every sortie kept passes simulate()
+LAMBDAS = np.linspace(0.0, 1.0, 21)
+
+
+def _check_size(inst: Instance, method: str, max_tasks: int) -> None:
+    if not 1 <= max_tasks <= HARD_MAX_TASKS:
+        raise InputError("max_tasks", f"must be between 1 and {HARD_MAX_TASKS}, got {max_tasks}")
+    if len(inst.tasks) > max_tasks:
+        raise InputError("tasks", f"{method} solves instances of at most {max_tasks} task points "
+                                  f"(this one has {len(inst.tasks)})")
+    if inst.state is not None:
+        raise InputError("state", f"{method} plans from the depot only, not from a mission under way")
+
+
+def _flight_ok(inst: Instance, length: np.ndarray) -> np.ndarray:
+    return length * inst.params.energy_per_m <= inst.params.uav_battery_j + BATTERY_MARGIN_J
+
+
+def _road_times(inst: Instance, table: SortieTable) -> np.ndarray:
+    nodes = inst.road_nodes[table.ground]
+    return inst.roads.distances[np.ix_(nodes, nodes)] / inst.params.ugv_speed
+
+
+def one_uav_optimum(inst: Instance, table: SortieTable):
+    """(optimal mission time in s, the UAV's steps, the UGV's steps, for uav and ugv names)."""
+    p = inst.params
+    flight = table.length / p.uav_speed
+    cost = np.maximum(flight, _road_times(inst, table)[:, :, None]) + p.recharge_s
+    cost[~_flight_ok(inst, table.length)] = np.inf
+    depot = int(np.flatnonzero(table.ground == inst.index(inst.depot))[0])
+    result = solve(cost, table.ground_bit, None, depot)
+    return result
+
+
+def _steps(inst: Instance, table: SortieTable, moves, uav: str, ugv: str):
+    uav_steps, ugv_steps = [], []
+    for mv in moves:
+        for j in table.order(mv.take_off, mv.landing, mv.tasks):
+            uav_steps.append(visit(inst.tasks[j].id))
+        point = inst.tasks[int(table.ground[mv.landing])].id
+        uav_steps.append(recharge(point, ugv))
+        ugv_steps.append(recharge(point, uav))
+    return uav_steps, ugv_steps
+
+
+def one_ugv_lower_bound(inst: Instance, table: SortieTable) -> float:
+    """The best lam A + (1 - lam) B over LAMBDAS (module docstring), in seconds."""
+    p = inst.params
+    m_uavs = len(inst.team.uavs)
+    ok = _flight_ok(inst, table.length)
+    flight = np.where(ok, table.length, np.inf) / p.uav_speed  # [G, G, 2^m]
+    any_take_off = flight.min(axis=0)  # [G(landing), 2^m]
+    road = _road_times(inst, table)
+    depot = int(np.flatnonzero(table.ground == inst.index(inst.depot))[0])
+    from_depot = flight[depot]  # [G, 2^m]
+    best = 0.0
+    with np.errstate(invalid="ignore"):  # 0 * inf where lam is 0 or 1; infeasible sorties stay inf below
+        for lam in LAMBDAS:
+            uav_part = (1.0 - lam) * (any_take_off + p.recharge_s) / m_uavs  # [G, 2^m]
+            cost = lam * (p.recharge_s + road[:, :, None]) + uav_part[None, :, :]
+            cost[np.broadcast_to(~np.isfinite(any_take_off)[None], cost.shape)] = np.inf
+            first = (lam * (np.maximum(road[depot][:, None], from_depot) + p.recharge_s)
+                     + (1.0 - lam) * (from_depot + p.recharge_s) / m_uavs)
+            first[~np.isfinite(from_depot)] = np.inf
+            value = solve(cost, table.ground_bit, first, depot).value
+            best = max(best, value)
+    return float(best)
+
+
+def _finish(inst: Instance, plan: Plan, t0: float) -> Plan:
+    result = simulate(inst, plan, check_claim=False)
+    if not result.feasible:  # a bug in this module: never hand it out
+        raise RuntimeError(f"exact planner built an infeasible plan: {result.violations[0]}")
+    plan.mission_time_s = result.mission_time_s
+    plan.planner["seconds"] = round(time.perf_counter() - t0, 4)
+    return plan
+
+
+def _trivial(inst: Instance, method: str, t0: float) -> Plan | None:
+    if len(inst.start_visited()) < len(inst.tasks):
+        return None
+    empty = Plan(inst.name, {n: [] for n in inst.team.uavs}, {n: [] for n in inst.team.ugvs}, 0.0,
+                 {"method": method, "optimal": True, "lower_bound_s": 0.0})
+    return _finish(inst, empty, t0)
+
+
+def plan_exact(inst: Instance, max_tasks: int = MAX_TASKS, **_) -> Plan:
+    """The proven optimum of a 1 UAV-1 UGV instance of at most `max_tasks` task points."""
+    t0 = time.perf_counter()
+    _check_size(inst, "exact", max_tasks)
+    if len(inst.team.uavs) != 1 or len(inst.team.ugvs) != 1:
+        raise InputError("team", f"exact is for 1 UAV-1 UGV teams (this one is {len(inst.team.uavs)}-"
+                                 f"{len(inst.team.ugvs)}); use --method lower-bound for teams with one UGV")
+    trivial = _trivial(inst, "exact", t0)
+    if trivial is not None:
+        return trivial
+    table = build_sortie_table(inst, inst.start_visited())
+    result = one_uav_optimum(inst, table)
+    if not np.isfinite(result.value):
+        raise InputError("tasks", "no plan can visit every task point (a task is out of every sortie's reach)")
+    uav, ugv = inst.team.uavs[0], inst.team.ugvs[0]
+    u_steps, g_steps = _steps(inst, table, result.moves, uav, ugv)
+    plan = Plan(inst.name, {uav: u_steps}, {ugv: g_steps}, None,
+                {"method": "exact", "optimal": True, "lower_bound_s": round(result.value, 3),
+                 "bound": "dynamic program over (visited set, ground point): the optimum"})
+    return _finish(inst, plan, t0)
+
+
+def plan_lower_bound(inst: Instance, max_tasks: int = MAX_TASKS, **_) -> Plan:
+    """A proven lower bound for a team with one UGV, with the better of the one-UAV optimum and
+    greedy-construct as the plan; `optimal` is true only when that plan meets the bound."""
+    t0 = time.perf_counter()
+    _check_size(inst, "lower-bound", max_tasks)
+    if len(inst.team.ugvs) != 1:
+        raise InputError("team", f"lower-bound is for teams with one UGV (this one has {len(inst.team.ugvs)})")
+    trivial = _trivial(inst, "lower-bound", t0)
+    if trivial is not None:
+        return trivial
+    table = build_sortie_table(inst, inst.start_visited())
+    bound = one_ugv_lower_bound(inst, table)
+    uav, ugv = inst.team.uavs[0], inst.team.ugvs[0]
+    single = one_uav_optimum(inst, table)
+    if len(inst.team.uavs) == 1:
+        bound = max(bound, single.value)  # with one UAV the optimum is itself the best bound
+    u_steps, g_steps = _steps(inst, table, single.moves, uav, ugv)
+    plan = Plan(inst.name, {n: (u_steps if n == uav else []) for n in inst.team.uavs}, {ugv: g_steps}, None, {})
+    plan = _finish(inst, plan, t0)
+    greedy = plan_greedy_construct(inst)
+    if greedy.mission_time_s < plan.mission_time_s:
+        plan = greedy
+    plan.planner = {"method": "lower-bound", "lower_bound_s": round(bound, 3),
+                    "optimal": bool(plan.mission_time_s <= bound + 0.1),
+                    "bound": f"max over lam of lam * (UGV timeline) + (1 - lam) * (UAV timelines / {len(inst.team.uavs)})",
+                    "plan_from": "one-UAV optimum" if plan.planner.get("method") != "greedy-construct"
+                    else "greedy-construct"}
+    return _finish(inst, plan, t0)

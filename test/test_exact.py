@@ -1,0 +1,119 @@
+"""The exact reference: hand-computed optima, a brute force over every short plan, and the property
+that no other planner beats it (and the lower bound) on tiny instances."""
+import itertools
+import math
+
+import numpy as np
+import pytest
+import torch
+from builders import tiny_instance
+
+from coroute_ros.exact.planner import plan_exact, plan_lower_bound
+from coroute_ros.planners import registry
+from coroute_ros.problem.errors import InputError
+from coroute_ros.problem.generator import generate
+from coroute_ros.simulation.plan import Plan, recharge, visit
+from coroute_ros.simulation.simulator import simulate
+
+torch.set_num_threads(1)
+DIAG = math.hypot(2000.0, 3000.0)  # g1 (2000, 0) to a0 (0, 3000)
+
+
+def _optimum(inst):
+    plan = plan_exact(inst)
+    result = simulate(inst, plan)
+    assert result.feasible, result.violations[:3]
+    assert plan.planner["optimal"] is True
+    assert plan.planner["lower_bound_s"] == pytest.approx(plan.mission_time_s, abs=0.01)
+    return plan, result.mission_time_s
+
+
+def test_one_sortie_to_the_far_ground_point_when_the_ugv_keeps_up():
+    # g0 -> a0 -> land at g1: flight 3000 + DIAG m at 10 m/s; the UGV drives 2000 m at 5 m/s (400 s).
+    plan, t = _optimum(tiny_instance())
+    assert t == pytest.approx((3000.0 + DIAG) / 10.0 + 100.0, abs=1e-6)
+    assert plan.uavs["uav0"] == [visit("a0"), recharge("g1", "ugv0")]
+    assert plan.ugvs["ugv0"] == [recharge("g1", "uav0")]
+
+
+def test_a_slow_ugv_makes_the_uav_fly_over_g1_and_come_home():
+    # UGV at 1 m/s: landing at g1 would wait 2000 s for it; g0 -> g1 -> a0 -> g0 flies 2000 + DIAG + 3000.
+    plan, t = _optimum(tiny_instance(params={"ugv_speed": 1.0}))
+    assert t == pytest.approx((5000.0 + DIAG) / 10.0 + 100.0, abs=1e-6)
+    assert plan.uavs["uav0"][-1] == recharge("g0", "ugv0")
+
+
+def test_a_short_battery_forces_two_sorties():
+    # 6.5 km of range: a0 only as a 6 km round trip from g0, then g1 by one more sortie (flown over
+    # and back: 400 s + 100 s, or a relocation: max(200, 400) + 100 s); 700 + 500 s either way.
+    plan, t = _optimum(tiny_instance(params={"uav_battery_j": 650.0}))
+    assert t == pytest.approx(700.0 + 500.0, abs=1e-6)
+    assert sum(s.action == "recharge" for s in plan.uavs["uav0"]) == 2
+
+
+def _brute_force(inst, max_steps):
+    """Best simulated mission time over every UAV step list of at most max_steps steps."""
+    ground = [t.id for t in inst.tasks if t.is_ground]
+    choices = [visit(t.id) for t in inst.tasks if t.id != inst.depot] + [recharge(g, "ugv0") for g in ground]
+    best = math.inf
+    for n in range(1, max_steps + 1):
+        for seq in itertools.product(choices, repeat=n):
+            if seq[-1].action != "recharge":
+                continue
+            ugv = [recharge(s.point, "uav0") for s in seq if s.action == "recharge"]
+            result = simulate(inst, Plan("tiny", {"uav0": list(seq)}, {"ugv0": ugv}))
+            if result.feasible:
+                best = min(best, result.mission_time_s)
+    return best
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_optimum_matches_a_brute_force_over_every_short_plan(seed):
+    rng = np.random.default_rng(seed)
+    aerial = [tuple(rng.uniform(-2500.0, 4500.0, size=2)) for _ in range(2)]
+    params = {"uav_battery_j": float(rng.uniform(700.0, 1400.0)), "ugv_speed": float(rng.uniform(1.0, 8.0))}
+    try:
+        inst = tiny_instance(aerial=aerial, params=params)
+    except InputError:  # an aerial point out of reach on this draw
+        pytest.skip("unreachable draw")
+    plan, t = _optimum(inst)
+    assert len(plan.uavs["uav0"]) <= 6  # so the brute force below sees this plan too
+    assert _brute_force(inst, 6) == pytest.approx(t, abs=1e-6)
+
+
+@pytest.mark.parametrize("aerial,ground,seed", [(3, 3, 0), (3, 3, 1), (5, 3, 2), (6, 4, 3), (7, 3, 4)])
+def test_no_planner_beats_the_optimum_and_none_beats_the_lower_bound(aerial, ground, seed):
+    inst = generate(aerial, ground, 1, 1, seed=seed)
+    _, optimum = _optimum(inst)
+    for method, options in [("greedy-construct", {}), ("drl-greedy", {}), ("drl", {"samples": 64}),
+                            ("bilevel-ts", {"time_limit": 0.5})]:
+        result = simulate(inst, registry.plan(inst, method, **options))
+        assert result.feasible
+        assert optimum <= result.mission_time_s + 1e-6, method
+    two = generate(aerial, ground, 2, 1, seed=seed)
+    bounded = plan_lower_bound(two)
+    assert simulate(two, bounded).feasible
+    bound = bounded.planner["lower_bound_s"]
+    assert 0.0 < bound <= bounded.mission_time_s + 1e-6
+    for method, options in [("greedy-construct", {}), ("drl", {"samples": 64}), ("bilevel-ts", {"time_limit": 0.5})]:
+        assert bound <= simulate(two, registry.plan(two, method, **options)).mission_time_s + 1e-6, method
+
+
+def test_the_lower_bound_of_a_one_uav_team_is_its_optimum():
+    inst = generate(5, 3, 1, 1, seed=7)
+    _, optimum = _optimum(inst)
+    bounded = plan_lower_bound(inst)
+    assert bounded.planner["lower_bound_s"] == pytest.approx(optimum, abs=0.01)
+    assert bounded.planner["optimal"] is True
+
+
+def test_larger_instances_and_other_teams_are_refused_with_the_field_named():
+    with pytest.raises(InputError, match="at most 10 task points") as e:
+        plan_exact(generate(8, 3, 1, 1, seed=0))
+    assert e.value.field == "tasks"
+    with pytest.raises(InputError) as e:
+        plan_exact(generate(3, 3, 2, 1, seed=0))
+    assert e.value.field == "team"
+    with pytest.raises(InputError) as e:
+        plan_lower_bound(generate(3, 3, 2, 2, seed=0))
+    assert e.value.field == "team"
