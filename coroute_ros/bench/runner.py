@@ -19,7 +19,7 @@ from .suites import SEED_BASE, Config
 
 CSV_NAME = "results.csv"
 FIELDS = ["config", "group", "team", "instance", "seed", "instance_name", "method", "status",
-          "mission_time_min", "seconds", "fallback", "message"]
+          "mission_time_min", "seconds", "fallback", "message", "bound_min"]
 OK, INFEASIBLE, ERROR = "ok", "infeasible", "error"
 UNAVAILABLE = "unavailable"  # the method refused its setup (InputError, e.g. no trained model): not a row
 
@@ -97,7 +97,7 @@ def run_one(config: Config, k: int, spec: MethodSpec, seed_base: int = SEED_BASE
 
     row = {"config": config.name, "group": config.group, "team": config.team, "instance": k,
            "seed": seed_base + k, "method": spec.label, "instance_name": "", "status": ERROR,
-           "mission_time_min": "", "seconds": "", "fallback": "", "message": ""}
+           "mission_time_min": "", "seconds": "", "fallback": "", "message": "", "bound_min": ""}
     try:
         inst = config.instance(k, seed_base)
         row["instance_name"] = inst.name
@@ -107,6 +107,8 @@ def run_one(config: Config, k: int, spec: MethodSpec, seed_base: int = SEED_BASE
         result = simulate(inst, plan)
         planner = getattr(plan, "planner", None) or {}
         row["fallback"] = str(planner.get("fallback", "") or "")
+        if planner.get("lower_bound_s") is not None:  # exact and lower-bound prove one
+            row["bound_min"] = round(float(planner["lower_bound_s"]) / 60.0, 4)
         if result.feasible:
             row["status"] = OK
             row["mission_time_min"] = round(result.mission_time_s / 60.0, 4)
@@ -136,9 +138,17 @@ def read_rows(path) -> list:
         return list(csv.DictReader(f))
 
 
+def _header(path: Path) -> list | None:
+    if not path.exists() or path.stat().st_size == 0:
+        return None
+    with path.open(newline="") as f:
+        return next(csv.reader(f), None)
+
+
 def run_bench(configs, instances: int, specs, out_dir, jobs: int = 1, seed_base: int = SEED_BASE,
-              progress: bool = True, log=None) -> dict:
-    """Run every (config, instance, method) not yet in OUT/results.csv. Returns counts."""
+              progress: bool = True, log=None, applies=None) -> dict:
+    """Run every (config, instance, method) not yet in OUT/results.csv, where applies(config, spec)
+    (default: everywhere). Returns counts."""
     log = log or (lambda msg: print(msg, file=sys.stderr))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -149,10 +159,12 @@ def run_bench(configs, instances: int, specs, out_dir, jobs: int = 1, seed_base:
         if why:
             log(f"coroute bench: method {label} unavailable: {why}")
     usable = [s for s in specs if avail[s.label] is None]
-    todo = [(c, k, s, seed_base) for c in configs for k in range(instances) for s in usable
-            if (c.name, k, s.label) not in done]
-    skipped = sum(1 for c in configs for k in range(instances) for s in usable if (c.name, k, s.label) in done)
-    new_file = not path.exists() or path.stat().st_size == 0
+    wanted = [(c, k, s) for c in configs for k in range(instances) for s in usable
+              if applies is None or applies(c, s)]
+    todo = [(c, k, s, seed_base) for c, k, s in wanted if (c.name, k, s.label) not in done]
+    skipped = len(wanted) - len(todo)
+    header = _header(path)
+    new_file = header is None
     counts = {"ran": 0, "skipped": skipped, "failed": 0,
               "unavailable": [label for label, why in avail.items() if why]}
     bar = None
@@ -160,7 +172,8 @@ def run_bench(configs, instances: int, specs, out_dir, jobs: int = 1, seed_base:
         from tqdm import tqdm
         bar = tqdm(total=len(todo), desc="bench", unit="run", file=sys.stderr)
     with path.open("a", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=FIELDS)
+        # a CSV begun before a column was added keeps its own columns
+        writer = csv.DictWriter(f, fieldnames=header or FIELDS, extrasaction="ignore")
         if new_file:
             writer.writeheader()
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 
 from ..problem.errors import InputError
 from ..problem.generator import generate
+from ..problem.road_networks import spec_tag
 
 SEED_BASE = 10000
 PAPER_TEAMS = ((1, 1), (2, 1), (2, 2), (4, 2))
@@ -21,6 +22,7 @@ class Config:
     uavs: int
     ugvs: int
     dist: str = "uniform"
+    roads: str = "paper"  # a spec of problem/road_networks.py
 
     @property
     def size(self) -> str:
@@ -33,14 +35,16 @@ class Config:
     @property
     def group(self) -> str:
         """The table block a configuration belongs to (size and distribution)."""
-        return f"{self.size}-{self.dist}"
+        tag = spec_tag(self.roads)
+        return f"{self.size}-{tag + '-' if tag else ''}{self.dist}"
 
     @property
     def name(self) -> str:
         return f"{self.group}-{self.team}"
 
     def instance(self, k: int, seed_base: int = SEED_BASE):
-        return generate(self.aerial, self.ground, self.uavs, self.ugvs, self.dist, seed=seed_base + k)
+        return generate(self.aerial, self.ground, self.uavs, self.ugvs, self.dist, seed=seed_base + k,
+                        roads=self.roads)
 
 
 def _grid(sizes, teams, dists=("uniform",)):
@@ -54,6 +58,11 @@ class Suite:
     instances: int = 100
     methods: str = "greedy-construct,bilevel-gls,bilevel-ts,bilevel-sa"
     description: str = ""
+    teams_for: tuple = ()  # (method, teams it runs on): other teams skip that method
+
+    def applies(self, config: Config, spec) -> bool:
+        teams = dict(self.teams_for).get(spec.method)
+        return teams is None or config.team in teams
 
 
 SUITES = {
@@ -65,6 +74,16 @@ SUITES = {
                     description="U75G25 with larger teams 5-3, 6-4 (paper Table 3)"),
     "table4": Suite("table4", tuple(_grid([(45, 15)], PAPER_TEAMS, ("gaussian", "rayleigh"))),
                     description="gaussian and rayleigh task points at U45G15 x teams (paper Table 4)"),
+    "optimum": Suite("optimum", (Config(3, 3, 1, 1), Config(6, 4, 1, 1), Config(3, 3, 1, 1, roads="grid:4x4"),
+                                  Config(6, 4, 1, 1, roads="grid:4x4"), Config(3, 3, 2, 1), Config(6, 4, 2, 1)),
+                     instances=50,
+                     methods="exact,lower-bound,greedy-construct,drl-greedy,drl:samples=1024,bilevel-ts:time_limit=3",
+                     teams_for=(("exact", ("1-1",)), ("lower-bound", ("2-1",))),
+                     description="6 and 10 task points (U3G3, U6G4) on the paper's roads and a 4x4 grid, 1-1 "
+                                 "against the proven optimum (exact), 2-1 against a lower bound (lower-bound)"),
+    "large": Suite("large", (Config(150, 50, 4, 3, roads="grid:8x8"), Config(300, 60, 8, 5, roads="grid:8x8")),
+                   instances=5, methods="greedy-construct,drl:samples=1024,bilevel-ts",
+                   description="U150G50 4-3 and U300G60 8-5 on an 8x8 street grid (time, peak memory)"),
     "smoke": Suite("smoke", (Config(6, 4, 1, 1), Config(6, 4, 2, 2)), instances=3,
                    methods="greedy-construct,bilevel-gls:time_limit=0.5",
                    description="CI: 3 tiny instances, two teams, short limits"),

@@ -35,7 +35,7 @@ def run(args) -> int:
     from ..problem.errors import InputError
 
     if args.report:
-        print(write_report(args.report, include_paper=not args.no_paper), end="")
+        print(write_report(args.report, include_paper=not args.no_paper) + _gaps(args.report), end="")
         return 0
     suite = get_suite(args.suite)
     n = suite.instances if args.instances is None else args.instances
@@ -49,10 +49,10 @@ def run(args) -> int:
     configs = filter_configs(suite.configs, args.configs)
     out = args.out or f"bench_out/{suite.name}"
     counts = run_bench(configs, n, specs, out, jobs=args.jobs, seed_base=args.seed_base,
-                       progress=not args.no_progress)
+                       progress=not args.no_progress, applies=suite.applies)
     title = f"coroute bench --suite {suite.name}"
     try:
-        text = write_report(out, include_paper=not args.no_paper, title=title)
+        text = write_report(out, include_paper=not args.no_paper, title=title) + _gaps(out)
     except InputError:
         text = "(no results)\n"
     print(text, end="")
@@ -60,3 +60,11 @@ def run(args) -> int:
           f"{counts['failed']} failed" + (f"; unavailable: {', '.join(counts['unavailable'])}"
                                           if counts["unavailable"] else ""), file=sys.stderr)
     return 1 if counts["failed"] else 0
+
+
+def _gaps(out_dir) -> str:
+    """The optimality-gap table, when the results hold an exact or lower-bound reference."""
+    from ..bench.optimum import append_to_report
+    from ..bench.runner import CSV_NAME, read_rows
+
+    return append_to_report(out_dir, read_rows(f"{out_dir}/{CSV_NAME}"))

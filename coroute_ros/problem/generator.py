@@ -6,7 +6,8 @@ import numpy as np
 from .errors import InstanceError
 from .instance import AERIAL, GROUND, Instance, Task, Team
 from .params import VehicleParams
-from .roads import PAPER_ROAD_ENDS_KM, RoadNetwork, paper_road_network
+from .road_networks import road_network, spec_tag
+from .roads import PAPER_ROAD_ENDS_KM, RoadNetwork
 
 DISTRIBUTIONS = ("uniform", "gaussian", "rayleigh")
 RADIUS_M = 7000.0
@@ -38,17 +39,21 @@ def _offsets(rng: np.random.Generator, count: int, dist: str) -> np.ndarray:
 
 
 def generate(aerial: int, ground: int, uavs: int = 1, ugvs: int = 1, dist: str = "uniform",
-             seed: int = 0, roads: RoadNetwork | None = None,
+             seed: int = 0, roads: RoadNetwork | str | None = None,
              params: VehicleParams | None = None) -> Instance:
-    """A UxGy instance: `aerial` aerial and `ground` ground task points, deterministic for `seed`."""
-    roads = roads or paper_road_network()
+    """A UxGy instance: `aerial` aerial and `ground` ground task points, deterministic for `seed`.
+
+    `roads` is a network or a spec of problem/road_networks.py (default: the paper's network)."""
+    tag = "" if isinstance(roads, RoadNetwork) else spec_tag(roads)
+    roads = roads if isinstance(roads, RoadNetwork) else road_network(roads)
     params = params or VehicleParams()
     if dist not in DISTRIBUTIONS:
         raise InstanceError("dist", f"must be one of {', '.join(DISTRIBUTIONS)}, got {dist!r}")
     ends = [roads.node_of_position(x * 1000.0, y * 1000.0) for x, y in PAPER_ROAD_ENDS_KM]
-    ends = [e for e in ends if e is not None]
-    if not len(ends) <= ground <= roads.size:
-        raise InstanceError("ground", f"must be between {len(ends)} and {roads.size}, got {ground}")
+    # the paper's road ends are always ground points; a named grid or planar network has no ends
+    ends = [e for e in ends if e is not None] if not tag else []
+    if not max(len(ends), 1) <= ground <= roads.size:
+        raise InstanceError("ground", f"must be between {max(len(ends), 1)} and {roads.size}, got {ground}")
     if aerial < 0:
         raise InstanceError("tasks", f"must be >= 0, got {aerial}")
     if uavs < 1 or ugvs < 1:
@@ -66,5 +71,5 @@ def generate(aerial: int, ground: int, uavs: int = 1, ugvs: int = 1, dist: str =
         keep = rng.choice(len(candidates), size=aerial, replace=False)
         for i, (x, y) in enumerate(candidates[keep]):
             tasks.append(Task(f"a{i}", AERIAL, float(x), float(y)))
-    name = f"U{aerial}G{ground}-{dist}-s{seed}"
+    name = f"U{aerial}G{ground}-{tag + '-' if tag else ''}{dist}-s{seed}"
     return Instance(name, params, roads, tasks, f"g{depot}", team_names(uavs, ugvs))
