@@ -8,7 +8,9 @@ import pytest
 import torch
 from builders import tiny_instance
 
-from coroute_ros.exact.planner import plan_exact, plan_lower_bound
+from coroute_ros.exact.one_ugv import search
+from coroute_ros.exact.planner import _flight_s, one_uav_optimum, one_ugv_lower_bound, plan_exact, plan_lower_bound
+from coroute_ros.exact.sorties import build_sortie_table
 from coroute_ros.planners import registry
 from coroute_ros.problem.errors import InputError
 from coroute_ros.problem.generator import generate
@@ -81,22 +83,53 @@ def test_the_optimum_matches_a_brute_force_over_every_short_plan(seed):
     assert _brute_force(inst, 6) == pytest.approx(t, abs=1e-6)
 
 
+def test_two_uavs_split_the_work_and_queue_at_the_one_ugv():
+    # a0 above g1 and a1 below it: each UAV flies g0 -> its task -> g1 (hypot(2000, 3000) + 3000 m)
+    # and lands at the same time; the UGV (400 s away) recharges one, then
+    # the other. One UAV alone would need two sorties (13.2 km > 10 km of range).
+    inst = tiny_instance(aerial=((2000.0, 3000.0), (2000.0, -3000.0)), uavs=("uav0", "uav1"))
+    plan = plan_exact(inst)
+    result = simulate(inst, plan)
+    assert result.feasible and plan.planner["optimal"] is True
+    assert result.mission_time_s == pytest.approx((DIAG + 3000.0) / 10.0 + 200.0, abs=1e-6)
+    assert all(plan.uavs[u][-1] == recharge("g1", "ugv0") for u in ("uav0", "uav1"))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_label_setting_search_agrees_with_the_dynamic_program_on_one_uav(seed):
+    # two independent algorithms for the same optimum
+    inst = generate(3 + seed % 4, 3 + seed % 2, 1, 1, seed=100 + seed)
+    table = build_sortie_table(inst, inst.start_visited())
+    dp = one_uav_optimum(inst, table).value
+    found = search(inst, table, _flight_s(inst, table), math.inf, 60.0)
+    assert found.finished
+    assert found.value == pytest.approx(dp, abs=1e-6)
+
+
 @pytest.mark.parametrize("aerial,ground,seed", [(3, 3, 0), (3, 3, 1), (5, 3, 2), (6, 4, 3), (7, 3, 4)])
-def test_no_planner_beats_the_optimum_and_none_beats_the_lower_bound(aerial, ground, seed):
-    inst = generate(aerial, ground, 1, 1, seed=seed)
+def test_no_planner_beats_the_optimum_of_one_or_two_uavs(aerial, ground, seed):
+    for uavs in (1, 2):
+        inst = generate(aerial, ground, uavs, 1, seed=seed)
+        _, optimum = _optimum(inst)
+        for method, options in [("greedy-construct", {}), ("drl-greedy", {}), ("drl", {"samples": 64}),
+                                ("bilevel-ts", {"time_limit": 0.5})]:
+            result = simulate(inst, registry.plan(inst, method, **options))
+            assert result.feasible
+            assert optimum <= result.mission_time_s + 1e-6, (uavs, method)
+        if uavs == 2:
+            relaxed = one_ugv_lower_bound(inst, build_sortie_table(inst, inst.start_visited()))
+            assert 0.0 < relaxed <= optimum + 1e-6
+
+
+def test_the_lower_bound_holds_without_the_search_and_closes_with_it():
+    inst = generate(5, 3, 2, 1, seed=11)
     _, optimum = _optimum(inst)
-    for method, options in [("greedy-construct", {}), ("drl-greedy", {}), ("drl", {"samples": 64}),
-                            ("bilevel-ts", {"time_limit": 0.5})]:
-        result = simulate(inst, registry.plan(inst, method, **options))
-        assert result.feasible
-        assert optimum <= result.mission_time_s + 1e-6, method
-    two = generate(aerial, ground, 2, 1, seed=seed)
-    bounded = plan_lower_bound(two)
-    assert simulate(two, bounded).feasible
-    bound = bounded.planner["lower_bound_s"]
-    assert 0.0 < bound <= bounded.mission_time_s + 1e-6
-    for method, options in [("greedy-construct", {}), ("drl", {"samples": 64}), ("bilevel-ts", {"time_limit": 0.5})]:
-        assert bound <= simulate(two, registry.plan(two, method, **options)).mission_time_s + 1e-6, method
+    closed = plan_lower_bound(inst)
+    assert closed.planner["optimal"] is True
+    assert closed.planner["lower_bound_s"] == pytest.approx(optimum, abs=0.01)
+    cut = plan_lower_bound(inst, time_limit=1e-9)  # the search stops at once: the relaxation alone
+    assert simulate(inst, cut).feasible
+    assert cut.planner["lower_bound_s"] <= optimum + 1e-6 <= cut.mission_time_s + 1e-6
 
 
 def test_the_lower_bound_of_a_one_uav_team_is_its_optimum():
@@ -111,9 +144,10 @@ def test_larger_instances_and_other_teams_are_refused_with_the_field_named():
     with pytest.raises(InputError, match="at most 10 task points") as e:
         plan_exact(generate(8, 3, 1, 1, seed=0))
     assert e.value.field == "tasks"
+    for method in (plan_exact, plan_lower_bound):
+        with pytest.raises(InputError) as e:
+            method(generate(3, 3, 2, 2, seed=0))
+        assert e.value.field == "team"
     with pytest.raises(InputError) as e:
-        plan_exact(generate(3, 3, 2, 1, seed=0))
-    assert e.value.field == "team"
-    with pytest.raises(InputError) as e:
-        plan_lower_bound(generate(3, 3, 2, 2, seed=0))
-    assert e.value.field == "team"
+        plan_exact(generate(6, 4, 3, 1, seed=0), time_limit=1e-9)
+    assert e.value.field == "time_limit"

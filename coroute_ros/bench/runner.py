@@ -146,9 +146,8 @@ def _header(path: Path) -> list | None:
 
 
 def run_bench(configs, instances: int, specs, out_dir, jobs: int = 1, seed_base: int = SEED_BASE,
-              progress: bool = True, log=None, applies=None) -> dict:
-    """Run every (config, instance, method) not yet in OUT/results.csv, where applies(config, spec)
-    (default: everywhere). Returns counts."""
+              progress: bool = True, log=None) -> dict:
+    """Run every (config, instance, method) not yet in OUT/results.csv. Returns counts."""
     log = log or (lambda msg: print(msg, file=sys.stderr))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -159,10 +158,9 @@ def run_bench(configs, instances: int, specs, out_dir, jobs: int = 1, seed_base:
         if why:
             log(f"coroute bench: method {label} unavailable: {why}")
     usable = [s for s in specs if avail[s.label] is None]
-    wanted = [(c, k, s) for c in configs for k in range(instances) for s in usable
-              if applies is None or applies(c, s)]
-    todo = [(c, k, s, seed_base) for c, k, s in wanted if (c.name, k, s.label) not in done]
-    skipped = len(wanted) - len(todo)
+    todo = [(c, k, s, seed_base) for c in configs for k in range(instances) for s in usable
+            if (c.name, k, s.label) not in done]
+    skipped = sum(1 for c in configs for k in range(instances) for s in usable if (c.name, k, s.label) in done)
     header = _header(path)
     new_file = header is None
     counts = {"ran": 0, "skipped": skipped, "failed": 0,

@@ -58,11 +58,6 @@ class Suite:
     instances: int = 100
     methods: str = "greedy-construct,bilevel-gls,bilevel-ts,bilevel-sa"
     description: str = ""
-    teams_for: tuple = ()  # (method, teams it runs on): other teams skip that method
-
-    def applies(self, config: Config, spec) -> bool:
-        teams = dict(self.teams_for).get(spec.method)
-        return teams is None or config.team in teams
 
 
 SUITES = {
@@ -74,13 +69,11 @@ SUITES = {
                     description="U75G25 with larger teams 5-3, 6-4 (paper Table 3)"),
     "table4": Suite("table4", tuple(_grid([(45, 15)], PAPER_TEAMS, ("gaussian", "rayleigh"))),
                     description="gaussian and rayleigh task points at U45G15 x teams (paper Table 4)"),
-    "optimum": Suite("optimum", (Config(3, 3, 1, 1), Config(6, 4, 1, 1), Config(3, 3, 1, 1, roads="grid:4x4"),
-                                  Config(6, 4, 1, 1, roads="grid:4x4"), Config(3, 3, 2, 1), Config(6, 4, 2, 1)),
-                     instances=50,
-                     methods="exact,lower-bound,greedy-construct,drl-greedy,drl:samples=1024,bilevel-ts:time_limit=3",
-                     teams_for=(("exact", ("1-1",)), ("lower-bound", ("2-1",))),
-                     description="6 and 10 task points (U3G3, U6G4) on the paper's roads and a 4x4 grid, 1-1 "
-                                 "against the proven optimum (exact), 2-1 against a lower bound (lower-bound)"),
+    "optimum": Suite("optimum", tuple(Config(a, g, u, 1, roads=r) for r in ("paper", "grid:4x4")
+                                      for a, g in ((3, 3), (6, 4)) for u in (1, 2)),
+                     instances=50, methods="exact,greedy-construct,drl-greedy,drl:samples=1024,bilevel-ts:time_limit=3",
+                     description="6 and 10 task points (U3G3, U6G4) on the paper's roads and a 4x4 street grid, "
+                                 "teams 1-1 and 2-1, against the proven optimum (exact)"),
     "large": Suite("large", (Config(150, 50, 4, 3, roads="grid:8x8"), Config(300, 60, 8, 5, roads="grid:8x8")),
                    instances=5, methods="greedy-construct,drl:samples=1024,bilevel-ts",
                    description="U150G50 4-3 and U300G60 8-5 on an 8x8 street grid (time, peak memory)"),

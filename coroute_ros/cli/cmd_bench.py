@@ -49,7 +49,7 @@ def run(args) -> int:
     configs = filter_configs(suite.configs, args.configs)
     out = args.out or f"bench_out/{suite.name}"
     counts = run_bench(configs, n, specs, out, jobs=args.jobs, seed_base=args.seed_base,
-                       progress=not args.no_progress, applies=suite.applies)
+                       progress=not args.no_progress)
     title = f"coroute bench --suite {suite.name}"
     try:
         text = write_report(out, include_paper=not args.no_paper, title=title) + _gaps(out)

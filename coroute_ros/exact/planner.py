@@ -28,12 +28,15 @@ from ..problem.instance import Instance
 from ..simulation.plan import Plan, recharge, visit
 from ..simulation.simulator import simulate
 from .dp import solve
+from .one_ugv import search
 from .sorties import SortieTable, build_sortie_table
 
 MAX_TASKS = 10
 HARD_MAX_TASKS = 13  # 3^13 moves: minutes, and tables of 8192 sets per pair of ground points
 BATTERY_MARGIN_J = 1e-7  # inside the simulator's 1e-6 J slack, so every sortie kept passes simulate()
 LAMBDAS = np.linspace(0.0, 1.0, 21)
+EXACT_TIME_LIMIT_S = 60.0  # the several-UAV search: refuse rather than run on
+BOUND_TIME_LIMIT_S = 10.0  # lower-bound: how long the exact search may try to close the gap
 
 
 def _check_size(inst: Instance, method: str, max_tasks: int) -> None:
@@ -118,17 +121,71 @@ def _trivial(inst: Instance, method: str, t0: float) -> Plan | None:
     return _finish(inst, empty, t0)
 
 
-def plan_exact(inst: Instance, max_tasks: int = MAX_TASKS, **_) -> Plan:
-    """The proven optimum of a 1 UAV-1 UGV instance of at most `max_tasks` task points."""
+def _flight_s(inst: Instance, table: SortieTable) -> np.ndarray:
+    return np.where(_flight_ok(inst, table.length), table.length, np.inf) / inst.params.uav_speed
+
+
+def _best_known(inst: Instance, table: SortieTable, single) -> Plan:
+    """The better of the one-UAV optimum (the other UAVs stay at the depot) and greedy-construct."""
+    uav, ugv = inst.team.uavs[0], inst.team.ugvs[0]
+    u_steps, g_steps = _steps(inst, table, single.moves, uav, ugv)
+    plan = Plan(inst.name, {n: (u_steps if n == uav else []) for n in inst.team.uavs}, {ugv: g_steps}, None,
+                {"plan_from": "one-UAV optimum"})
+    plan.mission_time_s = simulate(inst, plan, check_claim=False).mission_time_s
+    greedy = plan_greedy_construct(inst)
+    if greedy.mission_time_s < plan.mission_time_s:
+        greedy.planner = {"plan_from": "greedy-construct"}
+        return greedy
+    return plan
+
+
+def _search_plan(inst: Instance, table: SortieTable, events) -> Plan:
+    ugv = inst.team.ugvs[0]
+    uavs = {n: [] for n in inst.team.uavs}
+    ugv_steps = []
+    for x, take_off, landing, mask in events:
+        name = inst.team.uavs[x]
+        uavs[name] += [visit(inst.tasks[j].id) for j in table.order(take_off, landing, mask)]
+        point = inst.tasks[int(table.ground[landing])].id
+        uavs[name].append(recharge(point, ugv))
+        ugv_steps.append(recharge(point, name))
+    plan = Plan(inst.name, uavs, {ugv: ugv_steps}, None, {"plan_from": "exact search"})
+    plan.mission_time_s = simulate(inst, plan, check_claim=False).mission_time_s
+    return plan
+
+
+def _several_uavs(inst: Instance, table: SortieTable, time_limit: float):
+    """(plan, proven lower bound, finished) for a team of several UAVs and one UGV."""
+    single = one_uav_optimum(inst, table)
+    known = _best_known(inst, table, single)
+    found = search(inst, table, _flight_s(inst, table), known.mission_time_s, time_limit)
+    if not found.finished:
+        return known, found.value, False
+    if not found.events:  # nothing beats the known plan: it is optimal
+        return known, known.mission_time_s, True
+    return _search_plan(inst, table, found.events), found.value, True
+
+
+def plan_exact(inst: Instance, max_tasks: int = MAX_TASKS, time_limit: float | None = None, **_) -> Plan:
+    """The proven optimum of an instance of at most `max_tasks` task points whose team has one UGV:
+    a dynamic program for one UAV, a label-setting search (at most `time_limit` s) for several."""
     t0 = time.perf_counter()
     _check_size(inst, "exact", max_tasks)
-    if len(inst.team.uavs) != 1 or len(inst.team.ugvs) != 1:
-        raise InputError("team", f"exact is for 1 UAV-1 UGV teams (this one is {len(inst.team.uavs)}-"
-                                 f"{len(inst.team.ugvs)}); use --method lower-bound for teams with one UGV")
+    if len(inst.team.ugvs) != 1:
+        raise InputError("team", f"exact is for teams with one UGV (this one has {len(inst.team.ugvs)})")
+    limit = EXACT_TIME_LIMIT_S if time_limit is None else float(time_limit)
     trivial = _trivial(inst, "exact", t0)
     if trivial is not None:
         return trivial
     table = build_sortie_table(inst, inst.start_visited())
+    if len(inst.team.uavs) > 1:
+        plan, value, finished = _several_uavs(inst, table, limit)
+        if not finished:
+            raise InputError("time_limit", f"the exact search for {len(inst.team.uavs)} UAVs did not finish in "
+                                           f"{limit:g} s; use --method lower-bound")
+        plan.planner = {"method": "exact", "optimal": True, "lower_bound_s": round(value, 3),
+                        "bound": "label-setting search over the UGV's recharge sequence: the optimum"}
+        return _finish(inst, plan, t0)
     result = one_uav_optimum(inst, table)
     if not np.isfinite(result.value):
         raise InputError("tasks", "no plan can visit every task point (a task is out of every sortie's reach)")
@@ -140,31 +197,30 @@ def plan_exact(inst: Instance, max_tasks: int = MAX_TASKS, **_) -> Plan:
     return _finish(inst, plan, t0)
 
 
-def plan_lower_bound(inst: Instance, max_tasks: int = MAX_TASKS, **_) -> Plan:
-    """A proven lower bound for a team with one UGV, with the better of the one-UAV optimum and
-    greedy-construct as the plan; `optimal` is true only when that plan meets the bound."""
+def plan_lower_bound(inst: Instance, max_tasks: int = MAX_TASKS, time_limit: float | None = None, **_) -> Plan:
+    """A proven lower bound for a team with one UGV and the best plan known beside it: the exact
+    search's when it finishes within `time_limit` s (then the bound is the optimum), else the better
+    of the one-UAV optimum and greedy-construct. `optimal` is true only when the plan meets the bound."""
     t0 = time.perf_counter()
     _check_size(inst, "lower-bound", max_tasks)
     if len(inst.team.ugvs) != 1:
         raise InputError("team", f"lower-bound is for teams with one UGV (this one has {len(inst.team.ugvs)})")
+    limit = BOUND_TIME_LIMIT_S if time_limit is None else float(time_limit)
     trivial = _trivial(inst, "lower-bound", t0)
     if trivial is not None:
         return trivial
     table = build_sortie_table(inst, inst.start_visited())
-    bound = one_ugv_lower_bound(inst, table)
-    uav, ugv = inst.team.uavs[0], inst.team.ugvs[0]
-    single = one_uav_optimum(inst, table)
     if len(inst.team.uavs) == 1:
-        bound = max(bound, single.value)  # with one UAV the optimum is itself the best bound
-    u_steps, g_steps = _steps(inst, table, single.moves, uav, ugv)
-    plan = Plan(inst.name, {n: (u_steps if n == uav else []) for n in inst.team.uavs}, {ugv: g_steps}, None, {})
-    plan = _finish(inst, plan, t0)
-    greedy = plan_greedy_construct(inst)
-    if greedy.mission_time_s < plan.mission_time_s:
-        plan = greedy
+        result = one_uav_optimum(inst, table)
+        plan, bound, how = _best_known(inst, table, result), result.value, "the one-UAV optimum"
+    else:
+        relaxed = one_ugv_lower_bound(inst, table)
+        plan, searched, finished = _several_uavs(inst, table, limit)
+        bound = max(relaxed, searched)
+        how = ("the exact search (finished)" if finished else
+               f"the better of the relaxation ({relaxed / 60:.2f} min) and the unfinished exact search "
+               f"({searched / 60:.2f} min)")
     plan.planner = {"method": "lower-bound", "lower_bound_s": round(bound, 3),
-                    "optimal": bool(plan.mission_time_s <= bound + 0.1),
-                    "bound": f"max over lam of lam * (UGV timeline) + (1 - lam) * (UAV timelines / {len(inst.team.uavs)})",
-                    "plan_from": "one-UAV optimum" if plan.planner.get("method") != "greedy-construct"
-                    else "greedy-construct"}
+                    "optimal": bool(plan.mission_time_s <= bound + 0.1), "bound": how,
+                    "plan_from": plan.planner.get("plan_from", "")}
     return _finish(inst, plan, t0)
