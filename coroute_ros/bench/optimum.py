@@ -68,8 +68,9 @@ def markdown(table: dict, title: str = "Optimality gap") -> str:
         t = table[config]
         for m, s in t["methods"].items():
             note = f" ({s['failed']} failed)" if s["failed"] else ""
-            lines.append(f"| {config} | {t['reference']} | {m}{note} | {s['n']} | {s['mean']:.2f} | {s['median']:.2f} "
-                         f"| {s['max']:.2f} | {s['at_ref']:.0f} | {s['time']:.3f} |")
+            mean, median, top = (round(s[k], 2) + 0.0 for k in ("mean", "median", "max"))  # no "-0.00"
+            lines.append(f"| {config} | {t['reference']} | {m}{note} | {s['n']} | {mean:.2f} | {median:.2f} "
+                         f"| {top:.2f} | {s['at_ref']:.0f} | {s['time']:.3f} |")
     return "\n".join(lines) + "\n"
 
 
