@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import torch
 
 from .policy import PolicyCache
+from .sparse_decoder import candidate_scores
 
 # The 8 isometries of the plane about the centre of the area (coords are m/20000, area ~1 x 1).
 _CENTRE = 0.5
@@ -30,14 +31,19 @@ def symmetry_coords(coords: torch.Tensor) -> torch.Tensor:
 
 def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: str = "sample",
             generator: torch.Generator | None = None, state=None, temperature: float = 1.0,
-            greedy_first: bool = False):
+            greedy_first: bool = False, candidates: tuple | None = None):
     """Decode `samples` rollouts per instance of `batch` with one shared cache.
 
     Sampling divides the scores by `temperature`; with `greedy_first` the first sample of each
     instance is the greedy rollout (no noise), so best-of-N is never worse than greedy.
     Returns (cost [S], sum of log-probabilities [S], final state). Gradients flow through the
     log-probabilities unless called under no_grad/inference_mode.
+
+    `candidates` = (visits, landings): score only that many nearest allowed actions of each kind
+    per step (sparse_decoder.py; inference only, log-probabilities are then 0).
     """
+    if candidates is not None and torch.is_grad_enabled():
+        raise ValueError("candidate-restricted decoding is for inference only")
     first = None
     if state is None:
         state = env.reset(batch, samples)
@@ -52,7 +58,10 @@ def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: st
             # every row has one allowed action (or is done): forced, log-probability 0, skip the policy
             state = env.step(state, mask.to(torch.uint8).argmax(1))
             continue
-        scores = policy.logits(cache, obs, samples)
+        if candidates is not None:
+            scores, choices = candidate_scores(policy, cache, obs, *candidates)
+        else:
+            scores, choices = policy.logits(cache, obs, samples), None
         if decode == "greedy":
             action = scores.argmax(1)
         else:
@@ -64,6 +73,8 @@ def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: st
                 gumbel = gumbel.masked_fill(first, 0.0)
             sc = scores.detach() if temperature == 1.0 else scores.detach() / temperature
             action = (sc + gumbel).argmax(1)
+        if choices is not None:
+            action = choices.gather(1, action[:, None]).squeeze(1)
         if torch.is_grad_enabled():
             # the environment updates its state in place: copy what autograd keeps
             finished = state.done.clone()
@@ -108,7 +119,8 @@ def _repeat_batch(batch, times: int):
 
 def decode(policy, env, batch, mode: str = "sample", samples: int = 1024, augment: bool = False,
            chunk: int = 512, generator: torch.Generator | None = None, deadline: float | None = None,
-           want_plans: bool = True, temperature: float = 1.0, greedy_first: bool = True):
+           want_plans: bool = True, temperature: float = 1.0, greedy_first: bool = True,
+           candidates: tuple | None = None):
     """Best-of-`samples` (or greedy) decoding for every instance of `batch`.
 
     `env` may be a list of environments (e.g. the two UAV-to-UGV assignment rules): the samples
@@ -149,7 +161,8 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = 1024, augmen
             timed_out = False
             for n_job, (e, k, first) in enumerate(jobs):
                 cost, _, state = rollout(policy, e, env_batch, cache, k, mode, generator,
-                                         temperature=temperature, greedy_first=greedy_first and first)
+                                         temperature=temperature, greedy_first=greedy_first and first,
+                                         candidates=candidates)
                 cost = cost.detach().float().cpu().view(nb, views * k)
                 c, j = cost.min(1)
                 for i in range(nb):

@@ -98,7 +98,8 @@ def _set_threads():
 
 def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = False, model=None,
              time_limit: float | None = None, agent_selection: str = "sortie", seed: int = 0,
-             chunk: int | None = None, assignment: str = "auto", polish: float | None = None, **_) -> Plan:
+             chunk: int | None = None, assignment: str = "auto", polish: float | None = None,
+             candidates: str | int = "auto", **_) -> Plan:
     """Plan `inst` with the learned policy; always returns a plan the simulator accepts.
 
     `assignment` is the environment's UAV-to-UGV rule: "proximity" (the paper), "earliest",
@@ -111,7 +112,12 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
 
     `polish`: seconds of local search (heuristics/polish.py, iterated) on the best sample; None:
     one descent (measured: nearly all of the gain, in 1-10 % of the sampling time), capped at
-    POLISH_CAP_SHARE of the sampling time; 0: off."""
+    POLISH_CAP_SHARE of the sampling time; 0: off.
+
+    `candidates`: each step scores only the K nearest allowed visits (and LANDING_CANDIDATES
+    landings) instead of every action (learning/sparse_decoder.py); "auto": K = VISIT_CANDIDATES
+    from CANDIDATE_MIN_NODES task points on (above the paper's sizes, whose plans are unchanged),
+    else off; 0: off."""
     from .decoding import decode as run_decode
     from .env import CorouteEnv
     from .instance_batch import InstanceBatch
@@ -141,6 +147,9 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
     env = [CorouteEnv(agent_selection=agent_selection, assignment=a) for a in rules]
     batch = InstanceBatch.from_instances([inst])
     n = batch.num_nodes
+    restrict = _candidates(candidates, n)
+    if chunk is None and restrict is not None:
+        chunk = 1024  # a step's work no longer grows with N: one chunk saves the per-step overhead
     if chunk is None:
         # bound memory and keep chunks big enough to amortise the per-step overhead
         chunk = max(128, min(1024, 131072 // max(1, n)))  # measured: bigger chunks are faster per sample
@@ -151,9 +160,12 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
     plan = None
     reason = None
     try:
-        costs, plans, info = run_decode(policy, env, batch, decode, int(samples), augment, chunk, g, deadline)
+        costs, plans, info = run_decode(policy, env, batch, decode, int(samples), augment, chunk, g, deadline,
+                                        candidates=restrict)
         planner["samples"] = int(info["samples"]) if decode == "sample" else 1
         planner["assignment"] = "+".join(rules)
+        if restrict is not None:
+            planner["candidates"] = list(restrict)
         if info.get("timed_out"):
             planner["time_limited"] = True
         plan = plans[0]
@@ -195,3 +207,14 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
     plan.planner = planner
     plan.instance = inst.name
     return plan
+
+
+def _candidates(option, nodes: int):
+    """(visits, landings) per step for candidate-restricted decoding, or None (dense)."""
+    from .sparse_decoder import CANDIDATE_MIN_NODES, LANDING_CANDIDATES, VISIT_CANDIDATES
+
+    if option == "auto":
+        return (VISIT_CANDIDATES, LANDING_CANDIDATES) if nodes >= CANDIDATE_MIN_NODES else None
+    if isinstance(option, bool) or not isinstance(option, int) or option < 0:
+        raise InputError("candidates", f"must be 'auto' or a number of visits >= 0 (0: off), got {option!r}")
+    return (option, LANDING_CANDIDATES) if option > 0 else None
