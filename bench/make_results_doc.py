@@ -8,6 +8,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from coroute_ros.bench.optimum import append_to_report  # noqa: E402
 from coroute_ros.bench.runner import CSV_NAME, read_rows  # noqa: E402
 from coroute_ros.bench.suites import SUITES  # noqa: E402
 from coroute_ros.bench.summary import compute, markdown, write_report  # noqa: E402
@@ -21,6 +22,7 @@ for name, suite in SUITES.items():
     if not rows:
         continue
     write_report(d)
+    append_to_report(d, rows)  # suites with an exact reference: the optimality gaps too
     print(f"## {name}: {suite.description}\n")
     print(markdown(compute(rows), include_paper=True, level=3))
     print(f"Box plots: {', '.join(f'`{p}`' for p in sorted(str(q) for q in (d / 'plots').glob('*.png')))}\n")

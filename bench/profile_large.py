@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import time
 
@@ -27,11 +28,12 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=10000)
     ap.add_argument("--samples", type=int, default=1024)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--candidates", default="auto", type=lambda v: v if v == "auto" else int(v),
+                    help="auto (the planner's default) or K (0: the dense head everywhere)")
     ap.add_argument("--phases", action="store_true", help="also time each phase separately (a second run)")
     ap.add_argument("--cprofile", default=None, help="write a cProfile of the planner call here")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
-    import os
     os.environ["COROUTE_TORCH_THREADS"] = str(args.threads)
 
     from coroute_ros.learning.planner import load_model, plan_drl
@@ -40,17 +42,19 @@ def main() -> None:
 
     inst = generate(args.tasks, args.ground, args.uavs, args.ugvs, seed=args.seed, roads=args.roads)
     load_model(None)
-    out = {"instance": inst.name, "team": f"{args.uavs}-{args.ugvs}", "threads": args.threads}
-    t0 = time.perf_counter()
+    out = {"instance": inst.name, "team": f"{args.uavs}-{args.ugvs}", "threads": args.threads,
+           "candidates": args.candidates, "load_avg_1min": round(os.getloadavg()[0], 2)}
+    t0, c0 = time.perf_counter(), time.process_time()
     if args.cprofile:
         import cProfile
 
         prof = cProfile.Profile()
-        plan = prof.runcall(plan_drl, inst, samples=args.samples)
+        plan = prof.runcall(plan_drl, inst, samples=args.samples, candidates=args.candidates)
         prof.dump_stats(args.cprofile)
     else:
-        plan = plan_drl(inst, samples=args.samples)
+        plan = plan_drl(inst, samples=args.samples, candidates=args.candidates)
     out["seconds"] = round(time.perf_counter() - t0, 3)
+    out["cpu_s"] = round(time.process_time() - c0, 3)
     result = simulate(inst, plan)
     out["feasible"] = result.feasible
     out["mission_min"] = round(result.mission_time_s / 60, 2)

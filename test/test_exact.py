@@ -151,3 +151,30 @@ def test_larger_instances_and_other_teams_are_refused_with_the_field_named():
     with pytest.raises(InputError) as e:
         plan_exact(generate(6, 4, 3, 1, seed=0), time_limit=1e-9)
     assert e.value.field == "time_limit"
+
+
+def test_optimality_gaps_are_taken_per_instance_against_the_exact_row():
+    from coroute_ros.bench.optimum import gaps
+
+    def row(method, k, minutes, bound=""):
+        return {"config": "c", "instance": str(k), "method": method, "status": "ok",
+                "mission_time_min": str(minutes), "seconds": "1", "bound_min": str(bound)}
+
+    rows = [row("exact", 0, 100.0, 100.0), row("exact", 1, 200.0, 200.0),
+            row("m", 0, 110.0), row("m", 1, 200.0)]
+    table = gaps(rows)["c"]
+    assert table["reference"] == "optimum"
+    assert table["methods"]["m"]["mean"] == pytest.approx(5.0)  # (10 % + 0 %) / 2
+    assert table["methods"]["m"]["at_ref"] == pytest.approx(50.0)
+    assert table["methods"]["exact"]["max"] == pytest.approx(0.0)
+
+
+def test_the_optimum_suite_reports_gaps(tmp_path, capsys):
+    from coroute_ros.cli.main import main
+
+    out = tmp_path / "opt"
+    assert main(["bench", "--suite", "optimum", "--instances", "2", "--configs", "U3G3-uniform-1-1",
+                 "--methods", "exact,greedy-construct", "--out", str(out), "--no-progress"]) == 0
+    text = (out / "summary.md").read_text()
+    assert "## Optimality gap" in text and "| U3G3-uniform-1-1 | optimum | exact | 2 | 0.00 |" in text
+    assert (out / "plots" / "optimality_gap.png").exists()

@@ -74,6 +74,15 @@ def markdown(table: dict, title: str = "Optimality gap") -> str:
     return "\n".join(lines) + "\n"
 
 
+def _short(label: str) -> str:
+    """'drl:samples=1024' -> 'drl(1024)', 'bilevel-ts:time_limit=3' -> 'bilevel-ts 3 s'."""
+    name, *opts = label.split(":")
+    for o in opts:
+        key, _, value = o.partition("=")
+        name += f"({value})" if key == "samples" else f" {value} s" if key == "time_limit" else f" {o}"
+    return name
+
+
 def plot(table: dict, path) -> Path | None:
     """One box plot of gaps per configuration (the references themselves left out)."""
     import matplotlib
@@ -84,12 +93,15 @@ def plot(table: dict, path) -> Path | None:
     configs = sorted(table)
     if not configs:
         return None
-    fig, axes = plt.subplots(1, len(configs), figsize=(3.2 * len(configs), 3.8), squeeze=False)
-    for ax, config in zip(axes[0], configs):
+    cols = min(4, len(configs))
+    rows = -(-len(configs) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.6 * rows), squeeze=False)
+    for ax in axes.flat[len(configs):]:
+        ax.set_visible(False)
+    for ax, config in zip(axes.flat, configs):
         ms = {m: s for m, s in table[config]["methods"].items() if m not in REFERENCES}
         ax.boxplot([s["values"] for s in ms.values()], showfliers=True)
-        ax.set_xticks(range(1, len(ms) + 1), [m.replace(":samples=", "(").replace(":time_limit=", " ") for m in ms],
-                      rotation=60, fontsize=7)
+        ax.set_xticks(range(1, len(ms) + 1), [_short(m) for m in ms], rotation=45, fontsize=7)
         ax.set_title(f"{config}\nvs {table[config]['reference']}", fontsize=8)
         ax.set_ylabel("gap %")
         ax.grid(axis="y", alpha=0.3)
