@@ -28,8 +28,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=10000)
     ap.add_argument("--samples", type=int, default=1024)
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--candidates", default="auto", type=lambda v: v if v == "auto" else int(v),
-                    help="auto (the planner's default) or K (0: the dense head everywhere)")
+    ap.add_argument("--candidates", default=0, type=int,
+                    help="K nearest allowed visits scored per step (0, the default: every action)")
     ap.add_argument("--phases", action="store_true", help="also time each phase separately (a second run)")
     ap.add_argument("--cprofile", default=None, help="write a cProfile of the planner call here")
     args = ap.parse_args()

@@ -1,5 +1,5 @@
 """Candidate-restricted decoding: with every allowed action a candidate it is the dense head
-exactly; restricted, it only ever picks allowed actions; and it is off at the paper's sizes."""
+exactly; restricted, it only ever picks allowed actions; it is off unless asked."""
 import pytest
 import torch
 
@@ -7,7 +7,7 @@ from coroute_ros.learning.decoding import rollout
 from coroute_ros.learning.env import CorouteEnv
 from coroute_ros.learning.instance_batch import InstanceBatch
 from coroute_ros.learning.planner import _candidates, load_model
-from coroute_ros.learning.sparse_decoder import CANDIDATE_MIN_NODES, candidate_scores
+from coroute_ros.learning.sparse_decoder import candidate_scores
 from coroute_ros.problem.generator import generate
 
 torch.set_num_threads(1)
@@ -58,9 +58,9 @@ def test_restricted_candidates_pick_allowed_nearby_actions_and_finish_feasibly()
         assert simulate(inst, plan, check_claim=False).feasible
 
 
-def test_candidates_are_off_up_to_the_paper_sizes_and_on_above():
-    assert _candidates("auto", 100) is None  # U75G25: 100 task points
-    assert _candidates("auto", CANDIDATE_MIN_NODES) is not None
+def test_candidates_are_off_unless_asked_and_bad_values_are_refused():
     assert _candidates(0, 500) is None
+    assert _candidates(24, 500) == (24, 8)
+    assert _candidates(24, 10) == (10, 8)
     with pytest.raises(Exception, match="candidates"):
         _candidates(-1, 500)

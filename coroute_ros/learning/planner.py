@@ -99,7 +99,7 @@ def _set_threads():
 def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = False, model=None,
              time_limit: float | None = None, agent_selection: str = "sortie", seed: int = 0,
              chunk: int | None = None, assignment: str = "auto", polish: float | None = None,
-             candidates: str | int = "auto", **_) -> Plan:
+             candidates: int = 0, **_) -> Plan:
     """Plan `inst` with the learned policy; always returns a plan the simulator accepts.
 
     `assignment` is the environment's UAV-to-UGV rule: "proximity" (the paper), "earliest",
@@ -114,10 +114,10 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
     one descent (measured: nearly all of the gain, in 1-10 % of the sampling time), capped at
     POLISH_CAP_SHARE of the sampling time; 0: off.
 
-    `candidates`: each step scores only the K nearest allowed visits (and LANDING_CANDIDATES
-    landings) instead of every action (learning/sparse_decoder.py); "auto": K = VISIT_CANDIDATES
-    from CANDIDATE_MIN_NODES task points on (above the paper's sizes, whose plans are unchanged),
-    else off; 0: off."""
+    `candidates` K > 0: each step scores only the K nearest allowed visits (and LANDING_CANDIDATES
+    landings) instead of every action (learning/sparse_decoder.py). Off by default: measured on
+    U150G50 4-3 and U300G60 8-5 (docs/RESULTS.md, large missions) it was not faster on this
+    machine once the polish's share is counted, and its plans were worse."""
     from .decoding import decode as run_decode
     from .env import CorouteEnv
     from .instance_batch import InstanceBatch
@@ -211,10 +211,8 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
 
 def _candidates(option, nodes: int):
     """(visits, landings) per step for candidate-restricted decoding, or None (dense)."""
-    from .sparse_decoder import CANDIDATE_MIN_NODES, LANDING_CANDIDATES, VISIT_CANDIDATES
+    from .sparse_decoder import LANDING_CANDIDATES
 
-    if option == "auto":
-        return (VISIT_CANDIDATES, LANDING_CANDIDATES) if nodes >= CANDIDATE_MIN_NODES else None
     if isinstance(option, bool) or not isinstance(option, int) or option < 0:
-        raise InputError("candidates", f"must be 'auto' or a number of visits >= 0 (0: off), got {option!r}")
-    return (option, LANDING_CANDIDATES) if option > 0 else None
+        raise InputError("candidates", f"must be a number of visits >= 0 (0: off), got {option!r}")
+    return (min(option, nodes), LANDING_CANDIDATES) if option > 0 else None

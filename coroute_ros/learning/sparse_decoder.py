@@ -1,13 +1,14 @@
-"""Candidate-restricted decoding for large missions: each step scores only the K nearest allowed
-visits and the L nearest allowed landings of every row (by flight time from where the UAV is), not
-all 2N actions.
+"""Candidate-restricted decoding (opt-in, `drl:candidates=K`): each step scores only the K
+nearest allowed visits and the L nearest allowed landings of every row (by flight time from where
+the UAV is), not all 2N actions.
 
-Why: the dense UAV head works over all N nodes for every row at every step, and a rollout takes
-about N steps, so a sample costs O(N^2 d); at U300G60 that was about 70 % of DRL(1024)'s time. With
-candidates it is O(N (K + L) d) plus the environment's own [S, N] mask work. The scores of the
-candidates are the dense head's (same context, glimpse restricted to the candidate nodes, same
-keys and dynamic biases), so far-away actions are the only ones lost. planner.py turns this on only
-above the paper's sizes (CANDIDATE_MIN_NODES), so plans there are unchanged.
+Why it was tried: the dense UAV head works over all N nodes for every row at every step, and a
+rollout takes about N steps, so a sample costs O(N^2 d); at U300G60 that was about half of
+DRL(1024)'s time. With candidates it is O(N (K + L) d) plus the environment's own [S, N] work. The
+candidates' scores are the dense head's (same context, glimpse restricted to the candidate nodes,
+same keys and dynamic biases): with every allowed action a candidate they are equal. Measured
+(docs/RESULTS.md, large missions) it was no faster end to end on the shared 2-core machine and its
+plans were worse, so the planner leaves it off unless asked.
 """
 from __future__ import annotations
 
@@ -19,7 +20,6 @@ from .policy import FAR_H, TIME_SCALE, PolicyCache
 
 VISIT_CANDIDATES = 24
 LANDING_CANDIDATES = 8
-CANDIDATE_MIN_NODES = 129  # the paper's largest instance (U75G25) has 100 nodes
 
 
 def candidate_scores(policy, cache: PolicyCache, obs: dict, visits: int = VISIT_CANDIDATES,
