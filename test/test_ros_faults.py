@@ -153,11 +153,13 @@ def test_a_signal_during_the_first_plan_exits_cleanly(tmp_path, sig):
                                           "scenario": "U45G15-uniform-s0"}, {})
     try:
         m.start("planner")
+        m.start("fleet")  # waits for the first plan
         m.wait(lambda: m.status.get("planning") and m.status.get("revision") is None, 60.0, "the first plan")
         time.sleep(1.0)  # well inside the sampling
         code = m.kill("planner", sig)
         assert code == 0, m.log("planner")[-2000:]
         assert "terminate called" not in m.log("planner")
+        assert m.kill("fleet", sig) == 0, m.log("fleet")[-2000:]
         state = tmp_path / "mission.json"
         if state.exists():
             json.loads(state.read_text())
