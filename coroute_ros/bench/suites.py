@@ -12,6 +12,7 @@ from pathlib import Path
 
 from ..problem.errors import InputError
 from ..problem.generator import generate
+from ..problem.road_networks import spec_tag
 
 SEED_BASE = 10000
 PAPER_TEAMS = ((1, 1), (2, 1), (2, 2), (4, 2))
@@ -24,7 +25,8 @@ class Config:
     uavs: int
     ugvs: int
     dist: str = "uniform"
-    map_file: str = ""  # a coroute.roads/1 file: the scenario on that map instead of the paper's roads
+    roads: str = "paper"  # a spec of problem/road_networks.py
+    map_file: str = ""  # a coroute.roads/1 file: the scenario on that map instead (`roads` is then unused)
 
     @property
     def size(self) -> str:
@@ -37,8 +39,10 @@ class Config:
     @property
     def group(self) -> str:
         """The table block a configuration belongs to (size and distribution)."""
-        group = f"{self.size}-{self.dist}"
-        return f"{group}-{Path(self.map_file).stem}" if self.map_file else group
+        if self.map_file:
+            return f"{self.size}-{self.dist}-{Path(self.map_file).stem}"
+        tag = spec_tag(self.roads)
+        return f"{self.size}-{tag + '-' if tag else ''}{self.dist}"
 
     @property
     def name(self) -> str:
@@ -49,7 +53,8 @@ class Config:
             from ..maps.scenario import generate_on_map
             return generate_on_map(_road_map(self.map_file), self.aerial, self.ground, self.uavs, self.ugvs,
                                    self.dist, seed=seed_base + k)
-        return generate(self.aerial, self.ground, self.uavs, self.ugvs, self.dist, seed=seed_base + k)
+        return generate(self.aerial, self.ground, self.uavs, self.ugvs, self.dist, seed=seed_base + k,
+                        roads=self.roads)
 
 
 @lru_cache(maxsize=4)
@@ -80,6 +85,14 @@ SUITES = {
                     description="U75G25 with larger teams 5-3, 6-4 (paper Table 3)"),
     "table4": Suite("table4", tuple(_grid([(45, 15)], PAPER_TEAMS, ("gaussian", "rayleigh"))),
                     description="gaussian and rayleigh task points at U45G15 x teams (paper Table 4)"),
+    "optimum": Suite("optimum", tuple(Config(a, g, u, 1, roads=r) for r in ("paper", "grid:4x4")
+                                      for a, g in ((3, 3), (6, 4)) for u in (1, 2)),
+                     instances=50, methods="exact,greedy-construct,drl-greedy,drl:samples=1024,bilevel-ts:time_limit=3",
+                     description="6 and 10 task points (U3G3, U6G4) on the paper's roads and a 4x4 street grid, "
+                                 "teams 1-1 and 2-1, against the proven optimum (exact)"),
+    "large": Suite("large", (Config(150, 50, 4, 3, roads="grid:8x8"), Config(300, 60, 8, 5, roads="grid:8x8")),
+                   instances=5, methods="greedy-construct,drl:samples=1024,bilevel-ts",
+                   description="U150G50 4-3 and U300G60 8-5 on an 8x8 street grid (time, peak memory)"),
     "smoke": Suite("smoke", (Config(6, 4, 1, 1), Config(6, 4, 2, 2)), instances=3,
                    methods="greedy-construct,bilevel-gls:time_limit=0.5",
                    description="CI: 3 tiny instances, two teams, short limits"),

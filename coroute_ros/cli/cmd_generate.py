@@ -11,8 +11,10 @@ def register(sub):
     p = sub.add_parser("generate", help="generate UxGy instances of the paper's scenario")
     p.add_argument("--tasks", type=int, required=True, help="aerial task points (x of UxGy)")
     p.add_argument("--ground", type=int, default=None,
-                   help="ground task points (y of UxGy): 3..28 on the paper's roads; "
+                   help="ground task points (y of UxGy): 3..28 on the paper's roads, 1..nodes on others; "
                         "on a map, at most its ground points (default all)")
+    p.add_argument("--roads", default="paper",
+                   help="road network: paper (default), grid:RxC[:SPACING_M] or planar:N[:SEED]")
     p.add_argument("--map", help="a roads file from `coroute map import`: the scenario on that real map")
     p.add_argument("--uavs", type=int, default=1)
     p.add_argument("--ugvs", type=int, default=1)
@@ -26,6 +28,8 @@ def register(sub):
 def run(args) -> int:
     out = Path(args.output)
     if args.map:
+        if args.roads != "paper":
+            raise InputError("--roads", "give either --roads or --map, not both")
         from ..maps.roads_file import RoadMap
         from ..maps.scenario import generate_on_map
         road_map = RoadMap.load(args.map)
@@ -37,7 +41,7 @@ def run(args) -> int:
             raise InputError("--ground", "required without --map")
 
         def make(seed):
-            return generate(args.tasks, args.ground, args.uavs, args.ugvs, args.dist, seed)
+            return generate(args.tasks, args.ground, args.uavs, args.ugvs, args.dist, seed, roads=args.roads)
     if args.count is None:
         inst = make(args.seed)
         out.parent.mkdir(parents=True, exist_ok=True)
