@@ -286,3 +286,44 @@ def test_bench_configs_on_a_map(road_map, tmp_path):
     assert config.name == "U12G6-uniform-helsinki-2-1"
     inst = config.instance(3)
     assert inst.geo == road_map.geo and inst.to_dict() == generate_on_map(road_map, 12, 6, 2, 1, seed=10003).to_dict()
+
+
+def test_task_messages_in_latitude_and_longitude(road_map):
+    """The planner's task messages take lat/lon on a real map; off the area or without a map they are
+    refused with the field named, and nothing accepted changes."""
+    from coroute_ros.mission.model import MissionModel
+    from coroute_ros.planners.greedy_construct import plan_greedy_construct
+
+    inst = generate_on_map(road_map, 8, 6, 2, 1, "uniform", seed=3)
+    m = MissionModel(inst)
+    m.accept(m.initial_job(), plan_greedy_construct(inst), 0.0, "greedy-construct")
+    a = next(t for t in inst.tasks if not t.is_ground)
+    lat, lon = inst.geo.to_latlon(a.x + 300.0, a.y)
+    out = m.submit_tasks(json.dumps({"op": "add", "tasks": [{"id": "gps0", "kind": "aerial", "lat": lat, "lon": lon}]}))
+    assert out == {"queued": 1, "unchanged": 0}
+    (added,) = [t for c in m.pending for t in c.msg.tasks]
+    assert (added.x, added.y) == pytest.approx((a.x + 300.0, a.y), abs=0.01)
+    w, s, e, n = road_map.geo.area
+    for task, fld in (({"lat": n + 0.5, "lon": lon}, "tasks[0].lat"), ({"lat": lat}, "tasks[0].lon"),
+                      ({"lat": "north", "lon": lon}, "tasks[0].lat")):
+        with pytest.raises(InputError) as err:
+            m.submit_tasks(json.dumps({"op": "add", "tasks": [{"id": "gps1", "kind": "aerial", **task}]}))
+        assert err.value.field == fld, str(err.value)
+    assert len(m.pending) == 1
+    whole = m._whole_instance(m.tasks, {}, m.team)
+    assert whole.geo == inst.geo  # the plan message and the executed mission keep the map's frame
+
+
+def test_the_planner_node_plans_a_scenario_on_a_map_file(road_map, tmp_path):
+    rclpy = pytest.importorskip("rclpy")  # noqa: F841
+    from coroute_ros.ros import common as C
+    from ros_in_process import planner_in_process
+
+    roads = tmp_path / "helsinki.json"
+    road_map.save(roads)
+    params = {"method": "greedy-construct", "scenario": "U12G6-uniform-s2", "map_file": str(roads)}
+    with planner_in_process(59, params, "coroute_test_map_node", follow=(C.STATUS, C.PLAN)) as (node, client):
+        assert client.wait_for(lambda: C.PLAN in client.last, 30.0)
+        plan = client.last[C.PLAN]
+        assert plan["instance"]["geo"] and len(plan["instance"]["tasks"]) == 12 + 6
+        assert plan["instance"]["roads"]["nodes"] == road_map.roads.to_dict()["nodes"]

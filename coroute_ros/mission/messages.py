@@ -38,6 +38,8 @@ class TaskSpec:
     x: float | None = None
     y: float | None = None
     road_node: int | None = None
+    lat: float | None = None  # aerial tasks on a real map (the instance has a `geo` block)
+    lon: float | None = None
 
 
 @dataclass(frozen=True)
@@ -116,7 +118,7 @@ def _request_id(d: dict):
 def _task(d, fld: str) -> TaskSpec:
     if not isinstance(d, dict):
         raise MessageError(fld, "must be an object")
-    unknown = sorted(set(d) - {"id", "kind", "x", "y", "road_node"})
+    unknown = sorted(set(d) - {"id", "kind", "x", "y", "road_node", "lat", "lon"})
     if unknown:
         raise MessageError(f"{fld}.{unknown[0]}", "unknown field")
     if "id" not in d:
@@ -125,8 +127,15 @@ def _task(d, fld: str) -> TaskSpec:
     kind = d.get("kind")
     if kind not in KINDS:
         raise MessageError(f"{fld}.kind", f"must be 'aerial' or 'ground', got {kind!r}")
-    x = y = node = None
-    if "x" in d or "y" in d or kind == "aerial":
+    x = y = node = lat = lon = None
+    if "lat" in d or "lon" in d:
+        if kind != "aerial":
+            raise MessageError(f"{fld}.{'lat' if 'lat' in d else 'lon'}", "only aerial tasks take latitude/longitude")
+        for k in ("lat", "lon"):
+            if k not in d:
+                raise MessageError(f"{fld}.{k}", "missing")
+        lat, lon = _number(d["lat"], f"{fld}.lat"), _number(d["lon"], f"{fld}.lon")
+    if "x" in d or "y" in d or (kind == "aerial" and lat is None):
         for k in ("x", "y"):
             if k not in d:
                 raise MessageError(f"{fld}.{k}", "missing")
@@ -139,7 +148,7 @@ def _task(d, fld: str) -> TaskSpec:
             raise MessageError(f"{fld}.road_node", "must be an integer")
     if kind == "ground" and node is None and x is None:
         raise MessageError(fld, "a ground task needs road_node or x and y of a road node")
-    return TaskSpec(tid, kind, x, y, node)
+    return TaskSpec(tid, kind, x, y, node, lat, lon)
 
 
 def parse_task_message(text) -> TaskMessage:

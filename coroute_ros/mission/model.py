@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 from ..problem.errors import InputError
 from ..problem.instance import (AERIAL, GROUND, Instance, MissionState, Task, Team, UavState,
-                                UgvState)
+                                UgvState, aerial_position)
 from ..simulation.plan import Plan
 from ..simulation.simulator import StepTiming, simulate
 from .commit import Commitment, commitment, recharge_pairs, state_after
@@ -188,6 +188,11 @@ class MissionModel:
     def _task_from_spec(self, spec, fld: str) -> Task:
         roads = self.base.roads
         if spec.kind == AERIAL:
+            if spec.lat is not None:  # a real map: latitude/longitude to the map frame (refused off the area)
+                x, y = aerial_position({"lat": spec.lat, "lon": spec.lon,
+                                        **({"x": spec.x, "y": spec.y} if spec.x is not None else {})},
+                                       fld, self.base.geo)
+                return Task(spec.id, AERIAL, float(x), float(y))
             return Task(spec.id, AERIAL, spec.x, spec.y)
         node = spec.road_node
         if node is not None:
@@ -383,7 +388,7 @@ class MissionModel:
         b = self.base
         failed = tuple(a for a in uavs + ugvs if a in self.lost)
         return Instance(b.name, b.params, b.roads, list(tasks), b.depot, Team(tuple(uavs), tuple(ugvs), failed), state,
-                        b.frame_id)
+                        b.frame_id, b.geo)
 
     def accept(self, job: Job, plan: Plan, latency_s: float, method: str) -> Revision:
         """Make `plan` (for `job.instance`) current, or raise InputError saying why not."""

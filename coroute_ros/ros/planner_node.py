@@ -43,11 +43,17 @@ TEAM_PARAMS = {"team.uavs": "uavs", "team.ugvs": "ugvs"}
 BOOKKEEPING_SHARE = 0.1  # of replan_time_budget kept for the whole-mission check and the state file
 
 
-def parse_scenario(text: str, uavs: int, ugvs: int, params: VehicleParams) -> Instance:
+def parse_scenario(text: str, uavs: int, ugvs: int, params: VehicleParams, map_file: str = "") -> Instance:
+    """The scenario UxGy[-dist][-sSEED]: on the paper's roads, or on the roads file `map_file`
+    (docs/MAPS.md; then y ground points of the map's)."""
     m = SCENARIO_RE.match(text.strip())
     if not m:
         raise InputError("scenario", f"expected UxGy[-{'|'.join(DISTRIBUTIONS)}][-sSEED], got {text!r}")
     a, g, dist, seed = int(m[1]), int(m[2]), m[3] or "uniform", int(m[4] or 0)
+    if map_file:
+        from ..maps.roads_file import RoadMap
+        from ..maps.scenario import generate_on_map
+        return generate_on_map(RoadMap.load(map_file), a, g, uavs, ugvs, dist, seed, params=params)
     return generate(a, g, uavs, ugvs, dist, seed, params=params)
 
 
@@ -72,6 +78,8 @@ PARAMS = {
     "frame_id": ("map", ("frame of every pose and marker", S, True)),
     "instance_file": ("", ("coroute.instance/1 file to plan; empty: use scenario", S, True)),
     "scenario": ("U45G15-uniform-s0", ("generated scenario UxGy[-dist][-sSEED] when no instance_file", S, True)),
+    "map_file": ("", ("roads file (coroute.roads/1, `coroute map import`) the scenario is generated on; empty: the "
+                      "paper's roads", S, True)),
     "uavs": (2, ("UAVs of the initial team (scenario only)", I, True, 1, 64)),
     "ugvs": (1, ("UGVs of the initial team (scenario only)", I, True, 1, 64)),
     "uav_speed": (10.0, ("UAV speed m/s (scenario only)", D, True, 0.1, 100.0)),
@@ -189,7 +197,7 @@ class PlannerNode(Node):
         else:
             vp = VehicleParams(**{k: float(self.get_parameter(k).value) for k in VehicleParams.FIELDS})
             inst = parse_scenario(self.get_parameter("scenario").value, self.get_parameter("uavs").value,
-                                  self.get_parameter("ugvs").value, vp)
+                                  self.get_parameter("ugvs").value, vp, self.get_parameter("map_file").value)
         inst.frame_id = self.frame_id
         return MissionModel(inst)
 
