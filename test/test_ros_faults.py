@@ -97,7 +97,7 @@ def test_fleet_killed_and_restarted_reports_every_visit(tmp_path):
     ((2, 1), "uav0", "recharging"),
     ((2, 1), "uav0", "flying"),
     ((3, 2), "uav1", "flying"),
-    ((2, 2), "ugv1", "driving"),
+    ((2, 2), "ugv1", "driving waiting"),  # a UGV on its way, or waiting at a point for its UAV
 ])
 def test_an_agent_that_dies_mid_mission(tmp_path, team, victim, moment):
     """`dead` set live on the fleet when the victim is recharging / flying / driving: it is marked
@@ -112,7 +112,7 @@ def test_an_agent_that_dies_mid_mission(tmp_path, team, victim, moment):
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
         m.start("fleet")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 600.0
-               and m.fleet_state["agents"][victim]["mode"] == moment, 60.0, f"{victim} {moment}")
+               and m.fleet_state["agents"][victim]["mode"] in moment.split(), 60.0, f"{victim} {moment}")
         m.set_fleet_param("dead", victim)
         m.wait(lambda: victim in m.status["lost"], 20.0, f"{victim} marked lost")
         ex = m.executed()
