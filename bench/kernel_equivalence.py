@@ -1,0 +1,141 @@
+"""Behaviour check for refactors of the timing rules (issue 12, item 7): the same plans, no slower.
+
+Two trees (e.g. a worktree of the commit before the refactor and the current one) each record, on
+the same seeded instances, the plans of greedy-construct, drl (1024 samples; with polish=0 and with
+the default one-descent polish), a full polish descent (no deadline, rounds=0, from the polish=0 drl
+plan: deterministic), and bilevel-ts with a short fixed time limit, with wall times. The trees run
+alternately (A B A B ...) in one invocation, so both see the same machine load; then the plans are
+compared (identical step lists, or mean mission times within 0.3 % where a method is not
+deterministic: the A runs against each other say which are) and the timings (median over rounds).
+
+Usage (from the repository root, the venv's python):
+  python bench/kernel_equivalence.py run --before /path/to/old/tree --after . --out /tmp/keq --rounds 2
+  python bench/kernel_equivalence.py record --out DIR     # one tree: the tree on PYTHONPATH
+  python bench/kernel_equivalence.py compare DIR_A DIR_B [DIR_A2 ...]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+CONFIGS = (("U15G5", 15, 5, 1, 1), ("U15G5", 15, 5, 2, 2), ("U45G15", 45, 15, 2, 1))
+SEED0 = 10000
+METHODS = ("greedy-construct", "drl-nopolish", "drl", "polish", "bilevel-ts")
+TIMED = ("drl-nopolish", "drl", "polish")
+
+
+def record(out: Path, count: int, bilevel_limit: float) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    from coroute_ros.heuristics.polish import polish
+    from coroute_ros.planners.registry import plan as plan_method
+    from coroute_ros.problem.generator import generate
+    from coroute_ros.learning.planner import load_model
+
+    load_model()
+    rows = {}
+    for label, aerial, ground, uavs, ugvs in CONFIGS:
+        for k in range(count):
+            inst = generate(aerial, ground, uavs, ugvs, seed=SEED0 + k)
+            key = f"{label} {uavs}-{ugvs} s{SEED0 + k}"
+            got = {}
+            t = time.perf_counter()
+            got["greedy-construct"] = (plan_method(inst, "greedy-construct"), time.perf_counter() - t)
+            t = time.perf_counter()
+            base = plan_method(inst, "drl", samples=1024, polish=0, seed=k)
+            got["drl-nopolish"] = (base, time.perf_counter() - t)
+            t = time.perf_counter()
+            got["drl"] = (plan_method(inst, "drl", samples=1024, seed=k), time.perf_counter() - t)
+            t = time.perf_counter()
+            polished = polish(inst, base, time.perf_counter() + 600.0, seed=k, rounds=0)
+            got["polish"] = (polished or base, time.perf_counter() - t)
+            t = time.perf_counter()
+            got["bilevel-ts"] = (plan_method(inst, "bilevel-ts", time_limit=bilevel_limit, seed=k),
+                                 time.perf_counter() - t)
+            rows[key] = {m: {"mission_time_s": p.mission_time_s, "seconds": s,
+                             "uavs": p.to_dict()["uavs"], "ugvs": p.to_dict()["ugvs"],
+                             "fallback": p.planner.get("fallback")} for m, (p, s) in got.items()}
+            print(key, " ".join(f"{m} {r['mission_time_s'] / 60:.2f}" for m, r in rows[key].items()), flush=True)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "plans.json").write_text(json.dumps(rows, indent=0))
+
+
+def _load(d: Path) -> dict:
+    return json.loads((Path(d) / "plans.json").read_text())
+
+
+def compare(befores: list, afters: list) -> bool:
+    """Print plan identity and timing per method; True when every method is identical or within 0.3 %."""
+    a0 = _load(befores[0])
+    runs_a, runs_b = [_load(d) for d in befores], [_load(d) for d in afters]
+    ok = True
+    print(f"{'method':18s} {'deterministic(A)':>16s} {'identical A/B':>14s} {'mean A min':>11s} {'mean B min':>11s} "
+          f"{'diff %':>7s} {'median s A':>10s} {'median s B':>10s}")
+    for m in METHODS:
+        keys = list(a0)
+        det = all(r[k][m]["uavs"] == a0[k][m]["uavs"] and r[k][m]["ugvs"] == a0[k][m]["ugvs"]
+                  for r in runs_a[1:] for k in keys)
+        same = sum(all(rb[k][m]["uavs"] == ra[k][m]["uavs"] and rb[k][m]["ugvs"] == ra[k][m]["ugvs"]
+                       for ra, rb in zip(runs_a, runs_b)) for k in keys)
+        mean_a = statistics.mean(r[k][m]["mission_time_s"] for r in runs_a for k in keys) / 60
+        mean_b = statistics.mean(r[k][m]["mission_time_s"] for r in runs_b for k in keys) / 60
+        diff = 100 * (mean_b - mean_a) / mean_a
+        # per instance: the median over rounds, then the median over instances
+        med = [statistics.median(statistics.median(r[k][m]["seconds"] for r in runs) for k in keys)
+               for runs in (runs_a, runs_b)]
+        within = same == len(keys) or abs(diff) <= 0.3
+        ok &= within
+        print(f"{m:18s} {str(det):>16s} {same:>8d}/{len(keys):<5d} {mean_a:11.2f} {mean_b:11.2f} {diff:7.3f} "
+              f"{med[0]:10.3f} {med[1]:10.3f}")
+        if m in TIMED:
+            tot = [sum(r[k][m]["seconds"] for r in runs for k in keys) / len(runs) for runs in (runs_a, runs_b)]
+            print(f"{'':18s} total seconds per round: A {tot[0]:.2f}  B {tot[1]:.2f}  (B/A {tot[1] / tot[0]:.3f})")
+    fb = [(k, m) for r in runs_b for k in r for m in METHODS if r[k][m]["fallback"]]
+    print("fallbacks after:", len(fb))
+    return ok
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("record")
+    r.add_argument("--out", type=Path, required=True)
+    r.add_argument("--count", type=int, default=10)
+    r.add_argument("--bilevel-limit", type=float, default=1.0)
+    c = sub.add_parser("compare")
+    c.add_argument("--before", nargs="+", type=Path, required=True)
+    c.add_argument("--after", nargs="+", type=Path, required=True)
+    u = sub.add_parser("run")
+    u.add_argument("--before", type=Path, required=True)
+    u.add_argument("--after", type=Path, required=True)
+    u.add_argument("--out", type=Path, required=True)
+    u.add_argument("--rounds", type=int, default=2)
+    u.add_argument("--count", type=int, default=10)
+    u.add_argument("--bilevel-limit", type=float, default=1.0)
+    a = ap.parse_args()
+    if a.cmd == "record":
+        record(a.out, a.count, a.bilevel_limit)
+        return 0
+    if a.cmd == "compare":
+        return 0 if compare(a.before, a.after) else 1
+    dirs = {"A": [], "B": []}
+    for i in range(a.rounds):
+        for side, tree in (("A", a.before), ("B", a.after)):
+            out = a.out / f"{side}{i}"
+            env = {**os.environ, "PYTHONPATH": str(tree.resolve()), "COROUTE_TORCH_THREADS": "1"}
+            print(f"== round {i} tree {side} ({tree})", flush=True)
+            subprocess.run([sys.executable, __file__, "record", "--out", str(out), "--count", str(a.count),
+                            "--bilevel-limit", str(a.bilevel_limit)], env=env, cwd=tree, check=True)
+            dirs[side].append(out)
+    return 0 if compare(dirs["A"], dirs["B"]) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
