@@ -29,6 +29,7 @@ import numpy as np
 
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
+from ..simulation.rules import rules_of
 from ..simulation.simulator import simulate
 from ..planners.plan_builder import PlanBuilder
 from .evrptw import VehicleStart, solve_evrptw
@@ -155,12 +156,12 @@ def _groups(inst: Instance):
 
 def _work_estimate(inst, stop, tasks) -> float:
     """Seconds of UAV work a stop's subproblem needs: star flights plus the recharges they imply."""
-    p = inst.params
     if not tasks:
         return 0.0
+    rules = rules_of(inst)
     star = 2.0 * inst.flight_distances[stop, tasks].sum()
-    sorties = max(1.0, math.ceil(star / p.range_m))
-    return star / p.uav_speed * 0.6 + sorties * p.recharge_s
+    sorties = max(1.0, math.ceil(star / inst.params.range_m))
+    return rules.flight_s(star) * 0.6 + sorties * rules.longest_recharge_s
 
 
 def _solve_once(inst, stops, radius, metaheuristic, budget, info):
@@ -185,7 +186,7 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
     sizes = {g: [len(assigned[s]) + 1 for s in seqs[g]] for g in ugv_names}
     total = sum(sum(v) for v in sizes.values()) or 1
     inner = max(0.05, budget - (time.perf_counter() - t_start))
-    p = inst.params
+    p, rules = inst.params, b.rules
     fallbacks = 0
     sol = {"seqs": {g: [] for g in ugv_names}, "routes": {g: [] for g in ugv_names},
            "required": {g: [] for g in ugv_names}, "prelude": prelude}
@@ -197,13 +198,14 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
             if not tasks and not require_dest:
                 continue
             tl = inner * sizes[g][k] / total
-            track = b.ugvs[g]
-            t_r = track.t + road[track.node, inst.tasks[s].road_node] / p.ugv_speed
+            t_r = b.ugv_arrival(g, s)
             vehicles = [VehicleStart(b.uavs[u].pos, b.uavs[u].t,
-                                     (p.uav_battery_j - b.uavs[u].battery) / b.energy_per_m,
+                                     (rules.full_j - b.uavs[u].battery) / b.energy_per_m,
                                      b.uavs[u].needs_landing) for u in uavs]
-            routes_v = solve_evrptw(dist, tasks, s, t_r, vehicles, p.range_m, p.uav_speed, p.recharge_s,
-                                    metaheuristic, tl, require_dest=require_dest)
+            # the VRP plans with the longest recharge (exact under the fixed model, an upper bound
+            # under the linear one); PlanBuilder then times the sorties by the rules
+            routes_v = solve_evrptw(dist, tasks, s, t_r, vehicles, p.range_m, rules.uav_speed,
+                                    rules.longest_recharge_s, metaheuristic, tl, require_dest=require_dest)
             if routes_v is None or not _energy_ok(b, uavs, routes_v, s):
                 fallbacks += 1
                 routes_v = _star_sorties(b, uavs, tasks, s)
@@ -234,11 +236,10 @@ def _land_airborne(b: PlanBuilder, groups) -> list:
     nearest them, where their UGV comes to recharge them (always reachable: the instance check
     guarantees it), in landing order. Returns the (uav, ugv, point) recharges made."""
     done = []
-    v = b.inst.params.uav_speed
     for g, uavs in groups.items():
         flying = [u for u in uavs if b.uavs[u].needs_landing]
         land = {u: b.nearest_ground(b.uavs[u].pos) for u in flying}
-        for u in sorted(flying, key=lambda u: b.uavs[u].t + b.fly[b.uavs[u].pos, land[u]] / v):
+        for u in sorted(flying, key=lambda u: b.uavs[u].t + b.rules.flight_s(b.fly[b.uavs[u].pos, land[u]])):
             b.recharge(u, g, land[u])
             done.append((u, g, land[u]))
     return done
@@ -263,16 +264,16 @@ def build(inst: Instance, groups, sol) -> PlanBuilder:
 
 def _energy_ok(b: PlanBuilder, uavs, routes_v, dest) -> bool:
     """Exact (float) battery check of the VRP's sorties, as the simulator will fly them."""
-    full = b.inst.params.uav_battery_j
+    rules = b.rules
     for u, sorties in zip(uavs, routes_v):
         pos, battery = b.uavs[u].pos, b.uavs[u].battery
         for sortie in sorties:
             for j in list(sortie) + [dest]:
-                battery -= b.fly[pos, j] * b.energy_per_m
+                battery -= rules.energy_j(b.fly[pos, j])
                 pos = j
-                if battery < -1e-7:
+                if not rules.battery_ok(battery):
                     return False
-            battery = full
+            battery = rules.full_j
     return True
 
 
@@ -285,7 +286,7 @@ def _star_sorties(b: PlanBuilder, uavs, tasks, dest):
             routes[u].append([])
     left = list(tasks)
     k = 0
-    full = b.inst.params.uav_battery_j
+    full = b.rules.full_j
     while left:
         u = uavs[k % len(uavs)]
         k += 1
@@ -310,13 +311,13 @@ def _star_sorties(b: PlanBuilder, uavs, tasks, dest):
 def _apply(b: PlanBuilder, ugv: str, uavs, routes_v, dest) -> None:
     """Add the sorties in landing order, so the UGV recharges UAVs first come, first served."""
     pending = {u: list(r) for u, r in zip(uavs, routes_v) if r}
-    v = b.inst.params.uav_speed
+    flight_s = b.rules.flight_s
     while pending:
         def landing(u):
             track = b.uavs[u]
             pos, t = track.pos, track.t
             for j in list(pending[u][0]) + [dest]:
-                t += b.fly[pos, j] / v
+                t += flight_s(b.fly[pos, j])
                 pos = j
             return t
         u = min(pending, key=lambda name: (landing(name), name))

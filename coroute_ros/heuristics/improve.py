@@ -5,7 +5,8 @@ each UAV, every sortie ending with a recharge at that stop. The search moves sin
 any two sorties of the same UGV group (also across subproblems, so UAVs may span them), drops
 sorties left empty (one recharge fewer) and hands whole sorties to another UAV at the same stop.
 Each candidate is timed by a fast replay of the simulator's rules for that group (UGV waits, UAV
-waits, one recharge at a time, exact battery); a move is kept when the group's finish time drops
+waits, one recharge at a time, exact battery; simulation/rules.py's constants and `Rules.recharge`,
+held to `simulate` by test_search_timers.py); a move is kept when the group's finish time drops
 (or stays and the flown distance drops). Groups never share agents, so they are timed apart.
 """
 from __future__ import annotations
@@ -14,16 +15,18 @@ import time
 
 import numpy as np
 
+from ..simulation.rules import BATTERY_SLACK_J, rules_of
+
 EPS_T = 1e-6
 
 
 class GroupTimer:
     def __init__(self, inst, b0, ugv, uavs):
-        p = inst.params
+        self.rules = rules = rules_of(inst)
         self.fly, self.road = inst.flight_distances, inst.roads.distances
         self.node_of = inst.road_nodes
-        self.v, self.vg, self.epm = p.uav_speed, p.ugv_speed, p.energy_per_m
-        self.full, self.rech = p.uav_battery_j, p.recharge_s
+        self.v, self.vg, self.epm = rules.uav_speed, rules.ugv_speed, rules.energy_per_m
+        self.full = rules.full_j
         self.uavs = list(uavs)
         self.start_uav = {u: (b0.uavs[u].pos, b0.uavs[u].t, b0.uavs[u].battery) for u in uavs}
         self.start_ugv = (b0.ugvs[ugv].node, b0.ugvs[ugv].t)
@@ -34,6 +37,7 @@ class GroupTimer:
         """(finish time, flown metres) of the group, or None when a battery runs dry or a stop that
         must be visited gets no recharge."""
         fly = self.fly
+        recharge = self.rules.recharge
         U = {u: list(self.start_uav[u]) for u in self.uavs}
         gnode, gt = self.start_ugv
         flown = 0.0
@@ -58,13 +62,13 @@ class GroupTimer:
                     d = fly[pos, j]
                     bat -= d * self.epm
                     flown += d
-                    if bat < -1e-7:
+                    if bat < -BATTERY_SLACK_J:
                         return None
                     pos = j
                 if not pending[u]:
                     del pending[u]
-                start = max(landing, gt + self.road[gnode, dnode] / self.vg)
-                gnode, gt = dnode, start + self.rech
+                _, end = recharge(landing, gt + self.road[gnode, dnode] / self.vg, bat)
+                gnode, gt = dnode, end
                 U[u] = [dest, gt, self.full]
         finish = max([self.t0, gt] + [x[1] for x in U.values()])
         return finish, flown

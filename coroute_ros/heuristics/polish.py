@@ -27,6 +27,7 @@ import numpy as np
 from ..planners.plan_builder import PlanBuilder
 from ..problem.instance import Instance
 from ..simulation.plan import RECHARGE, VISIT, Plan, Step
+from ..simulation.rules import BATTERY_SLACK_J, pair_recharges, rules_of
 from ..simulation.simulator import simulate
 from .improve import GroupTimer, _cheapest_insert, improve_group, improves
 
@@ -34,20 +35,25 @@ MAX_TARGETS = 6  # cheapest insertion places tried per relocated task
 
 
 class PlanTimer:
-    """(mission time, metres flown) of sorties + UGV recharge orders, or None when infeasible."""
+    """(mission time, metres flown) of sorties + UGV recharge orders, or None when infeasible.
+
+    A fast path of the simulator for this form: legs are summed per sortie with the kernel's
+    speeds and energy per metre, the battery checked against its slack, and each recharge timed by
+    `Rules.recharge`; test_search_timers.py holds it to `simulate` on random plans."""
 
     def __init__(self, inst: Instance):
-        p = inst.params
+        self.rules = rules = rules_of(inst)
         self.fly, self.road, self.node_of = inst.flight_distances, inst.roads.distances, inst.road_nodes
-        self.v, self.vg, self.epm, self.full, self.rech = (p.uav_speed, p.ugv_speed, p.energy_per_m,
-                                                           p.uav_battery_j, p.recharge_s)
+        self.v, self.vg, self.epm, self.full = rules.uav_speed, rules.ugv_speed, rules.energy_per_m, rules.full_j
         self.uav0 = {u: (inst.index(inst.uav_start(u).at), inst.uav_start(u).ready_s, inst.uav_start(u).battery_j)
                      for u in inst.team.uavs}
         self.ugv0 = {g: (inst.ugv_start(g).at_node, inst.ugv_start(g).ready_s) for g in inst.team.ugvs}
         self.t0 = inst.start_time()
 
     def evaluate(self, sorties: dict, orders: dict):
-        fly = self.fly
+        fly, road, node_of = self.fly, self.road, self.node_of
+        v, vg, epm, full = self.v, self.vg, self.epm, self.full
+        recharge = self.rules.recharge
         pos = {u: s[0] for u, s in self.uav0.items()}
         t = {u: s[1] for u, s in self.uav0.items()}
         bat = {u: s[2] for u, s in self.uav0.items()}
@@ -70,13 +76,13 @@ class PlanTimer:
                         d += fly[p, k]
                         p = k
                     d += fly[p, land]
-                    if bat[u] - d * self.epm < -1e-6:
+                    landed = bat[u] - d * epm
+                    if landed < -BATTERY_SLACK_J:
                         return None
                     flown += d
-                    node = self.node_of[land]
-                    start = max(t[u] + d / self.v, gt[g] + self.road[gnode[g], node] / self.vg)
-                    end = start + self.rech
-                    pos[u], t[u], bat[u] = land, end, self.full
+                    node = node_of[land]
+                    _, end = recharge(t[u] + d / v, gt[g] + road[gnode[g], node] / vg, landed)
+                    pos[u], t[u], bat[u] = land, end, full
                     gnode[g], gt[g] = node, end
                     nxt[u] += 1
                     ptr[g] += 1
@@ -90,12 +96,18 @@ class PlanTimer:
 
 def read_plan(inst: Instance, plan: Plan):
     """(sorties {uav: [[tasks], landing, ugv]}, orders {ugv: [(uav, sortie)]}) or None if the
-    plan has visits after a UAV's last recharge or recharge lists that do not match."""
-    sorties = {}
-    for u in inst.team.uavs:
+    plan has visits after a UAV's last recharge or recharge lists that do not match (paired as the
+    simulator pairs them: rules.pair_recharges)."""
+    uav_routes = {u: plan.uavs.get(u, []) for u in inst.team.uavs}
+    ugv_routes = {g: plan.ugvs.get(g, []) for g in inst.team.ugvs}
+    sorties, sortie_of = {}, {}
+    for u, steps in uav_routes.items():
         out, cur = [], []
-        for s in plan.uavs.get(u, []):
+        for k, s in enumerate(steps):
             if s.action == RECHARGE:
+                if s.partner not in ugv_routes:
+                    return None
+                sortie_of[u, k] = len(out)
                 out.append([cur, inst.index(s.point), s.partner])
                 cur = []
             else:
@@ -103,20 +115,18 @@ def read_plan(inst: Instance, plan: Plan):
         if cur:
             return None
         sorties[u] = out
-    # the k-th recharge of u in g's list is u's k-th recharge on g (the simulator pairs them so)
-    on = {(u, g): [j for j, s in enumerate(ss) if s[2] == g] for u, ss in sorties.items() for g in inst.team.ugvs}
-    orders, taken = {}, Counter()
-    for g in inst.team.ugvs:
-        orders[g] = []
-        for s in plan.ugvs.get(g, []):
-            u = s.partner
-            k = taken[u, g]
-            if u not in sorties or k >= len(on[u, g]) or sorties[u][on[u, g][k]][1] != inst.index(s.point):
-                return None
-            orders[g].append((u, on[u, g][k]))
-            taken[u, g] += 1
-    if sum(taken.values()) != sum(len(ss) for ss in sorties.values()):
+    pairs, problems = pair_recharges(uav_routes, ugv_routes)
+    if problems:
         return None
+    by_ugv = {v: k for k, v in pairs.items()}
+    orders = {}
+    for g, steps in ugv_routes.items():
+        orders[g] = []
+        for kg in range(len(steps)):
+            if (g, kg) not in by_ugv:
+                return None
+            u, ku = by_ugv[g, kg]
+            orders[g].append((u, sortie_of[u, ku]))
     return sorties, orders
 
 

@@ -14,21 +14,15 @@ from dataclasses import dataclass, field, replace
 
 from ..problem.instance import MissionState, UavState, UgvState
 from ..simulation.plan import RECHARGE, VISIT, Plan, Step
+from ..simulation.rules import pair_recharges, rules_of
 
 EPS_S = 1e-3
 
 
 def _pairs(plan):
-    """(uav, k_uav) <-> (ugv, k_ugv) for every recharge, by order of appearance (as the simulator pairs them)."""
-    u2g, g2u = {}, {}
-    for u, usteps in plan.uavs.items():
-        for g, gsteps in plan.ugvs.items():
-            mine = [k for k, s in enumerate(usteps) if s.action == RECHARGE and s.partner == g]
-            theirs = [k for k, s in enumerate(gsteps) if s.partner == u]
-            for ku, kg in zip(mine, theirs):
-                u2g[(u, ku)] = (g, kg)
-                g2u[(g, kg)] = (u, ku)
-    return u2g, g2u
+    """(uav, k_uav) <-> (ugv, k_ugv) for every recharge, as the simulator pairs them (rules.pair_recharges)."""
+    u2g, _ = pair_recharges(plan.uavs, plan.ugvs)
+    return u2g, {v: k for k, v in u2g.items()}
 
 
 def committed_counts(plan, timelines: dict, horizon_s: float, land: frozenset = frozenset(),
@@ -132,9 +126,11 @@ def commitment(plan, timelines: dict, horizon_s: float, land: frozenset = frozen
 def state_after(inst, plan, timelines: dict, counts: dict, horizon_s: float, agents_uav, agents_ugv,
                 joined: dict | None = None) -> tuple:
     """(MissionState at the end of the committed prefixes, set of task ids visited by them).
+    The mid-mission state rules (docs/PROBLEM.md section 3): a UAV whose last kept step is a
+    recharge is full and free at its end; one that stopped at a visit keeps the battery it landed with.
 
     `joined`: agent -> time it joins (new agents start at the depot, free from max(join, H))."""
-    p = inst.params
+    full_j = rules_of(inst).full_j
     visited = {inst.depot}
     uavs, ugvs = {}, {}
     joined = joined or {}
@@ -144,14 +140,14 @@ def state_after(inst, plan, timelines: dict, counts: dict, horizon_s: float, age
         for s in steps[:k]:
             visited.add(s.point)
         if u in joined:
-            uavs[u] = UavState(inst.depot, max(joined[u], horizon_s), p.uav_battery_j)
+            uavs[u] = UavState(inst.depot, max(joined[u], horizon_s), full_j)
         elif k == 0:
             s0 = inst.uav_start(u)
             uavs[u] = UavState(s0.at, max(s0.ready_s, horizon_s), s0.battery_j)
         else:
             last, t = steps[k - 1], tl[k - 1]
             if last.action == RECHARGE:
-                uavs[u] = UavState(last.point, max(t.end_s, horizon_s), p.uav_battery_j)
+                uavs[u] = UavState(last.point, max(t.end_s, horizon_s), full_j)
             else:
                 idle = k == len(steps)
                 uavs[u] = UavState(last.point, max(t.end_s, horizon_s) if idle else t.end_s, max(t.battery_j, 0.0))

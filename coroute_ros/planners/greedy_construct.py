@@ -47,7 +47,7 @@ def relocation_point(b: PlanBuilder, uav: str) -> int:
 
 def choose_ugv(b: PlanBuilder, point: int, landing_t: float) -> str:
     """The UGV that can start the recharge first (ties: the least busy)."""
-    return min(b.ugvs, key=lambda g: (max(landing_t, b.ugv_arrival(g, point)), b.ugvs[g].t))
+    return min(b.ugvs, key=lambda g: (b.rules.recharge_start(landing_t, b.ugv_arrival(g, point)), b.ugvs[g].t))
 
 
 def construct(inst: Instance, rng: np.random.Generator | None = None, noise: float = 0.0) -> PlanBuilder:
@@ -67,7 +67,7 @@ def construct(inst: Instance, rng: np.random.Generator | None = None, noise: flo
             point = relocation_point(b, uav)
         else:
             point = b.nearest_ground(u.pos)
-        landing_t = u.t + b.fly[u.pos, point] / inst.params.uav_speed
+        landing_t = u.t + b.rules.flight_s(b.fly[u.pos, point])
         b.recharge(uav, choose_ugv(b, point, landing_t), point)
     else:
         raise RuntimeError("greedy construction did not finish (no progress)")

@@ -1,8 +1,9 @@
-"""Incremental plan construction under the simulator's timing rules.
+"""Incremental plan construction under the simulator's timing rules (simulation/rules.py).
 
 Planners append visits and recharges here; the builder keeps each agent's clock, position and
-battery exactly as `simulate` would recompute them, so a plan it emits needs no second pass to
-know its mission time (tests still check every plan with the simulator).
+battery exactly as `simulate` would recompute them (the same rule calls, in the same order), so a
+plan it emits needs no second pass to know its mission time (tests still check every plan with the
+simulator).
 """
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import numpy as np
 
 from ..problem.instance import Instance
 from ..simulation.plan import Plan, recharge, visit
+from ..simulation.rules import rules_of
 
 
 @dataclass
@@ -31,8 +33,8 @@ class UgvTrack:
 class PlanBuilder:
     def __init__(self, inst: Instance):
         self.inst = inst
-        p = inst.params
-        self.energy_per_m = p.energy_per_m
+        self.rules = rules = rules_of(inst)
+        self.energy_per_m = rules.energy_per_m
         self.fly = inst.flight_distances
         self.road = inst.roads.distances
         self.visited = np.zeros(len(inst.tasks), dtype=bool)
@@ -42,7 +44,7 @@ class PlanBuilder:
         for name in inst.team.uavs:
             s = inst.uav_start(name)
             pos = inst.index(s.at)
-            airborne = (not inst.is_ground[pos]) or s.battery_j < p.uav_battery_j - 1e-6
+            airborne = rules.must_land_at_start(bool(inst.is_ground[pos]), s.battery_j)
             self.uavs[name] = UavTrack(pos, s.ready_s, s.battery_j, airborne)
         for name in inst.team.ugvs:
             s = inst.ugv_start(name)
@@ -68,7 +70,7 @@ class PlanBuilder:
 
     def ugv_arrival(self, ugv: str, point: int) -> float:
         g = self.ugvs[ugv]
-        return g.t + self.road[g.node, self.inst.tasks[point].road_node] / self.inst.params.ugv_speed
+        return g.t + self.rules.drive_s(self.road[g.node, self.inst.tasks[point].road_node])
 
     def all_visited(self) -> bool:
         return bool(self.visited.all())
@@ -76,8 +78,8 @@ class PlanBuilder:
     # ---- actions ----------------------------------------------------------------------------
     def visit(self, uav: str, j: int) -> None:
         u = self.uavs[uav]
-        u.t += self.fly[u.pos, j] / self.inst.params.uav_speed
-        u.battery -= self.fly[u.pos, j] * self.energy_per_m
+        u.t += self.rules.flight_s(self.fly[u.pos, j])
+        u.battery -= self.rules.energy_j(self.fly[u.pos, j])
         u.pos = j
         u.needs_landing = True
         self.visited[j] = True
@@ -86,8 +88,8 @@ class PlanBuilder:
     def land(self, uav: str, point: int) -> float:
         """Fly to ground point `point`; returns the landing time (battery is drawn now)."""
         u = self.uavs[uav]
-        u.t += self.fly[u.pos, point] / self.inst.params.uav_speed
-        u.battery -= self.fly[u.pos, point] * self.energy_per_m
+        u.t += self.rules.flight_s(self.fly[u.pos, point])
+        u.battery -= self.rules.energy_j(self.fly[u.pos, point])
         u.pos = point
         return u.t
 
@@ -95,10 +97,9 @@ class PlanBuilder:
         """Land `uav` at ground `point` (if not there yet) and recharge it on `ugv`; returns the end."""
         self.land(uav, point)  # a zero-length leg when already there, as the simulator flies it
         u, g = self.uavs[uav], self.ugvs[ugv]
-        start = max(u.t, self.ugv_arrival(ugv, point))
-        end = start + self.inst.params.recharge_s
+        _, end = self.rules.recharge(u.t, self.ugv_arrival(ugv, point), u.battery)
         g.node, g.t = self.inst.tasks[point].road_node, end
-        u.t, u.battery, u.needs_landing = end, self.inst.params.uav_battery_j, False
+        u.t, u.battery, u.needs_landing = end, self.rules.full_j, False
         self.visited[point] = True
         pid = self.inst.tasks[point].id
         self.uav_steps[uav].append(recharge(pid, ugv))

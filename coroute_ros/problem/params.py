@@ -1,14 +1,33 @@
-"""Vehicle parameters (PROBLEM.md section 2), all SI."""
+"""Vehicle parameters (docs/PROBLEM.md section 2), all SI: the one place their defaults live.
+
+The node parameters (ros/planner_node.py), config/planner.yaml and the instance files read these
+defaults (`VehicleParams()`, `PARAM_HELP`); a test holds the YAML to them.
+"""
 from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+
+RECHARGE_MODELS = ("fixed", "linear")  # the timing of each is in simulation/rules.py
 
 
 def uav_power_at(speed_mps: float) -> float:
     """The paper's power profile P(v) = 0.0461 v^3 - 0.5834 v^2 - 1.8761 v + 229.6 (W)."""
     v = speed_mps
     return 0.0461 * v**3 - 0.5834 * v**2 - 1.8761 * v + 229.6
+
+
+# name -> (unit, what it is); the order of the instance file's params object
+PARAM_HELP = {
+    "uav_speed": ("m/s", "UAV flight speed"),
+    "ugv_speed": ("m/s", "UGV road speed"),
+    "uav_battery_j": ("J", "UAV battery capacity"),
+    "uav_power_w": ("W", "UAV power draw in flight"),
+    "recharge_s": ("s", "recharge duration (fixed), or of a full recharge from empty (linear)"),
+    "recharge_model": ("", "fixed: every recharge lasts recharge_s; linear: recharge_s times the fraction "
+                           "of the battery to refill, at least recharge_min_s"),
+    "recharge_min_s": ("s", "shortest recharge under the linear model"),
+}
 
 
 @dataclass(frozen=True)
@@ -18,8 +37,14 @@ class VehicleParams:
     uav_battery_j: float = 287700.0
     uav_power_w: float = 198.599
     recharge_s: float = 900.0
+    recharge_model: str = "fixed"
+    recharge_min_s: float = 0.0
 
-    FIELDS = ("uav_speed", "ugv_speed", "uav_battery_j", "uav_power_w", "recharge_s")
+    ALL_FIELDS = tuple(PARAM_HELP)
+    # the five numbers of the paper's model (ros/planner_node.py reads these until it reads ALL_FIELDS)
+    FIELDS = ALL_FIELDS[:5]
+    # written to files only when they differ from the default (files of the fixed model stay as before)
+    OPTIONAL = {"recharge_model": "fixed", "recharge_min_s": 0.0}
 
     @property
     def endurance_s(self) -> float:
@@ -35,7 +60,12 @@ class VehicleParams:
         return self.uav_power_w / self.uav_speed
 
     def to_dict(self) -> dict:
-        return {k: float(v) for k, v in asdict(self).items()}
+        out = {}
+        for k, v in asdict(self).items():
+            if k in self.OPTIONAL and v == self.OPTIONAL[k]:
+                continue
+            out[k] = v if isinstance(v, str) else float(v)
+        return out
 
     @classmethod
     def from_dict(cls, data, field: str = "params") -> "VehicleParams":
@@ -45,17 +75,22 @@ class VehicleParams:
             return cls()
         if not isinstance(data, dict):
             raise InstanceError(field, "must be an object")
-        unknown = sorted(set(data) - set(cls.FIELDS))
+        unknown = sorted(set(data) - set(cls.ALL_FIELDS))
         if unknown:
             raise InstanceError(f"{field}.{unknown[0]}", "unknown parameter")
         values = {}
-        for name in cls.FIELDS:
+        for name in cls.ALL_FIELDS:
             if name not in data:
                 continue
             value = data[name]
+            if name == "recharge_model":
+                if value not in RECHARGE_MODELS:
+                    raise InstanceError(f"{field}.{name}", f"must be one of {', '.join(RECHARGE_MODELS)}, got {value!r}")
+                values[name] = value
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise InstanceError(f"{field}.{name}", "must be a number")
-            allow_zero = name == "recharge_s"
+            allow_zero = name in ("recharge_s", "recharge_min_s")
             if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
                 raise InstanceError(f"{field}.{name}", f"must be finite and positive, got {value}")
             values[name] = float(value)

@@ -1,4 +1,7 @@
-"""The plan simulator: the single judge of feasibility and mission time (PROBLEM.md section 5).
+"""The plan simulator: the single judge of feasibility and mission time (docs/PROBLEM.md section 5).
+
+Every rule it applies is simulation/rules.py's (legs, battery, UGV drives, recharges, the
+start-airborne rule, recharge pairing); this module only orders the events.
 
 Recharges are the only coupling between agents: each one joins a UAV step to a UGV step, and its
 start is max(UAV landing, UGV arrival, end of that UGV's previous recharge). Resolving recharges
@@ -11,8 +14,9 @@ from dataclasses import dataclass, field
 
 from ..problem.instance import Instance
 from .plan import RECHARGE, VISIT, Plan
+from .rules import BATTERY_SLACK_J, pair_recharges, rules_of
 
-BATTERY_SLACK_J = 1e-6
+__all__ = ["BATTERY_SLACK_J", "MISSION_TIME_TOLERANCE_S", "SimResult", "StepTiming", "Violation", "simulate"]
 MISSION_TIME_TOLERANCE_S = 0.1
 
 
@@ -70,8 +74,7 @@ class _Uav:
         self.k = 0  # next step
         self.landing = None  # (arrive_s, battery on arrival) while waiting at a recharge step
         self.timeline = []
-        full = inst.params.uav_battery_j
-        self.airborne_at_start = (not inst.is_ground[self.pos]) or start.battery_j < full - BATTERY_SLACK_J
+        self.airborne_at_start = rules_of(inst).must_land_at_start(bool(inst.is_ground[self.pos]), start.battery_j)
 
 
 class _Ugv:
@@ -83,7 +86,7 @@ class _Ugv:
 
 
 def simulate(inst: Instance, plan: Plan, check_claim: bool = True) -> SimResult:
-    p = inst.params
+    rules = rules_of(inst)
     violations: list = []
     visited = set(inst.start_visited())
     fly = inst.flight_distances
@@ -109,9 +112,9 @@ def simulate(inst: Instance, plan: Plan, check_claim: bool = True) -> SimResult:
             s = u.steps[u.k]
             j = inst.index(s.point)
             d = fly[u.pos, j]
-            depart, arrive = u.t, u.t + d / p.uav_speed
-            u.battery -= d * p.energy_per_m
-            if u.battery < -BATTERY_SLACK_J:
+            depart, arrive = u.t, u.t + rules.flight_s(d)
+            u.battery -= rules.energy_j(d)
+            if not rules.battery_ok(u.battery):
                 violations.append(Violation(u.name, u.k, "battery", f"battery depleted flying to {s.point}: "
                                             f"{u.battery:.1f} J left"))
             if s.action == RECHARGE:
@@ -135,16 +138,15 @@ def simulate(inst: Instance, plan: Plan, check_claim: bool = True) -> SimResult:
                     break  # the UAV has not reached this recharge yet
                 point = inst.task(s.point)
                 drive = road[g.node, point.road_node]
-                g_arrive = g.t + drive / p.ugv_speed
+                g_arrive = g.t + rules.drive_s(drive)
                 u_depart, u_arrive, u_battery = u.landing
-                start = max(u_arrive, g_arrive)
-                end = start + p.recharge_s
+                start, end = rules.recharge(u_arrive, g_arrive, u_battery)
                 path = inst.roads.path(g.node, point.road_node)
                 g.timeline.append(StepTiming(RECHARGE, s.point, u.name, g.t, g_arrive, start, end, None, path))
                 u.timeline.append(StepTiming(RECHARGE, s.point, g.name, u_depart, u_arrive, start, end, u_battery))
                 visited.add(s.point)
                 g.node, g.t, g.k = point.road_node, end, g.k + 1
-                u.t, u.battery, u.k, u.landing = end, p.uav_battery_j, u.k + 1, None
+                u.t, u.battery, u.k, u.landing = end, rules.full_j, u.k + 1, None
                 advance_uav(u)
                 progress = True
 
@@ -196,21 +198,14 @@ def _check_steps(inst: Instance, uavs: dict, ugvs: dict, violations: list) -> No
 
 def _check_pairing(uavs: dict, ugvs: dict, violations: list) -> None:
     """Each UAV's recharges on a UGV must be that UGV's recharges of the UAV, same points, same order."""
-    for u in uavs.values():
-        for g in ugvs.values():
-            mine = [(k, s.point) for k, s in enumerate(u.steps) if s.action == RECHARGE and s.partner == g.name]
-            theirs = [(k, s.point) for k, s in enumerate(g.steps) if s.partner == u.name]
-            for (ku, pu), (kg, pg) in zip(mine, theirs):
-                if pu != pg:
-                    violations.append(Violation(u.name, ku, "recharge_mismatch",
-                                                f"recharge at {pu} on {g.name}, but {g.name} step {kg} "
-                                                f"recharges {u.name} at {pg}"))
-                    break
-            if len(mine) > len(theirs):
-                ku = mine[len(theirs)][0]
-                violations.append(Violation(u.name, ku, "recharge_unmatched",
-                                            f"{g.name}'s list has no matching recharge of {u.name}"))
-            elif len(theirs) > len(mine):
-                kg = theirs[len(mine)][0]
-                violations.append(Violation(g.name, kg, "recharge_unmatched",
-                                            f"{u.name}'s list has no matching recharge on {g.name}"))
+    _, problems = pair_recharges({n: u.steps for n, u in uavs.items()}, {n: g.steps for n, g in ugvs.items()})
+    for kind, a, ka, b, *rest in problems:
+        if kind == "mismatch":
+            kb = rest[0]
+            pu, pb = uavs[a].steps[ka].point, ugvs[b].steps[kb].point
+            violations.append(Violation(a, ka, "recharge_mismatch", f"recharge at {pu} on {b}, but {b} step {kb} "
+                                        f"recharges {a} at {pb}"))
+        elif kind == "uav_unmatched":
+            violations.append(Violation(a, ka, "recharge_unmatched", f"{b}'s list has no matching recharge of {a}"))
+        else:
+            violations.append(Violation(a, ka, "recharge_unmatched", f"{b}'s list has no matching recharge on {a}"))

@@ -1,0 +1,129 @@
+"""The rules of the problem (docs/PROBLEM.md sections 1 and 5), written once.
+
+Every component that times a plan computes through this module: the simulator (the judge), the
+plan builder (constructive planners, the bilevel assembly), the search evaluators of polish.py and
+improve.py, mission commitment, the mock fleet and the ROS Path stamps. The evaluators keep their
+own loops for speed, but each rule they apply (a leg's time and energy, the battery check, a UGV's
+drive, a recharge's start, duration and refill, the start-airborne rule, recharge pairing) is a
+call or a constant from here, so changing a rule means editing this file only. The one allowed
+twin is the batched torch environment (learning/env.py), held to the simulator by a randomised
+test.
+
+Timing, in short: a UAV leg of d metres takes d / uav_speed seconds and d * energy_per_m joules,
+and the battery may never drop below -BATTERY_SLACK_J. A UGV drives the shortest road path at
+ugv_speed, leaving at the end of its previous recharge. A recharge starts at the later of the UAV's
+landing and the UGV's arrival (a UGV serves one UAV at a time: its arrival already follows the end
+of its previous recharge), lasts `recharge_duration(battery on landing)` and leaves the battery
+full.
+"""
+from __future__ import annotations
+
+BATTERY_SLACK_J = 1e-6  # a leg may end this far below zero (float rounding of energy sums)
+FIXED, LINEAR = "fixed", "linear"
+RECHARGE_MODELS = (FIXED, LINEAR)
+
+
+class Rules:
+    """The timing rules bound to one set of vehicle parameters (problem/params.py)."""
+
+    __slots__ = ("params", "uav_speed", "ugv_speed", "energy_per_m", "full_j", "recharge_s", "recharge_min_s",
+                 "recharge_model", "recharge_duration")
+
+    def __init__(self, params):
+        self.params = params
+        self.uav_speed = params.uav_speed
+        self.ugv_speed = params.ugv_speed
+        self.energy_per_m = params.energy_per_m
+        self.full_j = params.uav_battery_j
+        self.recharge_s = params.recharge_s
+        self.recharge_min_s = params.recharge_min_s
+        self.recharge_model = params.recharge_model
+        if self.recharge_model == FIXED:
+            self.recharge_duration = self._fixed_duration
+        elif self.recharge_model == LINEAR:
+            self.recharge_duration = self._linear_duration
+        else:
+            raise ValueError(f"recharge_model must be one of {RECHARGE_MODELS}, got {self.recharge_model!r}")
+
+    # ---- UAV legs ---------------------------------------------------------------------------
+    def flight_s(self, metres: float) -> float:
+        return metres / self.uav_speed
+
+    def energy_j(self, metres: float) -> float:
+        return metres * self.energy_per_m
+
+    @staticmethod
+    def battery_ok(battery_j: float) -> bool:
+        """A leg that leaves `battery_j` in the battery is allowed."""
+        return battery_j >= -BATTERY_SLACK_J
+
+    def range_left_m(self, battery_j: float) -> float:
+        """Metres a UAV with `battery_j` can still fly (with the slack the battery check allows)."""
+        return (battery_j + BATTERY_SLACK_J) / self.energy_per_m
+
+    # ---- UGV --------------------------------------------------------------------------------
+    def drive_s(self, road_m: float) -> float:
+        return road_m / self.ugv_speed
+
+    # ---- recharges --------------------------------------------------------------------------
+    def _fixed_duration(self, battery_j: float) -> float:
+        return self.recharge_s
+
+    def _linear_duration(self, battery_j: float) -> float:
+        missing = min(max(self.full_j - battery_j, 0.0), self.full_j)
+        return max(self.recharge_min_s, self.recharge_s * missing / self.full_j)
+
+    @property
+    def longest_recharge_s(self) -> float:
+        """An upper bound on any recharge's duration (for estimates and solver horizons)."""
+        return self.recharge_s if self.recharge_model == FIXED else max(self.recharge_s, self.recharge_min_s)
+
+    @staticmethod
+    def recharge_start(landing_s: float, ugv_arrival_s: float) -> float:
+        """A recharge starts when both are there (the UGV's arrival already follows its previous recharge)."""
+        return max(landing_s, ugv_arrival_s)
+
+    def recharge(self, landing_s: float, ugv_arrival_s: float, battery_j: float) -> tuple:
+        """(start, end) of a recharge: the UAV landed at `landing_s` with `battery_j` left, its UGV
+        arrives at `ugv_arrival_s` (after its previous recharge). The battery is full at the end."""
+        start = max(landing_s, ugv_arrival_s)
+        return start, start + self.recharge_duration(battery_j)
+
+    # ---- start of planning ------------------------------------------------------------------
+    def must_land_at_start(self, on_ground: bool, battery_j: float) -> bool:
+        """A UAV that starts in the air or partly drained has flown: it must end on a UGV."""
+        return (not on_ground) or battery_j < self.full_j - BATTERY_SLACK_J
+
+
+def rules_of(inst) -> Rules:
+    """The rules of an instance (cached on it)."""
+    r = inst.__dict__.get("_rules")
+    if r is None or r.params is not inst.params:
+        r = Rules(inst.params)
+        inst.__dict__["_rules"] = r
+    return r
+
+
+def pair_recharges(uav_routes: dict, ugv_routes: dict) -> tuple:
+    """Match recharges across the two sides: the k-th recharge of UAV u on UGV g is the k-th
+    recharge of u in g's list. Returns (pairs, problems): pairs {(uav, k_uav): (ugv, k_ugv)} for
+    every matched position, problems a list of
+      ("mismatch", uav, k_uav, ugv, k_ugv)  the matched steps name different points (first per pair);
+      ("uav_unmatched", uav, k_uav, ugv)    u's recharge on g has no counterpart in g's list;
+      ("ugv_unmatched", ugv, k_ugv, uav)    g's recharge of u has no counterpart in u's list."""
+    pairs, problems = {}, []
+    for u, usteps in uav_routes.items():
+        for g, gsteps in ugv_routes.items():
+            mine = [k for k, s in enumerate(usteps) if s.action == "recharge" and s.partner == g]
+            theirs = [k for k, s in enumerate(gsteps) if s.partner == u]
+            bad = False
+            for ku, kg in zip(mine, theirs):
+                pairs[(u, ku)] = (g, kg)
+                if not bad and usteps[ku].point != gsteps[kg].point:
+                    problems.append(("mismatch", u, ku, g, kg))
+                    bad = True
+            if len(mine) > len(theirs):
+                problems.append(("uav_unmatched", u, mine[len(theirs)], g))
+            elif len(theirs) > len(mine):
+                problems.append(("ugv_unmatched", g, theirs[len(mine)], u))
+    return pairs, problems
