@@ -28,9 +28,12 @@ Changes to the agreed interface (small, additive): `assignment="earliest"`, `sta
 `mission_time`, `to_instance_with_state`, `state.clone()`, the three policy helpers, the extra
 observation keys, and `InstanceBatch.instance(row)` / `.source_index` (rows of a repeated batch).
 
-Rules are PROBLEM.md's, times as `simulation/simulator.py` computes them: a recharge starts at
-max(UAV landing, UGV arrival) where the UGV leaves its previous point at the end of its previous
-recharge; it lasts recharge_s and refills the battery. Agent selection:
+Rules are docs/PROBLEM.md's, times as the kernel (`simulation/rules.py`) computes them: this is its
+one allowed batched twin, held to `simulate` by test_learning_env.py's randomised comparison. A
+recharge starts at max(UAV landing, UGV arrival) where the UGV leaves its previous point at the end
+of its previous recharge; it lasts `recharge_duration` (recharge_s, or under the linear model
+recharge_s times the fraction of the battery to refill, at least recharge_min_s) and refills the
+battery. Agent selection:
 
 * "sortie" (the paper): the UAV with the smallest clock that has work and has not flown this round
   flies a whole sortie (visits, then one recharge action = land at a ground point). When no such UAV
@@ -108,6 +111,9 @@ class EnvState:
     row_ground: torch.Tensor = None  # [S, N] is_ground
     row_battery: torch.Tensor = None  # [S] J, full battery
     row_recharge: torch.Tensor = None  # [S] s
+    row_recharge_min: torch.Tensor = None  # [S] s (linear model)
+    row_linear: torch.Tensor = None  # [S] bool: the row's instance uses the linear recharge model
+    any_linear: bool = False  # some row does (else the fixed duration, with no extra tensor work)
     samples: int = 1  # rows r*samples .. r*samples+samples-1 are instance r
     steps: int = 0
     log_actor: list = None  # per step [S]: UAV k, or U + v for UGV v, -1 no-op
@@ -213,6 +219,8 @@ class CorouteEnv:
             # per-row copies of small per-instance vectors used at every step (S*N, not S*N*N)
             row_home=batch.home_energy[inst], row_ground=batch.is_ground[inst],
             row_battery=batch.battery_j[inst], row_recharge=batch.recharge_s[inst],
+            row_recharge_min=batch.recharge_min_s[inst], row_linear=batch.recharge_linear[inst],
+            any_linear=bool(batch.recharge_linear.any()),
             open_count=(~batch.visited0).sum(1)[inst],
             samples=samples, steps=0, log_actor=[], log_action=[], log_partner=[], bufs={},
         )
@@ -287,7 +295,7 @@ class CorouteEnv:
         bufs = s.bufs
         road_leg = (s.inst * (b.num_nodes + b.num_ugvs) + _take(s.ugv_pos, v)) * b.num_nodes + node
         arrive = _take(s.ugv_clock, v) + b.road_time.reshape(-1)[road_leg]
-        end = torch.maximum(arrive, _take(s.uav_clock, k)) + s.row_recharge
+        end = torch.maximum(arrive, _take(s.uav_clock, k)) + _recharge_duration(s, _take(s.uav_battery, k))
         iv = torch.where(rows, v, b.num_ugvs)
         ik = torch.where(rows, k, b.num_uavs)
         _put(bufs["ugv_clock"], iv, end)
@@ -329,7 +337,8 @@ class CorouteEnv:
         start = torch.where(s.ugv_valid, torch.maximum(s.plan_free + drive, land_t[:, None]), INF)
         v = _argmin_tie_less_busy(start, s.plan_free)
         iv = torch.where(rows, v, V)
-        _put(bufs["plan_free"], iv, _take(start, v) + s.row_recharge)
+        battery = _take(s.uav_battery, s.active_uav.clamp(min=0))  # the landing UAV's, as it landed
+        _put(bufs["plan_free"], iv, _take(start, v) + _recharge_duration(s, battery))
         _put(bufs["plan_pos"], iv, node)
         return v
 
@@ -530,7 +539,7 @@ class CorouteEnv:
         return plans
 
     def to_instance_with_state(self, batch: InstanceBatch, s: EnvState, row: int):
-        """The instance of `row` with PROBLEM.md section 3 `state` set to this row's current state: a UAV
+        """The instance of `row` with docs/PROBLEM.md section 3 `state` set to this row's current state: a UAV
         waiting for a recharge is at its landing point with its battery as landed; UGVs are where their
         last recharge was (or still at their start)."""
         from ..problem.instance import MissionState, UavState, UgvState
@@ -551,6 +560,15 @@ class CorouteEnv:
         visited = frozenset(ids[i] for i in range(len(ids)) if bool(s.visited[row, i]))
         state = MissionState(min(clocks), visited, uavs, ugvs)
         return inst.with_state(state)
+
+
+def _recharge_duration(s: EnvState, battery: torch.Tensor) -> torch.Tensor:
+    """[S] s: the batched twin of `Rules.recharge_duration` for a UAV landing with `battery` J."""
+    if not s.any_linear:
+        return s.row_recharge
+    missing = torch.minimum((s.row_battery - battery).clamp(min=0.0), s.row_battery)
+    linear = torch.maximum(s.row_recharge_min, s.row_recharge * missing / s.row_battery)
+    return torch.where(s.row_linear, linear, s.row_recharge)
 
 
 def _argmin_tie_less_busy(start: torch.Tensor, busy: torch.Tensor) -> torch.Tensor:

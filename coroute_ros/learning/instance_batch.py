@@ -25,9 +25,9 @@ from ..problem.generator import GAUSSIAN_SIGMA_M, RADIUS_M, RAYLEIGH_SCALE_M, te
 from ..problem.instance import AERIAL, GROUND, Instance, Task
 from ..problem.params import VehicleParams
 from ..problem.roads import PAPER_ROAD_ENDS_KM, paper_road_network
+from ..simulation.rules import BATTERY_SLACK_J, LINEAR, rules_of  # noqa: F401 (BATTERY_SLACK_J: re-exported)
 
 COORD_SCALE_M = 20000.0  # the paper's area is about 20 km across
-BATTERY_SLACK_J = 1e-6  # the simulator's slack on a depleted battery
 FAR = 1e18  # "unreachable" road time / energy (finite so max/min/where stay NaN-free)
 
 
@@ -47,6 +47,8 @@ class InstanceBatch:
     road_time: torch.Tensor  # [B, N+V, N] s from a ground point / UGV start to a ground point (FAR otherwise)
     battery_j: torch.Tensor  # [B]
     recharge_s: torch.Tensor  # [B]
+    recharge_min_s: torch.Tensor  # [B] (the linear model's shortest recharge)
+    recharge_linear: torch.Tensor  # [B] bool: recharge_model == "linear" (simulation/rules.py)
     start_time: torch.Tensor  # [B] s
     visited0: torch.Tensor  # [B, N] bool, padding True
     uav_pos0: torch.Tensor  # [B, U] long node
@@ -113,7 +115,8 @@ class InstanceBatch:
             "ugv_valid": np.zeros((B, V), bool), "fly_time": np.zeros((B, N, N), f64),
             "energy": np.full((B, N, N), FAR, f64), "home_energy": np.full((B, N), FAR, f64),
             "road_time": np.full((B, N + V, N), FAR, f64), "battery_j": np.zeros(B, f64),
-            "recharge_s": np.zeros(B, f64), "start_time": np.zeros(B, f64),
+            "recharge_s": np.zeros(B, f64), "recharge_min_s": np.zeros(B, f64),
+            "recharge_linear": np.zeros(B, bool), "start_time": np.zeros(B, f64),
             "visited0": np.ones((B, N), bool), "uav_pos0": np.zeros((B, U), np.int64),
             "uav_clock0": np.zeros((B, U), f64), "uav_battery0": np.zeros((B, U), f64),
             "uav_airborne0": np.zeros((B, U), bool), "ugv_clock0": np.zeros((B, V), f64),
@@ -134,6 +137,7 @@ class InstanceBatch:
             rn = inst.road_nodes
             t["road_time"][b][np.ix_(ground, ground)] = road[np.ix_(rn[ground], rn[ground])] / p.ugv_speed
             t["battery_j"][b], t["recharge_s"][b] = p.uav_battery_j, p.recharge_s
+            t["recharge_min_s"][b], t["recharge_linear"][b] = p.recharge_min_s, p.recharge_model == LINEAR
             t["start_time"][b] = inst.start_time()
             t["visited0"][b, :n] = False
             for tid in inst.start_visited():
@@ -143,8 +147,8 @@ class InstanceBatch:
                 pos = inst.index(s.at)
                 t["uav_valid"][b, k] = True
                 t["uav_pos0"][b, k], t["uav_clock0"][b, k], t["uav_battery0"][b, k] = pos, s.ready_s, s.battery_j
-                # the simulator's rule for "this UAV flew, so it must end on a UGV"
-                t["uav_airborne0"][b, k] = (not inst.is_ground[pos]) or s.battery_j < p.uav_battery_j - BATTERY_SLACK_J
+                # the kernel's rule for "this UAV flew, so it must end on a UGV"
+                t["uav_airborne0"][b, k] = rules_of(inst).must_land_at_start(bool(inst.is_ground[pos]), s.battery_j)
             for v, name in enumerate(inst.team.ugvs):
                 s = inst.ugv_start(name)
                 t["ugv_valid"][b, v] = True
@@ -215,6 +219,8 @@ class InstanceBatch:
             "energy": energy, "home_energy": energy[:, :, :G].min(-1).values, "road_time": road_time,
             "battery_j": full((B,), params.uav_battery_j, torch.float64),
             "recharge_s": full((B,), params.recharge_s, torch.float64),
+            "recharge_min_s": full((B,), params.recharge_min_s, torch.float64),
+            "recharge_linear": full((B,), params.recharge_model == LINEAR, torch.bool),
             "start_time": full((B,), 0.0, torch.float64), "visited0": visited0,
             "uav_pos0": depot[:, None].expand(B, uavs).clone(), "uav_clock0": full((B, uavs), 0.0, torch.float64),
             "uav_battery0": full((B, uavs), params.uav_battery_j, torch.float64),
