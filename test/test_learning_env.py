@@ -265,6 +265,28 @@ def test_random_rollouts_agree_with_simulator(selection, assignment, seed):
     check_agreement(env, batch, s)
 
 
+def linear_model(inst, minimum_s: float):
+    import dataclasses
+
+    params = dataclasses.replace(inst.params, recharge_model="linear", recharge_min_s=minimum_s)
+    return dataclasses.replace(inst, params=params)
+
+
+@pytest.mark.parametrize("selection,assignment,seed", [
+    ("sortie", "proximity", 4), ("sortie", "earliest", 5), ("mf", "earliest", 6)])
+def test_random_rollouts_agree_with_simulator_under_the_linear_recharge(selection, assignment, seed):
+    """The env's twin of the linear recharge rule: fixed and linear instances (minimums from 0 to
+    above recharge_s) padded into one batch, random rollouts, the simulator's times."""
+    insts = [linear_model(inst, [0.0, 120.0, 450.0, 1200.0][k % 4]) if k % 3 else inst
+             for k, inst in enumerate(mixed_instances(seed))]
+    assert {i.params.recharge_model for i in insts} == {"fixed", "linear"}
+    batch = InstanceBatch.from_instances(insts)
+    env = CorouteEnv(selection, assignment)
+    g = torch.Generator().manual_seed(seed)
+    s = run_policy(env, batch, 24, lambda o: random_policy(o, g))
+    check_agreement(env, batch, s)
+
+
 def test_greedy_policy_agrees_on_random_batches():
     batch = InstanceBatch.random(64, 15, 5, 2, 2, torch.Generator().manual_seed(5))
     for selection in ("sortie", "mf"):
