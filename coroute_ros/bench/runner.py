@@ -102,7 +102,8 @@ def run_one(config: Config, k: int, spec: MethodSpec, seed_base: int = SEED_BASE
         inst = config.instance(k, seed_base)
         row["instance_name"] = inst.name
         t0 = time.perf_counter()
-        plan = registry.plan(inst, spec.method, **spec.options)
+        # the bare proposal: the benchmark judges each planner, not the contract's fallback
+        plan = registry.get_proposer(spec.method)(inst, **spec.options)
         row["seconds"] = round(time.perf_counter() - t0, 3)
         result = simulate(inst, plan)
         planner = getattr(plan, "planner", None) or {}

@@ -7,8 +7,9 @@ goes to its nearest stop, giving one subproblem per stop (source stop -> destina
 Inner level: per subproblem an E-VRPTW for the UAVs riding with that UGV (evrptw.solve_evrptw),
 under guided local search, tabu search or simulated annealing. The plan is then assembled with
 PlanBuilder, which applies the simulator's rules (UGV waits for UAVs, UAVs wait for the UGV, one
-UAV recharged at a time), and checked with simulate(); if anything fails the greedy constructive
-plan is returned instead, with planner["fallback"] saying why.
+UAV recharged at a time); `plan_bilevel` runs it under the planner contract (planners/contract.py:
+the simulator judges, and if anything fails the greedy constructive plan is returned instead, with
+planner["fallback"] saying why).
 
 What differs from the paper (see docs/RESULTS.md):
 - the UGV's route is an open path (the mission ends at the last recharge, no return to the depot);
@@ -31,6 +32,7 @@ from ..problem.instance import Instance
 from ..simulation.plan import Plan
 from ..simulation.rules import rules_of
 from ..simulation.simulator import simulate
+from ..planners.defaults import BILEVEL_TIME_LIMIT_S
 from ..planners.plan_builder import PlanBuilder
 from .evrptw import VehicleStart, solve_evrptw
 from .improve import GroupTimer, improve_group
@@ -38,36 +40,44 @@ from .set_cover import CoverError, assign_to_stops, min_set_cover
 from .tsp import _metaheuristic, route_ugvs
 
 METAHEURISTICS = ("gls", "ts", "sa")
-DEFAULT_TIME_LIMIT_S = 10.0
+DEFAULT_TIME_LIMIT_S = BILEVEL_TIME_LIMIT_S
 VRP_SHARE = 0.4  # of the time limit for the inner VRPs; the rest for the plan-level local search
 COVER_MARGIN_M = 0.5  # coverage radius = half range minus this (integer rounding in the VRP)
 
 
-def plan_bilevel(inst: Instance, metaheuristic: str = "gls", time_limit: float | None = None,
-                 extra_stops: int | None = None, improve: bool = True, seed: int = 0, **_) -> Plan:
-    """A feasible plan by the bilevel heuristic within about `time_limit` seconds (default 10)."""
+def plan_bilevel(inst: Instance, metaheuristic: str = "gls", time_limit: float | None = None, **options) -> Plan:
+    """A feasible plan by the bilevel heuristic within about `time_limit` seconds (default 10),
+    under the planner contract (planners/contract.py: greedy-construct's plan, with the reason in
+    planner["fallback"], when the heuristic has none)."""
+    from ..planners.contract import checked
+
+    info = options.pop("planner", None) or {}
+    return checked(inst, lambda: propose_bilevel(inst, metaheuristic, time_limit, planner=info, **options), info)
+
+
+def propose_bilevel(inst: Instance, metaheuristic: str = "gls", time_limit: float | None = None,
+                    extra_stops: int | None = None, improve: bool = True, seed: int = 0,
+                    planner: dict | None = None, **_) -> Plan:
+    """The bilevel heuristic's proposal; raises NoPlan when it finds none. `planner` receives the
+    planner info as it is known (kept by the contract on a fallback)."""
+    from ..planners.contract import NoPlan
+
     _metaheuristic(metaheuristic)  # bad names are input errors, raised before any work
     t0 = time.perf_counter()
-    limit = DEFAULT_TIME_LIMIT_S if time_limit is None else float(time_limit)
+    limit = BILEVEL_TIME_LIMIT_S if time_limit is None else float(time_limit)
     if not math.isfinite(limit) or limit <= 0:
         from ..problem.errors import InputError
         raise InputError("time_limit", f"must be a positive number of seconds, got {time_limit}")
-    info = {"method": f"bilevel-{metaheuristic}", "metaheuristic": metaheuristic, "time_limit_s": limit}
-    best, reason = None, None
+    info = {} if planner is None else planner
+    info.clear()
+    info.update({"method": f"bilevel-{metaheuristic}", "metaheuristic": metaheuristic, "time_limit_s": limit})
     try:
-        best = _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve, seed)
+        best = _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, dict(info), improve, seed)
     except CoverError as e:
-        reason = f"set cover: {e}"
-    except Exception as e:  # noqa: BLE001 -- never let a solver hiccup surface as a failed plan
-        reason = f"{type(e).__name__}: {e}"
+        raise NoPlan(f"set cover: {e}") from e
     if best is None:
-        from ..planners.greedy_construct import plan_greedy_construct
-        plan = plan_greedy_construct(inst)
-        plan.planner = {**info, "fallback": f"greedy-construct ({reason or 'no feasible bilevel plan'})"}
-    else:
-        plan = best
-    plan.planner["seconds"] = round(time.perf_counter() - t0, 3)
-    return plan
+        raise NoPlan("no feasible bilevel plan")
+    return best
 
 
 def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve=True, seed=0):
@@ -115,8 +125,7 @@ def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve=T
     plan.planner["variants"] = tried
     if improve:
         plan = _improve(inst, groups, sol, plan, t0 + limit, seed)
-    result = simulate(inst, plan)
-    return plan if result.feasible else None
+    return plan  # the planner contract judges it
 
 
 def _improve(inst, groups, sol, plan, deadline, seed):

@@ -19,6 +19,7 @@ The result counts only if the simulator finds it feasible and strictly faster.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import Counter
 
@@ -428,11 +429,14 @@ class _Search:
 
 
 def polish(inst: Instance, plan: Plan, deadline: float, seed: int = 0, rounds: int | None = None) -> Plan | None:
-    """A strictly faster feasible plan found by `deadline` (perf_counter), or None. Each stage
-    descends, then perturbs and descends again until its deadline, or `rounds` times: first
-    improve.py's group search where it applies (half the time), then the search over sorties."""
-    if plan.mission_time_s is None:
+    """A strictly faster feasible plan found by `deadline` (perf_counter), or None (also when `plan`
+    itself is infeasible: the simulator times the starting point). Each stage descends, then
+    perturbs and descends again until its deadline, or `rounds` times: first improve.py's group
+    search where it applies (half the time), then the search over sorties."""
+    start = simulate(inst, plan)
+    if not start.feasible:
         return None
+    plan = dataclasses.replace(plan, mission_time_s=start.mission_time_s)
     now = time.perf_counter()
     grouped = _polish_by_groups(inst, plan, now + 0.5 * max(0.0, deadline - now), seed, rounds)
     last = _polish_sorties(inst, grouped or plan, deadline, seed, rounds)

@@ -1,9 +1,10 @@
 """`plan_drl`: the learned planner behind the registry's drl, drl-greedy and drl-mf methods.
 
 Loads the shipped model (models/coroute_drl.pt, cached per process), decodes greedily or keeps
-the best of N samples (optionally x8 symmetry augmentation, optionally by a deadline), and checks
-the winner with the simulator. A plan the simulator refuses is never returned: the planner then
-falls back on greedy-construct and says so in plan.planner["fallback"].
+the best of N samples (optionally x8 symmetry augmentation, optionally by a deadline), then the
+local search. `propose_drl` is the proposal (what the registry's drl methods call); `plan_drl`
+runs it under the planner contract (planners/contract.py): a plan the simulator refuses is never
+returned, greedy-construct's is, with the reason in plan.planner["fallback"].
 """
 from __future__ import annotations
 
@@ -14,13 +15,12 @@ from pathlib import Path
 
 import torch
 
+from ..planners.defaults import POLISH_CAP_SHARE, SAMPLES
 from ..problem.errors import InputError
 from ..simulation.plan import Plan
-from ..simulation.simulator import simulate
 
 PACKAGE_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_MODEL = "models/coroute_drl.pt"
-POLISH_CAP_SHARE = 0.12  # the default polish (one descent) stops at this share of the sampling time
 _MODELS: dict = {}
 _LOCK = threading.Lock()
 _THREADS_SET = False
@@ -96,10 +96,23 @@ def _set_threads():
         torch.set_num_threads(want)
 
 
-def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = False, model=None,
-             time_limit: float | None = None, agent_selection: str = "sortie", seed: int = 0,
-             chunk: int | None = None, assignment: str = "auto", polish: float | None = None, **_) -> Plan:
-    """Plan `inst` with the learned policy; always returns a plan the simulator accepts.
+def plan_drl(inst, **options) -> Plan:
+    """Plan `inst` with the learned policy under the planner contract (planners/contract.py):
+    always a plan the simulator accepts, greedy-construct's (with planner["fallback"]) when the
+    policy has none. Options: see `propose_drl`."""
+    from ..planners.contract import checked
+
+    info = options.pop("planner", None) or {}
+    return checked(inst, lambda: propose_drl(inst, planner=info, **options), info)
+
+
+def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: bool = False, model=None,
+                time_limit: float | None = None, agent_selection: str = "sortie", seed: int = 0,
+                chunk: int | None = None, assignment: str = "auto", polish: float | None = None,
+                planner: dict | None = None, **_) -> Plan:
+    """The learned policy's proposal for `inst`: the best sample (or the greedy decoding), then
+    the local search; raises NoPlan when no sample is feasible. `planner` (a dict) receives the
+    plan's planner info as it is known (kept by the contract on a fallback).
 
     `assignment` is the environment's UAV-to-UGV rule: "proximity" (the paper), "earliest",
     several joined by "+" (the samples split between them, the best of all kept), or "auto":
@@ -112,6 +125,7 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
     `polish`: seconds of local search (heuristics/polish.py, iterated) on the best sample; None:
     one descent (measured: nearly all of the gain, in 1-10 % of the sampling time), capped at
     POLISH_CAP_SHARE of the sampling time; 0: off."""
+    from ..planners.contract import NoPlan
     from .decoding import decode as run_decode
     from .env import CorouteEnv
     from .instance_batch import InstanceBatch
@@ -120,7 +134,7 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
     if decode not in ("sample", "greedy"):
         raise InputError("decode", f"must be 'sample' or 'greedy', got {decode!r}")
     if samples is None:
-        samples = 1024
+        samples = SAMPLES
     if int(samples) < 1:
         raise InputError("samples", f"must be >= 1, got {samples}")
     if time_limit is not None and not time_limit > 0:
@@ -146,31 +160,24 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
         chunk = max(128, min(1024, 131072 // max(1, n)))  # measured: bigger chunks are faster per sample
     g = torch.Generator().manual_seed(int(seed))
     deadline = None if time_limit is None else t0 + float(time_limit) * 0.9
-    planner = {"method": {"sample": "drl", "greedy": "drl-greedy"}[decode] if agent_selection == "sortie"
-               else "drl-mf", "samples": 1 if decode == "greedy" else int(samples), "model": shown}
-    plan = None
-    reason = None
+    planner = {} if planner is None else planner
+    planner.clear()
+    planner.update({"method": {"sample": "drl", "greedy": "drl-greedy"}[decode] if agent_selection == "sortie"
+                    else "drl-mf", "samples": 1 if decode == "greedy" else int(samples), "model": shown})
     try:
         costs, plans, info = run_decode(policy, env, batch, decode, int(samples), augment, chunk, g, deadline)
-        planner["samples"] = int(info["samples"]) if decode == "sample" else 1
-        planner["assignment"] = "+".join(rules)
-        if info.get("timed_out"):
-            planner["time_limited"] = True
-        plan = plans[0]
-        if plan is None:
-            reason = "no feasible sample"
     except InputError:
         raise
-    except Exception as e:  # a decoding failure must not lose the mission: fall back
-        reason = f"decoding failed: {type(e).__name__}: {e}"
-    if plan is not None:
-        result = simulate(inst, plan)
-        if result.feasible:
-            plan.mission_time_s = result.mission_time_s
-        else:
-            reason = f"best sample refused by the simulator: {result.violations[0]}"
-            plan = None
-    if plan is not None and decode == "sample" and (polish is None or polish > 0):
+    except Exception as e:  # the contract falls back, with this reason
+        raise NoPlan(f"decoding failed: {type(e).__name__}: {e}") from e
+    planner["samples"] = int(info["samples"]) if decode == "sample" else 1
+    planner["assignment"] = "+".join(rules)
+    if info.get("timed_out"):
+        planner["time_limited"] = True
+    plan = plans[0]
+    if plan is None:
+        raise NoPlan("no feasible sample")
+    if decode == "sample" and (polish is None or polish > 0):
         from ..heuristics.polish import polish as local_search
 
         now = time.perf_counter()
@@ -182,16 +189,6 @@ def plan_drl(inst, decode: str = "sample", samples: int = 1024, augment: bool = 
         if better is not None:
             planner["polished_from_s"] = round(plan.mission_time_s, 1)
             plan = better
-    if plan is None:
-        from ..planners.greedy_construct import construct
-
-        plan = construct(inst).to_plan({})
-        planner["fallback"] = f"greedy-construct ({reason})"
-        result = simulate(inst, plan)
-        if not result.feasible:  # cannot happen on a valid instance; never hand it out
-            raise RuntimeError(f"greedy-construct fallback is infeasible: {result.violations[0]}")
-        plan.mission_time_s = result.mission_time_s
-    planner["seconds"] = round(time.perf_counter() - t0, 4)
     plan.planner = planner
     plan.instance = inst.name
     return plan

@@ -1,20 +1,24 @@
 """Planner methods by name. Each entry is imported lazily so that `coroute check` never pays for
-torch or OR-Tools. Every planner takes (instance, **options) and returns a feasible Plan."""
+torch or OR-Tools. Every entry is a proposer, (instance, planner=info dict, **options) -> Plan;
+`get_planner` wraps it in the planner contract (planners/contract.py: simulate, fall back on
+greedy-construct once, record why), so every planner it hands out returns a feasible Plan.
+`get_proposer` gives the bare proposer (what `coroute bench` judges)."""
 from __future__ import annotations
 
 import importlib
 
 from ..problem.errors import InputError
+from .contract import checked
 
-# method -> (module, function, fixed options)
+# method -> (module, proposer, fixed options)
 METHODS = {
     "greedy-construct": ("coroute_ros.planners.greedy_construct", "plan_greedy_construct", {}),
-    "drl": ("coroute_ros.learning.planner", "plan_drl", {"decode": "sample"}),
-    "drl-greedy": ("coroute_ros.learning.planner", "plan_drl", {"decode": "greedy"}),
-    "drl-mf": ("coroute_ros.learning.planner", "plan_drl", {"decode": "sample", "agent_selection": "mf"}),
-    "bilevel-gls": ("coroute_ros.heuristics.bilevel", "plan_bilevel", {"metaheuristic": "gls"}),
-    "bilevel-ts": ("coroute_ros.heuristics.bilevel", "plan_bilevel", {"metaheuristic": "ts"}),
-    "bilevel-sa": ("coroute_ros.heuristics.bilevel", "plan_bilevel", {"metaheuristic": "sa"}),
+    "drl": ("coroute_ros.learning.planner", "propose_drl", {"decode": "sample"}),
+    "drl-greedy": ("coroute_ros.learning.planner", "propose_drl", {"decode": "greedy"}),
+    "drl-mf": ("coroute_ros.learning.planner", "propose_drl", {"decode": "sample", "agent_selection": "mf"}),
+    "bilevel-gls": ("coroute_ros.heuristics.bilevel", "propose_bilevel", {"metaheuristic": "gls"}),
+    "bilevel-ts": ("coroute_ros.heuristics.bilevel", "propose_bilevel", {"metaheuristic": "ts"}),
+    "bilevel-sa": ("coroute_ros.heuristics.bilevel", "propose_bilevel", {"metaheuristic": "sa"}),
 }
 
 
@@ -22,7 +26,7 @@ def available_methods() -> list:
     return list(METHODS)
 
 
-def get_planner(method: str):
+def _load(method: str):
     if method not in METHODS:
         raise InputError("method", f"unknown method {method!r}; choose from {', '.join(METHODS)}")
     module, func, fixed = METHODS[method]
@@ -30,9 +34,26 @@ def get_planner(method: str):
         fn = getattr(importlib.import_module(module), func)
     except (ImportError, AttributeError) as e:
         raise InputError("method", f"{method!r} is not available in this build ({e})") from None
+    return fn, fixed
+
+
+def get_proposer(method: str):
+    """The bare proposer: its plan may be infeasible, and it may raise (contract.NoPlan or any error)."""
+    fn, fixed = _load(method)
+
+    def proposer(inst, **options):
+        return fn(inst, **{**options, **fixed, "planner": {"method": method}})
+
+    return proposer
+
+
+def get_planner(method: str):
+    """The method under the planner contract: always a feasible plan (or an InputError for bad options)."""
+    fn, fixed = _load(method)
 
     def planner(inst, **options):
-        return fn(inst, **{**options, **fixed})
+        info = {"method": method}
+        return checked(inst, lambda: fn(inst, **{**options, **fixed, "planner": info}), info)
 
     return planner
 

@@ -1,0 +1,26 @@
+"""Planner defaults, in one place. The CLI, the planners, the ROS planner node's parameters and
+config/planner.yaml read them (test_defaults.py holds the YAML to them); vehicle parameters live in
+problem/params.py (`VehicleParams()`), the rules that use them in simulation/rules.py."""
+from __future__ import annotations
+
+from dataclasses import asdict
+
+from ..problem.params import VehicleParams
+
+DEFAULT_METHOD = "drl"
+FALLBACK_METHOD = "greedy-construct"  # what the planner contract falls back on (planners/contract.py)
+SAMPLES = 1024  # sampled rollouts of the drl methods
+REPLAN_TIME_BUDGET_S = 2.0  # wall seconds a replan may take (the planner node's time_limit)
+BILEVEL_TIME_LIMIT_S = 10.0  # the bilevel heuristic's default time limit
+POLISH_CAP_SHARE = 0.12  # drl's default polish (one descent) stops at this share of the sampling time
+
+
+def vehicle_defaults() -> dict:
+    """name -> default of every vehicle parameter (the recharge model included)."""
+    return asdict(VehicleParams())
+
+
+def node_defaults() -> dict:
+    """The planning and vehicle parameters the planner node declares, with their defaults."""
+    return {"method": DEFAULT_METHOD, "samples": SAMPLES, "replan_time_budget": REPLAN_TIME_BUDGET_S,
+            **vehicle_defaults()}
