@@ -4,6 +4,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from ..planners.defaults import DEFAULT_METHOD, FALLBACK_METHOD, REPLAN_TIME_BUDGET_S, SAMPLES
 from ..problem.errors import InputError
 
 
@@ -13,9 +14,10 @@ def register(sub):
     p.add_argument("--domain-id", type=int, default=None, help="ROS_DOMAIN_ID of the demo (default: from the pid)")
     p.add_argument("--speedup", type=float, default=None,
                    help="simulated seconds per wall second (default: the first plan plays in about a minute)")
-    p.add_argument("--method", default="drl", help="planning method (default drl; greedy-construct if unavailable)")
-    p.add_argument("--samples", type=int, default=1024)
-    p.add_argument("--budget", type=float, default=2.0, help="replan time budget, wall seconds")
+    p.add_argument("--method", default=DEFAULT_METHOD,
+                   help=f"planning method (default {DEFAULT_METHOD}; {FALLBACK_METHOD} if unavailable)")
+    p.add_argument("--samples", type=int, default=SAMPLES)
+    p.add_argument("--budget", type=float, default=REPLAN_TIME_BUDGET_S, help="replan time budget, wall seconds")
     p.add_argument("--seed", type=int, default=0, help="scenario seed (U45G15-uniform-sSEED)")
     p.add_argument("--timeout", type=float, default=115.0, help="give up after this many wall seconds")
     p.add_argument("--model", default="", help="drl model file (default: the shipped one)")
