@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from builders import frozen_mid_mission
-from coroute_ros.heuristics.bilevel import build
 from coroute_ros.heuristics.improve import GroupTimer
-from coroute_ros.heuristics.polish import PlanTimer, _group_solution, _groups, read_plan, write_plan
+from coroute_ros.heuristics.plan_forms import build, group_form, groups_of, read_plan, write_plan
+from coroute_ros.heuristics.polish import PlanTimer
 from coroute_ros.planners.greedy_construct import construct
 from coroute_ros.planners.plan_builder import PlanBuilder
 from coroute_ros.problem.generator import generate
@@ -122,10 +122,10 @@ def test_group_timer_agrees_with_the_built_plan():
         for trial in range(16):
             plan = construct(inst, rng, 0.5).to_plan({})
             sorties, orders = read_plan(inst, plan)
-            groups = _groups(sorties)
+            groups = groups_of(sorties)
             if not groups:
                 continue
-            parts = {g: _group_solution(inst, sorties, orders[g], uavs) for g, uavs in groups.items()}
+            parts = {g: group_form(inst, sorties, orders[g], uavs) for g, uavs in groups.items()}
             for g, part in parts.items():  # move a random task to another sortie of the group
                 cells = [(k, ui, si) for k, rk in enumerate(part["routes"]) for ui, r in enumerate(rk)
                          for si in range(len(r))]

@@ -36,6 +36,7 @@ from ..planners.defaults import BILEVEL_TIME_LIMIT_S
 from ..planners.plan_builder import PlanBuilder
 from .evrptw import VehicleStart, solve_evrptw
 from .improve import GroupTimer, improve_group
+from .plan_forms import apply_sorties, build, finish, prelude_builder
 from .set_cover import CoverError, assign_to_stops, min_set_cover
 from .tsp import _metaheuristic, route_ugvs
 
@@ -130,7 +131,7 @@ def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve=T
 
 def _improve(inst, groups, sol, plan, deadline, seed):
     """Plan-level local search (improve.py) on every UGV group, critical group first."""
-    b0 = _prelude_builder(inst, sol)
+    b0 = prelude_builder(inst, sol)
     rng = np.random.default_rng(seed)
     timers = {g: GroupTimer(inst, b0, g, uavs) for g, uavs in groups.items()}
     parts = {g: {"seqs": sol["seqs"][g], "routes": [[[list(s) for s in r] for r in rk] for rk in sol["routes"][g]],
@@ -218,26 +219,17 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
             if routes_v is None or not _energy_ok(b, uavs, routes_v, s):
                 fallbacks += 1
                 routes_v = _star_sorties(b, uavs, tasks, s)
-            _apply(b, g, uavs, routes_v, s)
+            apply_sorties(b, g, uavs, routes_v, s)
             sol["seqs"][g].append(s)
             sol["routes"][g].append([[list(x) for x in r] for r in routes_v])
             sol["required"][g].append(require_dest)
-    if not _finish(b, groups):
+    if not finish(b, groups):
         return None
     info.update({"stops": [inst.tasks[s].id for s in stops],
                  "ugv_routes": {g: [inst.tasks[s].id for s in seqs[g]] for g in ugv_names},
                  "subproblems": sum(len(v) for v in sol["seqs"].values()), "subproblem_fallbacks": fallbacks})
     return b, sol, info
 
-
-def _finish(b: PlanBuilder, groups) -> bool:
-    """UAVs still airborne (only from a mid-mission state) land at the nearest ground point on
-    their UGV; True when every task is visited."""
-    for g, uavs in groups.items():
-        for u in uavs:
-            if b.uavs[u].needs_landing:
-                b.recharge(u, g, b.nearest_ground(b.uavs[u].pos))
-    return b.all_visited()
 
 
 def _land_airborne(b: PlanBuilder, groups) -> list:
@@ -253,22 +245,6 @@ def _land_airborne(b: PlanBuilder, groups) -> list:
             done.append((u, g, land[u]))
     return done
 
-
-def _prelude_builder(inst: Instance, sol) -> PlanBuilder:
-    b = PlanBuilder(inst)
-    for u, g, point in sol.get("prelude", []):
-        b.recharge(u, g, point)
-    return b
-
-
-def build(inst: Instance, groups, sol) -> PlanBuilder:
-    """Replay a solution (per UGV: stops in order, per stop the UAVs' sorties) with PlanBuilder."""
-    b = _prelude_builder(inst, sol)
-    for g, uavs in groups.items():
-        for s, routes_v in zip(sol["seqs"][g], sol["routes"][g]):
-            _apply(b, g, uavs, routes_v, s)
-    _finish(b, groups)
-    return b
 
 
 def _energy_ok(b: PlanBuilder, uavs, routes_v, dest) -> bool:
@@ -317,22 +293,3 @@ def _star_sorties(b: PlanBuilder, uavs, tasks, dest):
     return [routes[u] for u in uavs]
 
 
-def _apply(b: PlanBuilder, ugv: str, uavs, routes_v, dest) -> None:
-    """Add the sorties in landing order, so the UGV recharges UAVs first come, first served."""
-    pending = {u: list(r) for u, r in zip(uavs, routes_v) if r}
-    flight_s = b.rules.flight_s
-    while pending:
-        def landing(u):
-            track = b.uavs[u]
-            pos, t = track.pos, track.t
-            for j in list(pending[u][0]) + [dest]:
-                t += flight_s(b.fly[pos, j])
-                pos = j
-            return t
-        u = min(pending, key=lambda name: (landing(name), name))
-        sortie = pending[u].pop(0)
-        for j in sortie:
-            b.visit(u, j)
-        b.recharge(u, ugv, dest)
-        if not pending[u]:
-            del pending[u]

@@ -1,7 +1,7 @@
 """A local search after any planner: shorter missions from a finished, feasible plan.
 
 The plan is read as sorties (per UAV: the tasks flown, then the landing point and the UGV that
-recharges it there) and, per UGV, the order of its recharges. A fast timer replays the
+recharges it there) and, per UGV, the order of its recharges (plan_forms.py: the searches' form). A fast timer replays the
 simulator's rules on that form (a recharge starts when both the UAV has landed and the UGV has
 driven there after its previous recharge; exact battery per sortie; deadlock = infeasible). The
 moves keep the pairing of recharges and change what is flown:
@@ -27,10 +27,13 @@ import numpy as np
 
 from ..planners.plan_builder import PlanBuilder
 from ..problem.instance import Instance
-from ..simulation.plan import RECHARGE, VISIT, Plan, Step
-from ..simulation.rules import BATTERY_SLACK_J, pair_recharges, rules_of
+from ..simulation.plan import Plan
+from ..simulation.rules import BATTERY_SLACK_J, rules_of
 from ..simulation.simulator import simulate
 from .improve import GroupTimer, _cheapest_insert, improve_group, improves
+from .plan_forms import build, group_form, groups_of, read_plan, write_plan
+
+__all__ = ["PlanTimer", "polish", "read_plan", "write_plan"]
 
 MAX_TARGETS = 6  # cheapest insertion places tried per relocated task
 
@@ -94,49 +97,6 @@ class PlanTimer:
                 return None  # agents waiting on each other
         return finish, flown
 
-
-def read_plan(inst: Instance, plan: Plan):
-    """(sorties {uav: [[tasks], landing, ugv]}, orders {ugv: [(uav, sortie)]}) or None if the
-    plan has visits after a UAV's last recharge or recharge lists that do not match (paired as the
-    simulator pairs them: rules.pair_recharges)."""
-    uav_routes = {u: plan.uavs.get(u, []) for u in inst.team.uavs}
-    ugv_routes = {g: plan.ugvs.get(g, []) for g in inst.team.ugvs}
-    sorties, sortie_of = {}, {}
-    for u, steps in uav_routes.items():
-        out, cur = [], []
-        for k, s in enumerate(steps):
-            if s.action == RECHARGE:
-                if s.partner not in ugv_routes:
-                    return None
-                sortie_of[u, k] = len(out)
-                out.append([cur, inst.index(s.point), s.partner])
-                cur = []
-            else:
-                cur.append(inst.index(s.point))
-        if cur:
-            return None
-        sorties[u] = out
-    pairs, problems = pair_recharges(uav_routes, ugv_routes)
-    if problems:
-        return None
-    by_ugv = {v: k for k, v in pairs.items()}
-    orders = {}
-    for g, steps in ugv_routes.items():
-        orders[g] = []
-        for kg in range(len(steps)):
-            if (g, kg) not in by_ugv:
-                return None
-            u, ku = by_ugv[g, kg]
-            orders[g].append((u, sortie_of[u, ku]))
-    return sorties, orders
-
-
-def write_plan(inst: Instance, sorties: dict, orders: dict, planner: dict) -> Plan:
-    ids = [t.id for t in inst.tasks]
-    uavs = {u: [st for tasks, land, g in ss for st in [Step(VISIT, ids[k]) for k in tasks] + [Step(RECHARGE, ids[land], g)]]
-            for u, ss in sorties.items()}
-    ugvs = {g: [Step(RECHARGE, ids[sorties[u][j][1]], u) for u, j in order] for g, order in orders.items()}
-    return Plan(inst.name, uavs, ugvs, None, dict(planner))
 
 
 class _Search:
@@ -471,48 +431,17 @@ def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, roun
     return None
 
 
-def _groups(sorties: dict):
-    """UGV -> UAVs recharging on it, or None when a UAV uses several UGVs."""
-    groups = {}
-    for u, ss in sorties.items():
-        partners = {g for _, _, g in ss}
-        if len(partners) > 1:
-            return None
-        if partners:
-            groups.setdefault(partners.pop(), []).append(u)
-    return groups
-
-
-def _group_solution(inst: Instance, sorties: dict, order: list, uavs: list) -> dict:
-    """improve.py's form of one UGV's group: its stops (consecutive recharges at one point are one
-    stop), per stop each UAV's sorties ending there, and which stops must keep a landing."""
-    seqs, routes = [], []
-    for u, j in order:
-        tasks, land, _ = sorties[u][j]
-        if not seqs or seqs[-1] != land:
-            seqs.append(land)
-            routes.append([[] for _ in uavs])
-        routes[-1][uavs.index(u)].append(list(tasks))
-    flown = {t for rk in routes for r in rk for s in r for t in s}
-    seen, required = {inst.index(inst.depot)}, []
-    for p in seqs:  # the first landing at a point nothing else visits must stay
-        required.append(p not in flown and p not in seen)
-        seen.add(p)
-    return {"seqs": seqs, "routes": routes, "required": required}
-
 
 def _polish_by_groups(inst: Instance, plan: Plan, deadline: float, seed: int, rounds) -> Plan | None:
     """improve.py's search (the bilevel heuristic's) when every UAV recharges on one UGV: it also
     re-times each stop's recharges first come, first served and shifts sorties between stops."""
-    from .bilevel import build  # the replay that turns stops and sorties into a plan
-
     if inst.state is not None:
         return None  # mid-mission starts may be airborne: improve.py's timer assumes they are not
     read = read_plan(inst, plan)
-    groups = None if read is None else _groups(read[0])
+    groups = None if read is None else groups_of(read[0])
     if not groups:
         return None
-    parts = {g: _group_solution(inst, read[0], read[1][g], uavs) for g, uavs in groups.items()}
+    parts = {g: group_form(inst, read[0], read[1][g], uavs) for g, uavs in groups.items()}
     b0 = PlanBuilder(inst)
     rng = np.random.default_rng(seed)
     order = list(groups)
