@@ -11,7 +11,10 @@ deterministic: the A runs against each other say which are) and the timings (med
 Usage (from the repository root, the venv's python):
   python bench/kernel_equivalence.py run --before /path/to/old/tree --after . --out /tmp/keq --rounds 2
   python bench/kernel_equivalence.py record --out DIR     # one tree: the tree on PYTHONPATH
-  python bench/kernel_equivalence.py compare DIR_A DIR_B [DIR_A2 ...]
+  python bench/kernel_equivalence.py compare --before DIR_A [DIR_A2 ...] --after DIR_B [DIR_B2 ...]
+  python bench/kernel_equivalence.py interleave --before OLD --after . --method bilevel-ts --configs 2 --reps 2
+     (one worker process per tree, requests alternating per instance: for methods that are not
+      deterministic, e.g. bilevel-ts under a time limit, whose results follow the machine's load)
 """
 from __future__ import annotations
 
@@ -67,6 +70,70 @@ def record(out: Path, count: int, bilevel_limit: float) -> None:
     (out / "plans.json").write_text(json.dumps(rows, indent=0))
 
 
+def serve() -> None:
+    """Worker: one JSON request per stdin line {"cfg": i, "k": k, "method": m, "limit": s}, one
+    JSON answer per stdout line {"mission_time_s", "seconds", "steps"} (the tree on PYTHONPATH)."""
+    import torch
+
+    torch.set_num_threads(1)
+    from coroute_ros.planners.registry import plan as plan_method
+    from coroute_ros.problem.generator import generate
+    from coroute_ros.learning.planner import load_model
+
+    load_model()
+    print("ready", flush=True)
+    for line in sys.stdin:
+        req = json.loads(line)
+        label, aerial, ground, uavs, ugvs = CONFIGS[req["cfg"]]
+        inst = generate(aerial, ground, uavs, ugvs, seed=SEED0 + req["k"])
+        opts = {"time_limit": req["limit"], "seed": req["k"]} if req["method"].startswith("bilevel") else \
+            {"samples": 1024, "seed": req["k"]}
+        t = time.perf_counter()
+        p = plan_method(inst, req["method"], **opts)
+        print(json.dumps({"mission_time_s": p.mission_time_s, "seconds": time.perf_counter() - t,
+                          "steps": [p.to_dict()["uavs"], p.to_dict()["ugvs"]]}), flush=True)
+
+
+def interleave(before: Path, after: Path, method: str, cfgs: list, count: int, reps: int, limit: float) -> None:
+    """The same requests to a worker of each tree, alternating per instance (A B, then B A), so
+    both see the same load; prints means and median seconds per configuration."""
+    workers = {}
+    for side, tree in (("A", before), ("B", after)):
+        env = {**os.environ, "PYTHONPATH": str(tree.resolve()), "COROUTE_TORCH_THREADS": "1"}
+        w = subprocess.Popen([sys.executable, __file__, "serve"], env=env, cwd=tree, stdin=subprocess.PIPE,
+                             stdout=subprocess.PIPE, text=True)
+        assert w.stdout.readline().strip() == "ready"
+        workers[side] = w
+    got = {"A": {}, "B": {}}
+    for rep in range(reps):
+        for c in cfgs:
+            for k in range(count):
+                order = ("A", "B") if (rep + k) % 2 == 0 else ("B", "A")
+                for side in order:
+                    w = workers[side]
+                    w.stdin.write(json.dumps({"cfg": c, "k": k, "method": method, "limit": limit}) + "\n")
+                    w.stdin.flush()
+                    got[side].setdefault((c, k), []).append(json.loads(w.stdout.readline()))
+    for w in workers.values():
+        w.stdin.close()
+        w.wait()
+    print(f"{method}, {reps} rep(s), interleaved per instance")
+    for c in cfgs:
+        label, _, _, u, g = CONFIGS[c]
+        row = []
+        for side in ("A", "B"):
+            res = [r for k in range(count) for r in got[side][(c, k)]]
+            row.append((statistics.mean(r["mission_time_s"] for r in res) / 60,
+                        statistics.median(r["seconds"] for r in res)))
+        same = sum(all(a["steps"] == b["steps"] for a, b in zip(got["A"][(c, k)], got["B"][(c, k)]))
+                   for k in range(count))
+        per_rep = {side: [round(statistics.mean(got[side][(c, k)][r]["mission_time_s"] for k in range(count)) / 60, 2)
+                          for r in range(reps)] for side in ("A", "B")}
+        print(f"  {label} {u}-{g}: mean A {row[0][0]:.2f} B {row[1][0]:.2f} min ({100 * (row[1][0] / row[0][0] - 1):+.2f} %), "
+              f"median s A {row[0][1]:.3f} B {row[1][1]:.3f}, identical {same}/{count}; per repetition A {per_rep['A']} "
+              f"B {per_rep['B']}")
+
+
 def _load(d: Path) -> dict:
     return json.loads((Path(d) / "plans.json").read_text())
 
@@ -119,7 +186,22 @@ def main() -> int:
     u.add_argument("--rounds", type=int, default=2)
     u.add_argument("--count", type=int, default=10)
     u.add_argument("--bilevel-limit", type=float, default=1.0)
+    sub.add_parser("serve")
+    i = sub.add_parser("interleave")
+    i.add_argument("--before", type=Path, required=True)
+    i.add_argument("--after", type=Path, required=True)
+    i.add_argument("--method", default="bilevel-ts")
+    i.add_argument("--configs", type=int, nargs="+", default=[0, 1, 2], help="indices into CONFIGS")
+    i.add_argument("--count", type=int, default=10)
+    i.add_argument("--reps", type=int, default=1)
+    i.add_argument("--bilevel-limit", type=float, default=1.0)
     a = ap.parse_args()
+    if a.cmd == "serve":
+        serve()
+        return 0
+    if a.cmd == "interleave":
+        interleave(a.before, a.after, a.method, a.configs, a.count, a.reps, a.bilevel_limit)
+        return 0
     if a.cmd == "record":
         record(a.out, a.count, a.bilevel_limit)
         return 0
