@@ -63,3 +63,19 @@ def test_registry_planners_run_under_the_contract_and_proposers_do_not(monkeypat
     assert not simulate(inst, raw).feasible
     plan = registry.plan(inst, "airborne")
     assert simulate(inst, plan).feasible and "final_recharge" in plan.planner["fallback"]
+
+
+def test_plan_or_fallback_always_has_a_plan():
+    inst = tiny_instance()
+    plan, used = registry.plan_or_fallback(inst, "greedy-construct")
+    assert used == "greedy-construct" and "fallback" not in plan.planner and simulate(inst, plan).feasible
+    plan, used = registry.plan_or_fallback(inst, "no-such-method")
+    assert used == "greedy-construct" and "no-such-method unavailable" in plan.planner["fallback"]
+    assert simulate(inst, plan).feasible
+
+
+def test_road_path_times_follow_the_ugv_speed():
+    from coroute_ros.simulation.rules import rules_of
+
+    inst = tiny_instance()  # nodes 1 km apart, UGV 5 m/s
+    assert rules_of(inst).road_path_times(inst.roads, [0, 1, 2], 50.0) == pytest.approx([50.0, 250.0, 450.0])

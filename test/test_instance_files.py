@@ -1,4 +1,4 @@
-"""Every refusal of PROBLEM.md section 3 (and of plan files) names the field, as our own error type."""
+"""Every refusal of docs/PROBLEM.md section 3 (and of plan files) names the field, as our own error type."""
 import copy
 import json
 

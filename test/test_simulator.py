@@ -1,4 +1,4 @@
-"""Hand-computed simulator cases (PROBLEM.md section 5)."""
+"""Hand-computed simulator cases (docs/PROBLEM.md section 5)."""
 import math
 
 import pytest

@@ -60,3 +60,19 @@ def get_planner(method: str):
 
 def plan(inst, method: str, **options):
     return get_planner(method)(inst, **options)
+
+
+def plan_or_fallback(inst, method: str, **options):
+    """(plan, method used): `method` under the contract, or, when it cannot even start (unknown or
+    unavailable method, bad options), the fallback's plan with planner["fallback"] saying why.
+    What a caller that must always have a plan (the planner node) needs, in one call."""
+    from .contract import fallback_plan
+    from .defaults import FALLBACK_METHOD
+
+    try:
+        plan = get_planner(method)(inst, **options)
+    except (InputError, ImportError, OSError) as e:
+        plan = fallback_plan(inst)
+        plan.planner["fallback"] = f"{FALLBACK_METHOD} ({method} unavailable: {e})"
+        return plan, FALLBACK_METHOD
+    return plan, (FALLBACK_METHOD if plan.planner.get("fallback") else method)

@@ -18,7 +18,7 @@ class InputError(CorouteError):
 
 
 class InstanceError(InputError):
-    """A `coroute.instance/1` document (or the equivalent in memory) breaks PROBLEM.md section 3."""
+    """A `coroute.instance/1` document (or the equivalent in memory) breaks docs/PROBLEM.md section 3."""
 
 
 class PlanError(InputError):

@@ -1,4 +1,4 @@
-"""Instance generator for the paper's scenario (PROBLEM.md section 2)."""
+"""Instance generator for the paper's scenario (docs/PROBLEM.md section 2)."""
 from __future__ import annotations
 
 import numpy as np

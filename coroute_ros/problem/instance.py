@@ -1,4 +1,4 @@
-"""The problem instance (PROBLEM.md section 3) as code: tasks, team, parameters, mid-mission state.
+"""The problem instance (docs/PROBLEM.md section 3) as code: tasks, team, parameters, mid-mission state.
 
 `Instance.from_dict` is the one place a `coroute.instance/1` document is validated; every refusal
 is an `InstanceError` naming the field.

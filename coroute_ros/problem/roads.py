@@ -12,7 +12,7 @@ _NORTH_EAST_KM = [(6, 8), (6.36, 8.36), (6.73, 8.73), (7.09, 9.09), (7.45, 9.45)
                   (8.18, 10.18), (8.55, 10.55), (8.91, 10.91), (9.27, 11.27), (9.64, 11.64), (10, 12)]
 _SOUTH_EAST_KM = [(6, 8), (6.4, 7.7), (6.8, 7.4), (7.2, 7.1), (7.6, 6.8), (8, 6.5), (8.4, 6.2),
                   (8.8, 5.9), (9.2, 5.6), (9.6, 5.3), (10, 5)]
-# Road ends are always ground points (PROBLEM.md section 2).
+# Road ends are always ground points (docs/PROBLEM.md section 2).
 PAPER_ROAD_ENDS_KM = [(3, 8), (10, 5), (10, 12)]
 
 

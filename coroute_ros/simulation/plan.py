@@ -1,4 +1,4 @@
-"""The plan (PROBLEM.md section 4): per-agent step sequences, read and written as `coroute.plan/1`."""
+"""The plan (docs/PROBLEM.md section 4): per-agent step sequences, read and written as `coroute.plan/1`."""
 from __future__ import annotations
 
 import json

@@ -65,6 +65,15 @@ class Rules:
     def drive_s(self, road_m: float) -> float:
         return road_m / self.ugv_speed
 
+    def road_path_times(self, roads, nodes, depart_s: float) -> list:
+        """When a UGV leaving `nodes[0]` at `depart_s` passes each node of the road path `nodes`
+        (for the fleet's motion and the Path stamps; the simulator times the whole drive at once)."""
+        out, t = [depart_s], depart_s
+        for a, b in zip(nodes, nodes[1:]):
+            t += self.drive_s(roads.distance(a, b))
+            out.append(t)
+        return out
+
     # ---- recharges --------------------------------------------------------------------------
     def _fixed_duration(self, battery_j: float) -> float:
         return self.recharge_s
