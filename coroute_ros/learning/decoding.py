@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import torch
 
+from ..planners.defaults import SAMPLES
 from .policy import PolicyCache
 
 # The 8 isometries of the plane about the centre of the area (coords are m/20000, area ~1 x 1).
@@ -106,7 +107,7 @@ def _repeat_batch(batch, times: int):
     return out
 
 
-def decode(policy, env, batch, mode: str = "sample", samples: int = 1024, augment: bool = False,
+def decode(policy, env, batch, mode: str = "sample", samples: int = SAMPLES, augment: bool = False,
            chunk: int = 512, generator: torch.Generator | None = None, deadline: float | None = None,
            want_plans: bool = True, temperature: float = 1.0, greedy_first: bool = True):
     """Best-of-`samples` (or greedy) decoding for every instance of `batch`.
