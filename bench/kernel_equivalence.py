@@ -76,6 +76,7 @@ def serve() -> None:
     import torch
 
     torch.set_num_threads(1)
+    from coroute_ros.heuristics.polish import polish
     from coroute_ros.planners.registry import plan as plan_method
     from coroute_ros.problem.generator import generate
     from coroute_ros.learning.planner import load_model
@@ -86,11 +87,24 @@ def serve() -> None:
         req = json.loads(line)
         label, aerial, ground, uavs, ugvs = CONFIGS[req["cfg"]]
         inst = generate(aerial, ground, uavs, ugvs, seed=SEED0 + req["k"])
-        opts = {"time_limit": req["limit"], "seed": req["k"]} if req["method"].startswith("bilevel") else \
-            {"samples": 1024, "seed": req["k"]}
-        t = time.perf_counter()
-        p = plan_method(inst, req["method"], **opts)
+        method, k = req["method"], req["k"]
+        if method == "polish":  # a full descent from the deterministic polish=0 drl plan, timed alone
+            base = plan_method(inst, "drl", samples=1024, polish=0, seed=k)
+            t, c = time.perf_counter(), time.process_time()
+            p = polish(inst, base, time.perf_counter() + 600.0, seed=k, rounds=0) or base
+        else:
+            if method.startswith("bilevel"):
+                opts = {"time_limit": req["limit"], "seed": k}
+            elif method == "drl-nopolish":
+                method, opts = "drl", {"samples": 1024, "polish": 0, "seed": k}
+            elif method == "drl":
+                opts = {"samples": 1024, "seed": k}
+            else:
+                opts = {}
+            t, c = time.perf_counter(), time.process_time()
+            p = plan_method(inst, method, **opts)
         print(json.dumps({"mission_time_s": p.mission_time_s, "seconds": time.perf_counter() - t,
+                          "cpu_s": time.process_time() - c,
                           "steps": [p.to_dict()["uavs"], p.to_dict()["ugvs"]]}), flush=True)
 
 
@@ -117,20 +131,22 @@ def interleave(before: Path, after: Path, method: str, cfgs: list, count: int, r
     for w in workers.values():
         w.stdin.close()
         w.wait()
-    print(f"{method}, {reps} rep(s), interleaved per instance")
+    print(f"{method}, {reps} rep(s), interleaved per instance", flush=True)
     for c in cfgs:
         label, _, _, u, g = CONFIGS[c]
         row = []
         for side in ("A", "B"):
             res = [r for k in range(count) for r in got[side][(c, k)]]
             row.append((statistics.mean(r["mission_time_s"] for r in res) / 60,
-                        statistics.median(r["seconds"] for r in res)))
+                        statistics.median(r["seconds"] for r in res), statistics.median(r["cpu_s"] for r in res),
+                        sum(r["cpu_s"] for r in res)))
         same = sum(all(a["steps"] == b["steps"] for a, b in zip(got["A"][(c, k)], got["B"][(c, k)]))
                    for k in range(count))
         per_rep = {side: [round(statistics.mean(got[side][(c, k)][r]["mission_time_s"] for k in range(count)) / 60, 2)
                           for r in range(reps)] for side in ("A", "B")}
         print(f"  {label} {u}-{g}: mean A {row[0][0]:.2f} B {row[1][0]:.2f} min ({100 * (row[1][0] / row[0][0] - 1):+.2f} %), "
-              f"median s A {row[0][1]:.3f} B {row[1][1]:.3f}, identical {same}/{count}; per repetition A {per_rep['A']} "
+              f"median s A {row[0][1]:.3f} B {row[1][1]:.3f}, median cpu s A {row[0][2]:.3f} B {row[1][2]:.3f} "
+              f"(total cpu B/A {row[1][3] / row[0][3]:.3f}), identical {same}/{count}; per repetition A {per_rep['A']} "
               f"B {per_rep['B']}")
 
 
@@ -190,7 +206,7 @@ def main() -> int:
     i = sub.add_parser("interleave")
     i.add_argument("--before", type=Path, required=True)
     i.add_argument("--after", type=Path, required=True)
-    i.add_argument("--method", default="bilevel-ts")
+    i.add_argument("--method", nargs="+", default=["bilevel-ts"])
     i.add_argument("--configs", type=int, nargs="+", default=[0, 1, 2], help="indices into CONFIGS")
     i.add_argument("--count", type=int, default=10)
     i.add_argument("--reps", type=int, default=1)
@@ -200,7 +216,8 @@ def main() -> int:
         serve()
         return 0
     if a.cmd == "interleave":
-        interleave(a.before, a.after, a.method, a.configs, a.count, a.reps, a.bilevel_limit)
+        for method in a.method:
+            interleave(a.before, a.after, method, a.configs, a.count, a.reps, a.bilevel_limit)
         return 0
     if a.cmd == "record":
         record(a.out, a.count, a.bilevel_limit)

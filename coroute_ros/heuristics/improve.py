@@ -25,6 +25,8 @@ class GroupTimer:
         self.rules = rules = rules_of(inst)
         self.fly, self.road = inst.flight_distances, inst.roads.distances
         self.node_of = inst.road_nodes
+        # nested lists for the scalar lookups of `evaluate` (3x cheaper than numpy scalar indexing, same floats)
+        self._fly, self._road, self._node_of = self.fly.tolist(), self.road.tolist(), self.node_of.tolist()
         self.v, self.vg, self.epm = rules.uav_speed, rules.ugv_speed, rules.energy_per_m
         self.full = rules.full_j
         self.uavs = list(uavs)
@@ -36,7 +38,7 @@ class GroupTimer:
     def evaluate(self, seqs, routes, required):
         """(finish time, flown metres) of the group, or None when a battery runs dry or a stop that
         must be visited gets no recharge."""
-        fly = self.fly
+        fly, road, v, epm = self._fly, self._road, self.v, self.epm
         recharge = self.rules.recharge
         U = {u: list(self.start_uav[u]) for u in self.uavs}
         gnode, gt = self.start_ugv
@@ -45,29 +47,29 @@ class GroupTimer:
             pending = {u: list(r) for u, r in zip(self.uavs, routes[k]) if r}
             if required[k] and not pending:
                 return None
-            dnode = self.node_of[dest]
+            dnode = self._node_of[dest]
             while pending:
                 best = None
                 for u, sorties in pending.items():
                     pos, t = U[u][0], U[u][1]
                     for j in sorties[0]:
-                        t += fly[pos, j] / self.v
+                        t += fly[pos][j] / v
                         pos = j
-                    t += fly[pos, dest] / self.v
+                    t += fly[pos][dest] / v
                     if best is None or t < best[0] - 1e-12 or (abs(t - best[0]) <= 1e-12 and u < best[1]):
                         best = (t, u)
                 landing, u = best
                 pos, bat = U[u][0], U[u][2]
                 for j in list(pending[u].pop(0)) + [dest]:
-                    d = fly[pos, j]
-                    bat -= d * self.epm
+                    d = fly[pos][j]
+                    bat -= d * epm
                     flown += d
                     if bat < -BATTERY_SLACK_J:
                         return None
                     pos = j
                 if not pending[u]:
                     del pending[u]
-                _, end = recharge(landing, gt + self.road[gnode, dnode] / self.vg, bat)
+                _, end = recharge(landing, gt + road[gnode][dnode] / self.vg, bat)
                 gnode, gt = dnode, end
                 U[u] = [dest, gt, self.full]
         finish = max([self.t0, gt] + [x[1] for x in U.values()])

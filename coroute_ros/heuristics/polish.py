@@ -48,6 +48,8 @@ class PlanTimer:
     def __init__(self, inst: Instance):
         self.rules = rules = rules_of(inst)
         self.fly, self.road, self.node_of = inst.flight_distances, inst.roads.distances, inst.road_nodes
+        # nested lists for the scalar lookups of `evaluate` (3x cheaper than numpy scalar indexing, same floats)
+        self._fly, self._road, self._node_of = self.fly.tolist(), self.road.tolist(), self.node_of.tolist()
         self.v, self.vg, self.epm, self.full = rules.uav_speed, rules.ugv_speed, rules.energy_per_m, rules.full_j
         self.uav0 = {u: (inst.index(inst.uav_start(u).at), inst.uav_start(u).ready_s, inst.uav_start(u).battery_j)
                      for u in inst.team.uavs}
@@ -55,7 +57,7 @@ class PlanTimer:
         self.t0 = inst.start_time()
 
     def evaluate(self, sorties: dict, orders: dict):
-        fly, road, node_of = self.fly, self.road, self.node_of
+        fly, road, node_of = self._fly, self._road, self._node_of
         v, vg, epm, full = self.v, self.vg, self.epm, self.full
         recharge = self.rules.recharge
         pos = {u: s[0] for u, s in self.uav0.items()}
@@ -77,15 +79,15 @@ class PlanTimer:
                     tasks, land, _ = sorties[u][j]
                     p, d = pos[u], 0.0
                     for k in tasks:
-                        d += fly[p, k]
+                        d += fly[p][k]
                         p = k
-                    d += fly[p, land]
+                    d += fly[p][land]
                     landed = bat[u] - d * epm
                     if landed < -BATTERY_SLACK_J:
                         return None
                     flown += d
                     node = node_of[land]
-                    _, end = recharge(t[u] + d / v, gt[g] + road[gnode[g], node] / vg, landed)
+                    _, end = recharge(t[u] + d / v, gt[g] + road[gnode[g]][node] / vg, landed)
                     pos[u], t[u], bat[u] = land, end, full
                     gnode[g], gt[g] = node, end
                     nxt[u] += 1
