@@ -15,6 +15,8 @@ Usage (from the repository root, the venv's python):
   python bench/kernel_equivalence.py interleave --before OLD --after . --method bilevel-ts --configs 2 --reps 2
      (one worker process per tree, requests alternating per instance: for methods that are not
       deterministic, e.g. bilevel-ts under a time limit, whose results follow the machine's load)
+  PYTHONPATH=. python bench/kernel_equivalence.py inprocess --before OLD   # CPU of drl and polish,
+     both trees in one process (the fairest timing on a shared machine)
 """
 from __future__ import annotations
 
@@ -150,6 +152,68 @@ def interleave(before: Path, after: Path, method: str, cfgs: list, count: int, r
               f"B {per_rep['B']}")
 
 
+def inprocess(before: Path, count: int, reps: int) -> None:
+    """CPU time of the same calls in ONE process holding both trees (the old package copied under
+    the name coroute_base), alternating per call: separate processes on a shared machine showed a
+    steady 5-10 % difference between two copies of the same code (core placement), this does not.
+    Times drl (1024 samples, polish=0 and the default polish) and a full polish descent."""
+    import shutil
+    import tempfile
+
+    import torch
+
+    torch.set_num_threads(1)
+    os.environ["COROUTE_TORCH_THREADS"] = "1"
+    tmp = Path(tempfile.mkdtemp())
+    shutil.copytree(before / "coroute_ros", tmp / "coroute_base")
+    sys.path.insert(0, str(tmp))
+    import coroute_base.heuristics.polish as old_polish_mod
+    import coroute_base.learning.planner as old_planner
+    import coroute_base.problem.generator as old_gen
+    import coroute_base.simulation.plan as old_plan_mod
+    from coroute_ros.heuristics.polish import polish as new_polish
+    from coroute_ros.learning.planner import load_model
+    from coroute_ros.planners.registry import plan as new_plan
+    from coroute_ros.problem import generator as new_gen
+
+    model = str(Path(__file__).resolve().parents[1] / "models" / "coroute_drl.pt")
+    load_model(model)
+    old_planner.load_model(model)
+    calls = {
+        "drl polish=0": (lambda inst, k: old_planner.plan_drl(inst, samples=1024, polish=0, seed=k, model=model),
+                         lambda inst, k: new_plan(inst, "drl", samples=1024, polish=0, seed=k, model=model)),
+        "drl": (lambda inst, k: old_planner.plan_drl(inst, samples=1024, seed=k, model=model),
+                lambda inst, k: new_plan(inst, "drl", samples=1024, seed=k, model=model)),
+    }
+    print(f"in one process, {count} instances x {reps} repetitions per configuration, CPU seconds")
+    for label, aerial, ground, uavs, ugvs in CONFIGS:
+        insts = {"old": [old_gen.generate(aerial, ground, uavs, ugvs, seed=SEED0 + k) for k in range(count)],
+                 "new": [new_gen.generate(aerial, ground, uavs, ugvs, seed=SEED0 + k) for k in range(count)]}
+        bases = [new_plan(i, "drl", samples=1024, polish=0, seed=k, model=model) for k, i in enumerate(insts["new"])]
+        fns = dict(calls)
+        fns["polish descent"] = (
+            lambda inst, k: old_polish_mod.polish(inst, old_plan_mod.Plan.from_dict(bases[k].to_dict()),
+                                                  time.perf_counter() + 600, seed=k, rounds=0),
+            lambda inst, k: new_polish(inst, bases[k], time.perf_counter() + 600, seed=k, rounds=0))
+        for name, (old_fn, new_fn) in fns.items():
+            cpu, same = {"old": 0.0, "new": 0.0}, 0
+            for rep in range(reps):
+                for k in range(count):
+                    got = {}
+                    order = [("old", old_fn), ("new", new_fn)]
+                    if (k + rep) % 2:
+                        order.reverse()
+                    for side, fn in order:
+                        c = time.process_time()
+                        p = fn(insts[side][k], k)
+                        cpu[side] += time.process_time() - c
+                        got[side] = None if p is None else (p.to_dict()["uavs"], p.to_dict()["ugvs"])
+                    same += got["old"] == got["new"]
+            print(f"  {label} {uavs}-{ugvs} {name:15s} cpu old {cpu['old']:7.3f} new {cpu['new']:7.3f} "
+                  f"new/old {cpu['new'] / cpu['old']:.3f}  identical plans {same}/{count * reps}", flush=True)
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
 def _load(d: Path) -> dict:
     return json.loads((Path(d) / "plans.json").read_text())
 
@@ -203,6 +267,10 @@ def main() -> int:
     u.add_argument("--count", type=int, default=10)
     u.add_argument("--bilevel-limit", type=float, default=1.0)
     sub.add_parser("serve")
+    ip = sub.add_parser("inprocess")
+    ip.add_argument("--before", type=Path, required=True)
+    ip.add_argument("--count", type=int, default=8)
+    ip.add_argument("--reps", type=int, default=2)
     i = sub.add_parser("interleave")
     i.add_argument("--before", type=Path, required=True)
     i.add_argument("--after", type=Path, required=True)
@@ -214,6 +282,9 @@ def main() -> int:
     a = ap.parse_args()
     if a.cmd == "serve":
         serve()
+        return 0
+    if a.cmd == "inprocess":
+        inprocess(a.before, a.count, a.reps)
         return 0
     if a.cmd == "interleave":
         for method in a.method:
