@@ -7,8 +7,9 @@ goes to its nearest stop, giving one subproblem per stop (source stop -> destina
 Inner level: per subproblem an E-VRPTW for the UAVs riding with that UGV (evrptw.solve_evrptw),
 under guided local search, tabu search or simulated annealing. The plan is then assembled with
 PlanBuilder, which applies the simulator's rules (UGV waits for UAVs, UAVs wait for the UGV, one
-UAV recharged at a time), and checked with simulate(); if anything fails the greedy constructive
-plan is returned instead, with planner["fallback"] saying why.
+UAV recharged at a time); `plan_bilevel` runs it under the planner contract (planners/contract.py:
+the simulator judges, and if anything fails the greedy constructive plan is returned instead, with
+planner["fallback"] saying why).
 
 What differs from the paper (see docs/RESULTS.md):
 - the UGV's route is an open path (the mission ends at the last recharge, no return to the depot);
@@ -29,44 +30,55 @@ import numpy as np
 
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
+from ..simulation.rules import rules_of
 from ..simulation.simulator import simulate
+from ..planners.defaults import BILEVEL_TIME_LIMIT_S
 from ..planners.plan_builder import PlanBuilder
 from .evrptw import VehicleStart, solve_evrptw
 from .improve import GroupTimer, improve_group
+from .plan_forms import apply_sorties, build, finish, prelude_builder
 from .set_cover import CoverError, assign_to_stops, min_set_cover
 from .tsp import _metaheuristic, route_ugvs
 
 METAHEURISTICS = ("gls", "ts", "sa")
-DEFAULT_TIME_LIMIT_S = 10.0
+DEFAULT_TIME_LIMIT_S = BILEVEL_TIME_LIMIT_S
 VRP_SHARE = 0.4  # of the time limit for the inner VRPs; the rest for the plan-level local search
 COVER_MARGIN_M = 0.5  # coverage radius = half range minus this (integer rounding in the VRP)
 
 
-def plan_bilevel(inst: Instance, metaheuristic: str = "gls", time_limit: float | None = None,
-                 extra_stops: int | None = None, improve: bool = True, seed: int = 0, **_) -> Plan:
-    """A feasible plan by the bilevel heuristic within about `time_limit` seconds (default 10)."""
+def plan_bilevel(inst: Instance, metaheuristic: str = "gls", time_limit: float | None = None, **options) -> Plan:
+    """A feasible plan by the bilevel heuristic within about `time_limit` seconds (default 10),
+    under the planner contract (planners/contract.py: greedy-construct's plan, with the reason in
+    planner["fallback"], when the heuristic has none)."""
+    from ..planners.contract import checked
+
+    info = options.pop("planner", None) or {}
+    return checked(inst, lambda: propose_bilevel(inst, metaheuristic, time_limit, planner=info, **options), info)
+
+
+def propose_bilevel(inst: Instance, metaheuristic: str = "gls", time_limit: float | None = None,
+                    extra_stops: int | None = None, improve: bool = True, seed: int = 0,
+                    planner: dict | None = None, **_) -> Plan:
+    """The bilevel heuristic's proposal; raises NoPlan when it finds none. `planner` receives the
+    planner info as it is known (kept by the contract on a fallback)."""
+    from ..planners.contract import NoPlan
+
     _metaheuristic(metaheuristic)  # bad names are input errors, raised before any work
     t0 = time.perf_counter()
-    limit = DEFAULT_TIME_LIMIT_S if time_limit is None else float(time_limit)
+    limit = BILEVEL_TIME_LIMIT_S if time_limit is None else float(time_limit)
     if not math.isfinite(limit) or limit <= 0:
         from ..problem.errors import InputError
         raise InputError("time_limit", f"must be a positive number of seconds, got {time_limit}")
-    info = {"method": f"bilevel-{metaheuristic}", "metaheuristic": metaheuristic, "time_limit_s": limit}
-    best, reason = None, None
+    info = {} if planner is None else planner
+    info.clear()
+    info.update({"method": f"bilevel-{metaheuristic}", "metaheuristic": metaheuristic, "time_limit_s": limit})
     try:
-        best = _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve, seed)
+        best = _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, dict(info), improve, seed)
     except CoverError as e:
-        reason = f"set cover: {e}"
-    except Exception as e:  # noqa: BLE001 -- never let a solver hiccup surface as a failed plan
-        reason = f"{type(e).__name__}: {e}"
+        raise NoPlan(f"set cover: {e}") from e
     if best is None:
-        from ..planners.greedy_construct import plan_greedy_construct
-        plan = plan_greedy_construct(inst)
-        plan.planner = {**info, "fallback": f"greedy-construct ({reason or 'no feasible bilevel plan'})"}
-    else:
-        plan = best
-    plan.planner["seconds"] = round(time.perf_counter() - t0, 3)
-    return plan
+        raise NoPlan("no feasible bilevel plan")
+    return best
 
 
 def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve=True, seed=0):
@@ -114,13 +126,12 @@ def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve=T
     plan.planner["variants"] = tried
     if improve:
         plan = _improve(inst, groups, sol, plan, t0 + limit, seed)
-    result = simulate(inst, plan)
-    return plan if result.feasible else None
+    return plan  # the planner contract judges it
 
 
 def _improve(inst, groups, sol, plan, deadline, seed):
     """Plan-level local search (improve.py) on every UGV group, critical group first."""
-    b0 = _prelude_builder(inst, sol)
+    b0 = prelude_builder(inst, sol)
     rng = np.random.default_rng(seed)
     timers = {g: GroupTimer(inst, b0, g, uavs) for g, uavs in groups.items()}
     parts = {g: {"seqs": sol["seqs"][g], "routes": [[[list(s) for s in r] for r in rk] for rk in sol["routes"][g]],
@@ -155,12 +166,12 @@ def _groups(inst: Instance):
 
 def _work_estimate(inst, stop, tasks) -> float:
     """Seconds of UAV work a stop's subproblem needs: star flights plus the recharges they imply."""
-    p = inst.params
     if not tasks:
         return 0.0
+    rules = rules_of(inst)
     star = 2.0 * inst.flight_distances[stop, tasks].sum()
-    sorties = max(1.0, math.ceil(star / p.range_m))
-    return star / p.uav_speed * 0.6 + sorties * p.recharge_s
+    sorties = max(1.0, math.ceil(star / inst.params.range_m))
+    return rules.flight_s(star) * 0.6 + sorties * rules.longest_recharge_s
 
 
 def _solve_once(inst, stops, radius, metaheuristic, budget, info):
@@ -185,7 +196,7 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
     sizes = {g: [len(assigned[s]) + 1 for s in seqs[g]] for g in ugv_names}
     total = sum(sum(v) for v in sizes.values()) or 1
     inner = max(0.05, budget - (time.perf_counter() - t_start))
-    p = inst.params
+    p, rules = inst.params, b.rules
     fallbacks = 0
     sol = {"seqs": {g: [] for g in ugv_names}, "routes": {g: [] for g in ugv_names},
            "required": {g: [] for g in ugv_names}, "prelude": prelude}
@@ -197,21 +208,22 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
             if not tasks and not require_dest:
                 continue
             tl = inner * sizes[g][k] / total
-            track = b.ugvs[g]
-            t_r = track.t + road[track.node, inst.tasks[s].road_node] / p.ugv_speed
+            t_r = b.ugv_arrival(g, s)
             vehicles = [VehicleStart(b.uavs[u].pos, b.uavs[u].t,
-                                     (p.uav_battery_j - b.uavs[u].battery) / b.energy_per_m,
+                                     (rules.full_j - b.uavs[u].battery) / b.energy_per_m,
                                      b.uavs[u].needs_landing) for u in uavs]
-            routes_v = solve_evrptw(dist, tasks, s, t_r, vehicles, p.range_m, p.uav_speed, p.recharge_s,
-                                    metaheuristic, tl, require_dest=require_dest)
+            # the VRP plans with the longest recharge (exact under the fixed model, an upper bound
+            # under the linear one); PlanBuilder then times the sorties by the rules
+            routes_v = solve_evrptw(dist, tasks, s, t_r, vehicles, p.range_m, rules.uav_speed,
+                                    rules.longest_recharge_s, metaheuristic, tl, require_dest=require_dest)
             if routes_v is None or not _energy_ok(b, uavs, routes_v, s):
                 fallbacks += 1
                 routes_v = _star_sorties(b, uavs, tasks, s)
-            _apply(b, g, uavs, routes_v, s)
+            apply_sorties(b, g, uavs, routes_v, s)
             sol["seqs"][g].append(s)
             sol["routes"][g].append([[list(x) for x in r] for r in routes_v])
             sol["required"][g].append(require_dest)
-    if not _finish(b, groups):
+    if not finish(b, groups):
         return None
     info.update({"stops": [inst.tasks[s].id for s in stops],
                  "ugv_routes": {g: [inst.tasks[s].id for s in seqs[g]] for g in ugv_names},
@@ -219,60 +231,34 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
     return b, sol, info
 
 
-def _finish(b: PlanBuilder, groups) -> bool:
-    """UAVs still airborne (only from a mid-mission state) land at the nearest ground point on
-    their UGV; True when every task is visited."""
-    for g, uavs in groups.items():
-        for u in uavs:
-            if b.uavs[u].needs_landing:
-                b.recharge(u, g, b.nearest_ground(b.uavs[u].pos))
-    return b.all_visited()
-
 
 def _land_airborne(b: PlanBuilder, groups) -> list:
     """From a mid-mission state: UAVs in the air (or partly drained) first land at the ground point
     nearest them, where their UGV comes to recharge them (always reachable: the instance check
     guarantees it), in landing order. Returns the (uav, ugv, point) recharges made."""
     done = []
-    v = b.inst.params.uav_speed
     for g, uavs in groups.items():
         flying = [u for u in uavs if b.uavs[u].needs_landing]
         land = {u: b.nearest_ground(b.uavs[u].pos) for u in flying}
-        for u in sorted(flying, key=lambda u: b.uavs[u].t + b.fly[b.uavs[u].pos, land[u]] / v):
+        for u in sorted(flying, key=lambda u: b.uavs[u].t + b.rules.flight_s(b.fly[b.uavs[u].pos, land[u]])):
             b.recharge(u, g, land[u])
             done.append((u, g, land[u]))
     return done
 
 
-def _prelude_builder(inst: Instance, sol) -> PlanBuilder:
-    b = PlanBuilder(inst)
-    for u, g, point in sol.get("prelude", []):
-        b.recharge(u, g, point)
-    return b
-
-
-def build(inst: Instance, groups, sol) -> PlanBuilder:
-    """Replay a solution (per UGV: stops in order, per stop the UAVs' sorties) with PlanBuilder."""
-    b = _prelude_builder(inst, sol)
-    for g, uavs in groups.items():
-        for s, routes_v in zip(sol["seqs"][g], sol["routes"][g]):
-            _apply(b, g, uavs, routes_v, s)
-    _finish(b, groups)
-    return b
-
 
 def _energy_ok(b: PlanBuilder, uavs, routes_v, dest) -> bool:
     """Exact (float) battery check of the VRP's sorties, as the simulator will fly them."""
-    full = b.inst.params.uav_battery_j
+    rules = b.rules
     for u, sorties in zip(uavs, routes_v):
         pos, battery = b.uavs[u].pos, b.uavs[u].battery
         for sortie in sorties:
             for j in list(sortie) + [dest]:
-                battery -= b.fly[pos, j] * b.energy_per_m
+                battery -= rules.energy_j(b.fly[pos, j])
                 pos = j
-                if battery < -1e-7:
+                if not rules.battery_ok(battery):
                     return False
-            battery = full
+            battery = rules.full_j
     return True
 
 
@@ -285,7 +271,7 @@ def _star_sorties(b: PlanBuilder, uavs, tasks, dest):
             routes[u].append([])
     left = list(tasks)
     k = 0
-    full = b.inst.params.uav_battery_j
+    full = b.rules.full_j
     while left:
         u = uavs[k % len(uavs)]
         k += 1
@@ -307,22 +293,3 @@ def _star_sorties(b: PlanBuilder, uavs, tasks, dest):
     return [routes[u] for u in uavs]
 
 
-def _apply(b: PlanBuilder, ugv: str, uavs, routes_v, dest) -> None:
-    """Add the sorties in landing order, so the UGV recharges UAVs first come, first served."""
-    pending = {u: list(r) for u, r in zip(uavs, routes_v) if r}
-    v = b.inst.params.uav_speed
-    while pending:
-        def landing(u):
-            track = b.uavs[u]
-            pos, t = track.pos, track.t
-            for j in list(pending[u][0]) + [dest]:
-                t += b.fly[pos, j] / v
-                pos = j
-            return t
-        u = min(pending, key=lambda name: (landing(name), name))
-        sortie = pending[u].pop(0)
-        for j in sortie:
-            b.visit(u, j)
-        b.recharge(u, ugv, dest)
-        if not pending[u]:
-            del pending[u]

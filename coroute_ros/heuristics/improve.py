@@ -5,7 +5,8 @@ each UAV, every sortie ending with a recharge at that stop. The search moves sin
 any two sorties of the same UGV group (also across subproblems, so UAVs may span them), drops
 sorties left empty (one recharge fewer) and hands whole sorties to another UAV at the same stop.
 Each candidate is timed by a fast replay of the simulator's rules for that group (UGV waits, UAV
-waits, one recharge at a time, exact battery); a move is kept when the group's finish time drops
+waits, one recharge at a time, exact battery; simulation/rules.py's constants and `Rules.recharge`,
+held to `simulate` by test_search_timers.py); a move is kept when the group's finish time drops
 (or stays and the flown distance drops). Groups never share agents, so they are timed apart.
 """
 from __future__ import annotations
@@ -14,16 +15,20 @@ import time
 
 import numpy as np
 
+from ..simulation.rules import BATTERY_SLACK_J, rules_of
+
 EPS_T = 1e-6
 
 
 class GroupTimer:
     def __init__(self, inst, b0, ugv, uavs):
-        p = inst.params
+        self.rules = rules = rules_of(inst)
         self.fly, self.road = inst.flight_distances, inst.roads.distances
         self.node_of = inst.road_nodes
-        self.v, self.vg, self.epm = p.uav_speed, p.ugv_speed, p.energy_per_m
-        self.full, self.rech = p.uav_battery_j, p.recharge_s
+        # nested lists for the scalar lookups of `evaluate` (3x cheaper than numpy scalar indexing, same floats)
+        self._fly, self._road, self._node_of = self.fly.tolist(), self.road.tolist(), self.node_of.tolist()
+        self.v, self.vg, self.epm = rules.uav_speed, rules.ugv_speed, rules.energy_per_m
+        self.full = rules.full_j
         self.uavs = list(uavs)
         self.start_uav = {u: (b0.uavs[u].pos, b0.uavs[u].t, b0.uavs[u].battery) for u in uavs}
         self.start_ugv = (b0.ugvs[ugv].node, b0.ugvs[ugv].t)
@@ -33,7 +38,8 @@ class GroupTimer:
     def evaluate(self, seqs, routes, required):
         """(finish time, flown metres) of the group, or None when a battery runs dry or a stop that
         must be visited gets no recharge."""
-        fly = self.fly
+        fly, road, v, epm = self._fly, self._road, self.v, self.epm
+        recharge = self.rules.recharge
         U = {u: list(self.start_uav[u]) for u in self.uavs}
         gnode, gt = self.start_ugv
         flown = 0.0
@@ -41,30 +47,30 @@ class GroupTimer:
             pending = {u: list(r) for u, r in zip(self.uavs, routes[k]) if r}
             if required[k] and not pending:
                 return None
-            dnode = self.node_of[dest]
+            dnode = self._node_of[dest]
             while pending:
                 best = None
                 for u, sorties in pending.items():
                     pos, t = U[u][0], U[u][1]
                     for j in sorties[0]:
-                        t += fly[pos, j] / self.v
+                        t += fly[pos][j] / v
                         pos = j
-                    t += fly[pos, dest] / self.v
+                    t += fly[pos][dest] / v
                     if best is None or t < best[0] - 1e-12 or (abs(t - best[0]) <= 1e-12 and u < best[1]):
                         best = (t, u)
                 landing, u = best
                 pos, bat = U[u][0], U[u][2]
                 for j in list(pending[u].pop(0)) + [dest]:
-                    d = fly[pos, j]
-                    bat -= d * self.epm
+                    d = fly[pos][j]
+                    bat -= d * epm
                     flown += d
-                    if bat < -1e-7:
+                    if bat < -BATTERY_SLACK_J:
                         return None
                     pos = j
                 if not pending[u]:
                     del pending[u]
-                start = max(landing, gt + self.road[gnode, dnode] / self.vg)
-                gnode, gt = dnode, start + self.rech
+                _, end = recharge(landing, gt + road[gnode][dnode] / self.vg, bat)
+                gnode, gt = dnode, end
                 U[u] = [dest, gt, self.full]
         finish = max([self.t0, gt] + [x[1] for x in U.values()])
         return finish, flown

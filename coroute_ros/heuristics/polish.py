@@ -1,7 +1,7 @@
 """A local search after any planner: shorter missions from a finished, feasible plan.
 
 The plan is read as sorties (per UAV: the tasks flown, then the landing point and the UGV that
-recharges it there) and, per UGV, the order of its recharges. A fast timer replays the
+recharges it there) and, per UGV, the order of its recharges (plan_forms.py: the searches' form). A fast timer replays the
 simulator's rules on that form (a recharge starts when both the UAV has landed and the UGV has
 driven there after its previous recharge; exact battery per sortie; deadlock = infeasible). The
 moves keep the pairing of recharges and change what is flown:
@@ -19,6 +19,7 @@ The result counts only if the simulator finds it feasible and strictly faster.
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections import Counter
 
@@ -26,28 +27,39 @@ import numpy as np
 
 from ..planners.plan_builder import PlanBuilder
 from ..problem.instance import Instance
-from ..simulation.plan import RECHARGE, VISIT, Plan, Step
+from ..simulation.plan import Plan
+from ..simulation.rules import BATTERY_SLACK_J, rules_of
 from ..simulation.simulator import simulate
 from .improve import GroupTimer, _cheapest_insert, improve_group, improves
+from .plan_forms import build, group_form, groups_of, read_plan, write_plan
+
+__all__ = ["PlanTimer", "polish", "read_plan", "write_plan"]
 
 MAX_TARGETS = 6  # cheapest insertion places tried per relocated task
 
 
 class PlanTimer:
-    """(mission time, metres flown) of sorties + UGV recharge orders, or None when infeasible."""
+    """(mission time, metres flown) of sorties + UGV recharge orders, or None when infeasible.
+
+    A fast path of the simulator for this form: legs are summed per sortie with the kernel's
+    speeds and energy per metre, the battery checked against its slack, and each recharge timed by
+    `Rules.recharge`; test_search_timers.py holds it to `simulate` on random plans."""
 
     def __init__(self, inst: Instance):
-        p = inst.params
+        self.rules = rules = rules_of(inst)
         self.fly, self.road, self.node_of = inst.flight_distances, inst.roads.distances, inst.road_nodes
-        self.v, self.vg, self.epm, self.full, self.rech = (p.uav_speed, p.ugv_speed, p.energy_per_m,
-                                                           p.uav_battery_j, p.recharge_s)
+        # nested lists for the scalar lookups of `evaluate` (3x cheaper than numpy scalar indexing, same floats)
+        self._fly, self._road, self._node_of = self.fly.tolist(), self.road.tolist(), self.node_of.tolist()
+        self.v, self.vg, self.epm, self.full = rules.uav_speed, rules.ugv_speed, rules.energy_per_m, rules.full_j
         self.uav0 = {u: (inst.index(inst.uav_start(u).at), inst.uav_start(u).ready_s, inst.uav_start(u).battery_j)
                      for u in inst.team.uavs}
         self.ugv0 = {g: (inst.ugv_start(g).at_node, inst.ugv_start(g).ready_s) for g in inst.team.ugvs}
         self.t0 = inst.start_time()
 
     def evaluate(self, sorties: dict, orders: dict):
-        fly = self.fly
+        fly, road, node_of = self._fly, self._road, self._node_of
+        v, vg, epm, full = self.v, self.vg, self.epm, self.full
+        recharge = self.rules.recharge
         pos = {u: s[0] for u, s in self.uav0.items()}
         t = {u: s[1] for u, s in self.uav0.items()}
         bat = {u: s[2] for u, s in self.uav0.items()}
@@ -67,16 +79,16 @@ class PlanTimer:
                     tasks, land, _ = sorties[u][j]
                     p, d = pos[u], 0.0
                     for k in tasks:
-                        d += fly[p, k]
+                        d += fly[p][k]
                         p = k
-                    d += fly[p, land]
-                    if bat[u] - d * self.epm < -1e-6:
+                    d += fly[p][land]
+                    landed = bat[u] - d * epm
+                    if landed < -BATTERY_SLACK_J:
                         return None
                     flown += d
-                    node = self.node_of[land]
-                    start = max(t[u] + d / self.v, gt[g] + self.road[gnode[g], node] / self.vg)
-                    end = start + self.rech
-                    pos[u], t[u], bat[u] = land, end, self.full
+                    node = node_of[land]
+                    _, end = recharge(t[u] + d / v, gt[g] + road[gnode[g]][node] / vg, landed)
+                    pos[u], t[u], bat[u] = land, end, full
                     gnode[g], gt[g] = node, end
                     nxt[u] += 1
                     ptr[g] += 1
@@ -87,45 +99,6 @@ class PlanTimer:
                 return None  # agents waiting on each other
         return finish, flown
 
-
-def read_plan(inst: Instance, plan: Plan):
-    """(sorties {uav: [[tasks], landing, ugv]}, orders {ugv: [(uav, sortie)]}) or None if the
-    plan has visits after a UAV's last recharge or recharge lists that do not match."""
-    sorties = {}
-    for u in inst.team.uavs:
-        out, cur = [], []
-        for s in plan.uavs.get(u, []):
-            if s.action == RECHARGE:
-                out.append([cur, inst.index(s.point), s.partner])
-                cur = []
-            else:
-                cur.append(inst.index(s.point))
-        if cur:
-            return None
-        sorties[u] = out
-    # the k-th recharge of u in g's list is u's k-th recharge on g (the simulator pairs them so)
-    on = {(u, g): [j for j, s in enumerate(ss) if s[2] == g] for u, ss in sorties.items() for g in inst.team.ugvs}
-    orders, taken = {}, Counter()
-    for g in inst.team.ugvs:
-        orders[g] = []
-        for s in plan.ugvs.get(g, []):
-            u = s.partner
-            k = taken[u, g]
-            if u not in sorties or k >= len(on[u, g]) or sorties[u][on[u, g][k]][1] != inst.index(s.point):
-                return None
-            orders[g].append((u, on[u, g][k]))
-            taken[u, g] += 1
-    if sum(taken.values()) != sum(len(ss) for ss in sorties.values()):
-        return None
-    return sorties, orders
-
-
-def write_plan(inst: Instance, sorties: dict, orders: dict, planner: dict) -> Plan:
-    ids = [t.id for t in inst.tasks]
-    uavs = {u: [st for tasks, land, g in ss for st in [Step(VISIT, ids[k]) for k in tasks] + [Step(RECHARGE, ids[land], g)]]
-            for u, ss in sorties.items()}
-    ugvs = {g: [Step(RECHARGE, ids[sorties[u][j][1]], u) for u, j in order] for g, order in orders.items()}
-    return Plan(inst.name, uavs, ugvs, None, dict(planner))
 
 
 class _Search:
@@ -418,11 +391,14 @@ class _Search:
 
 
 def polish(inst: Instance, plan: Plan, deadline: float, seed: int = 0, rounds: int | None = None) -> Plan | None:
-    """A strictly faster feasible plan found by `deadline` (perf_counter), or None. Each stage
-    descends, then perturbs and descends again until its deadline, or `rounds` times: first
-    improve.py's group search where it applies (half the time), then the search over sorties."""
-    if plan.mission_time_s is None:
+    """A strictly faster feasible plan found by `deadline` (perf_counter), or None (also when `plan`
+    itself is infeasible: the simulator times the starting point). Each stage descends, then
+    perturbs and descends again until its deadline, or `rounds` times: first improve.py's group
+    search where it applies (half the time), then the search over sorties."""
+    start = simulate(inst, plan)
+    if not start.feasible:
         return None
+    plan = dataclasses.replace(plan, mission_time_s=start.mission_time_s)
     now = time.perf_counter()
     grouped = _polish_by_groups(inst, plan, now + 0.5 * max(0.0, deadline - now), seed, rounds)
     last = _polish_sorties(inst, grouped or plan, deadline, seed, rounds)
@@ -457,48 +433,17 @@ def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, roun
     return None
 
 
-def _groups(sorties: dict):
-    """UGV -> UAVs recharging on it, or None when a UAV uses several UGVs."""
-    groups = {}
-    for u, ss in sorties.items():
-        partners = {g for _, _, g in ss}
-        if len(partners) > 1:
-            return None
-        if partners:
-            groups.setdefault(partners.pop(), []).append(u)
-    return groups
-
-
-def _group_solution(inst: Instance, sorties: dict, order: list, uavs: list) -> dict:
-    """improve.py's form of one UGV's group: its stops (consecutive recharges at one point are one
-    stop), per stop each UAV's sorties ending there, and which stops must keep a landing."""
-    seqs, routes = [], []
-    for u, j in order:
-        tasks, land, _ = sorties[u][j]
-        if not seqs or seqs[-1] != land:
-            seqs.append(land)
-            routes.append([[] for _ in uavs])
-        routes[-1][uavs.index(u)].append(list(tasks))
-    flown = {t for rk in routes for r in rk for s in r for t in s}
-    seen, required = {inst.index(inst.depot)}, []
-    for p in seqs:  # the first landing at a point nothing else visits must stay
-        required.append(p not in flown and p not in seen)
-        seen.add(p)
-    return {"seqs": seqs, "routes": routes, "required": required}
-
 
 def _polish_by_groups(inst: Instance, plan: Plan, deadline: float, seed: int, rounds) -> Plan | None:
     """improve.py's search (the bilevel heuristic's) when every UAV recharges on one UGV: it also
     re-times each stop's recharges first come, first served and shifts sorties between stops."""
-    from .bilevel import build  # the replay that turns stops and sorties into a plan
-
     if inst.state is not None:
         return None  # mid-mission starts may be airborne: improve.py's timer assumes they are not
     read = read_plan(inst, plan)
-    groups = None if read is None else _groups(read[0])
+    groups = None if read is None else groups_of(read[0])
     if not groups:
         return None
-    parts = {g: _group_solution(inst, read[0], read[1][g], uavs) for g, uavs in groups.items()}
+    parts = {g: group_form(inst, read[0], read[1][g], uavs) for g, uavs in groups.items()}
     b0 = PlanBuilder(inst)
     rng = np.random.default_rng(seed)
     order = list(groups)
