@@ -9,13 +9,16 @@ coroute_planner:
     frame_id: map                  # read-only
     instance_file: ""              # read-only; coroute.instance/1 file, empty: use scenario
     scenario: U45G15-uniform-s0    # read-only; UxGy[-uniform|gaussian|rayleigh][-sSEED]
+    map_file: ""                   # read-only; roads file the scenario is generated on (docs/MAPS.md), empty: the paper's roads
     uavs: 2                        # read-only; initial team for a scenario
     ugvs: 1
-    uav_speed: 10.0                # read-only; vehicle parameters of a scenario (PROBLEM.md section 2)
+    uav_speed: 10.0                # read-only; vehicle parameters of a scenario (docs/PROBLEM.md section 2)
     ugv_speed: 4.5
     uav_battery_j: 287700.0
     uav_power_w: 198.599
     recharge_s: 900.0
+    recharge_model: fixed          # fixed (the paper's) or linear (recharge_s x the fraction to refill)
+    recharge_min_s: 0.0            # shortest recharge under the linear model
     uav_altitude: 50.0             # live; z of UAV path poses in flight (display only)
     status_period: 1.0             # seconds between periodic status messages
     state_file: ""                 # read-only; persist the mission here, resume from it at start

@@ -15,9 +15,16 @@ def test_planner_yaml_matches_the_defaults():
     doc = yaml.safe_load((ROOT / "config" / "planner.yaml").read_text())["coroute_planner"]["ros__parameters"]
     expected = defaults.node_defaults()
     shared = set(doc) & set(expected)
-    assert {"method", "samples", "replan_time_budget", *VehicleParams.FIELDS} <= shared
+    assert {"method", "samples", "replan_time_budget", *VehicleParams.ALL_FIELDS} <= shared
     for key in shared:
         assert doc[key] == expected[key], key
+
+
+def test_the_planner_node_declares_the_defaults():
+    from coroute_ros.ros.planner_node import PARAMS
+
+    for key, value in defaults.node_defaults().items():
+        assert PARAMS[key][0] == value, key
 
 
 def test_demo_cli_reads_the_defaults():

@@ -3,7 +3,7 @@
 Steps: read the drivable ways (pyrosm's "driving" network, every way cut at every OSM node), keep
 the largest connected component, project to the local metric frame, then contract chains of
 degree-2 nodes into single edges that keep their true length and their shape. Roads are treated as
-two-way (the UGVs are service vehicles; PROBLEM.md's road network is undirected). Nodes are ordered
+two-way (the UGVs are service vehicles; docs/PROBLEM.md's road network is undirected). Nodes are ordered
 by OSM node id, so the indices are the same on every import of the same file and bounding box, and
 `node_ids` keeps the OSM ids themselves.
 """

@@ -1,5 +1,5 @@
 """The paper's scenario on a real map: ground points among the map's recharge stops, aerial points
-drawn around them exactly as on the paper's network (PROBLEM.md section 2, `generator.aerial_offsets`)."""
+drawn around them exactly as on the paper's network (docs/PROBLEM.md section 2, `generator.aerial_offsets`)."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,12 +1,12 @@
-"""A simulated fleet that executes a whole-mission plan under PROBLEM.md's rules, event by event.
+"""A simulated fleet that executes a whole-mission plan under the rules of docs/PROBLEM.md, event by event.
 
 This is the mock fleet's body (the ROS node only feeds it time and plans and publishes what it
-reports). It does not call the plan simulator: each vehicle follows its own route, UAVs fly
-straight legs at `uav_speed` and drain `uav_power_w`, UGVs drive shortest road paths at
-`ugv_speed`, and a recharge starts only when the UAV has landed on a ground point and its UGV is
-there and free, and lasts `recharge_s`. Anything that breaks a rule is reported as a violation
-(and the vehicle carries on, so every problem is seen). `executed()` is what actually happened,
-as a `coroute.plan/1` with times, for `coroute check` against `instance`.
+reports). It does not call the plan simulator: each vehicle follows its own route, timed by the one
+kernel (simulation/rules.py): UAV legs (time, energy, the battery check), UGV drives along the
+true road shape, and a recharge that starts only when the UAV has landed on a ground point and its
+UGV is there and free, and lasts what the kernel says. Anything that breaks a rule is reported as
+a violation (and the vehicle carries on, so every problem is seen). `executed()` is what actually
+happened, as a `coroute.plan/1` with times, for `coroute check` against `instance`.
 
 Replacing the plan (`load`) keeps what has been done: the new route of each agent must start with
 the steps it has done or is doing; steps from the new plan's `committed` count on wait for its
@@ -19,8 +19,8 @@ from dataclasses import dataclass, field
 
 from ..problem.instance import Instance
 from ..simulation.plan import RECHARGE, VISIT, Plan, Step
+from ..simulation.rules import rules_of
 
-SLACK_J = 1e-6
 HOLD_EPS_S = 1e-3  # = mission.commit.EPS_S: a step starting this close to a horizon is not committed
 IDLE, FLYING, DRIVING, WAITING, RECHARGING = "idle", "flying", "driving", "waiting", "recharging"
 
@@ -130,6 +130,7 @@ class Fleet:
             a.floor_s = effective_s
         self.instance, self.plan = instance, plan
         self.params = instance.params
+        self.rules = rules_of(instance)
         self._routes_done_sent = False
         self.revision = revision if revision is not None else self.revision + 1
         return problems
@@ -248,7 +249,7 @@ class Fleet:
 
     # ---- vehicles -------------------------------------------------------------------------------
     def _depart(self, a: Agent, t: float, evs: list):
-        inst, p = self.instance, self.params
+        inst = self.instance
         s = a.route[a.k]
         if not inst.has_task(s.point):
             self._violate(a, "unknown_task", f"step {a.k}: no task point {s.point!r}", evs)
@@ -258,10 +259,10 @@ class Fleet:
         a.t0 = t
         if a.kind == "uav":
             d = math.hypot(task.x - a.x, task.y - a.y)
-            a.t1 = t + d / p.uav_speed
+            a.t1 = t + self.rules.flight_s(d)
             a.path = [(t, a.x, a.y, a.node), (a.t1, task.x, task.y, task.road_node if task.is_ground else -1)]
             a.mode = FLYING
-            a.energy = d * p.energy_per_m
+            a.energy = self.rules.energy_j(d)
             a.node = -1
         else:
             if s.action != RECHARGE or not task.is_ground:
@@ -270,11 +271,9 @@ class Fleet:
                 a.k += 1
                 return
             nodes = inst.roads.path(a.node, task.road_node)
-            pts, tt = [(t, a.x, a.y, a.node)], t
-            for prev, nxt in zip(nodes, nodes[1:]):
-                tt += inst.roads.distance(prev, nxt) / p.ugv_speed
-                x, y = inst.roads.nodes[nxt]
-                pts.append((tt, float(x), float(y), nxt))
+            pts = self.rules.drive_waypoints(inst.roads, nodes, t)  # along the true road shape
+            pts[0] = (t, a.x, a.y, a.node)
+            tt = pts[-1][0]
             a.path, a.t1, a.mode = pts, tt, DRIVING
             if len(nodes) == 1:
                 a.path.append((tt, a.x, a.y, a.node))
@@ -284,7 +283,7 @@ class Fleet:
         task = self.instance.task(s.point)
         a.x, a.y, a.t_free = task.x, task.y, a.t1
         a.battery -= a.energy
-        if a.battery < -SLACK_J:
+        if not self.rules.battery_ok(a.battery):
             self._violate(a, "battery", f"battery depleted reaching {s.point}: {a.battery:.1f} J", evs)
         if s.action == VISIT:
             a.mode = IDLE
@@ -299,7 +298,6 @@ class Fleet:
         evs.append(Event(a.t1, "landed", a.name, {"point": s.point, "ugv": s.partner, "battery_j": a.battery}))
 
     def _match_recharges(self, t: float, evs: list):
-        p = self.params
         for u in self.agents.values():
             if u.kind != "uav" or u.mode != WAITING or u.dead:  # a UAV that failed on the ground is not recharged
                 continue
@@ -312,11 +310,11 @@ class Fleet:
             if any(o.mode == RECHARGING and o.partner == g.name for o in self.agents.values() if o.kind == "uav"):
                 self._violate(g, "one_uav_per_ugv", f"{g.name} is already recharging a UAV", evs)
                 continue
-            start = max(u.arrived_s, g.arrived_s)
+            start, end = self.rules.recharge(u.arrived_s, g.arrived_s, u.battery)
             for a, partner in ((u, g.name), (g, u.name)):
-                a.mode, a.partner, a.rc_end, a.t0 = RECHARGING, partner, start + p.recharge_s, start
+                a.mode, a.partner, a.rc_end, a.t0 = RECHARGING, partner, end, start
             evs.append(Event(start, "recharge_start", u.name,
-                             {"ugv": g.name, "point": s.point, "end_s": start + p.recharge_s,
+                             {"ugv": g.name, "point": s.point, "end_s": end,
                               "battery_j": u.battery, "revision": self.revision, "step": u.k, "ugv_step": g.k},
                              needs_ack=True))
 
@@ -329,7 +327,7 @@ class Fleet:
         a.executed.append(rec)
         a.mode, a.t_free, a.k = IDLE, a.rc_end, a.k + 1
         if a.kind == "uav":
-            a.battery = self.params.uav_battery_j
+            a.battery = self.rules.full_j
             evs.append(Event(a.rc_end, "recharge_end", a.name, {"ugv": a.partner, "point": s.point}))
         a.partner = None
         if a.dying:
@@ -364,9 +362,9 @@ class Fleet:
         if a.kind == "uav" and a.mode == FLYING and a.t1 > a.t0:
             f = min(max((t - a.t0) / (a.t1 - a.t0), 0.0), 1.0)
             return a.battery - f * a.energy
-        if a.kind == "uav" and a.mode == RECHARGING and self.params.recharge_s > 0:
-            f = min(max((t - a.t0) / self.params.recharge_s, 0.0), 1.0)
-            return a.battery + f * (self.params.uav_battery_j - a.battery)
+        if a.kind == "uav" and a.mode == RECHARGING and a.rc_end > a.t0:
+            f = min(max((t - a.t0) / (a.rc_end - a.t0), 0.0), 1.0)
+            return a.battery + f * (self.rules.full_j - a.battery)
         return a.battery
 
     def executed(self) -> Plan:
@@ -441,7 +439,7 @@ def fleet_from_dict(d: dict) -> "Fleet":
     inst, plan = Instance.from_dict(d["instance"]), Plan.from_dict(d["plan"])
     f = Fleet.__new__(Fleet)
     f.t, f.revision, f.violations = float(d["t"]), int(d["revision"]), list(d["violations"])
-    f.instance, f.plan, f.params = inst, plan, inst.params
+    f.instance, f.plan, f.params, f.rules = inst, plan, inst.params, rules_of(inst)
     f._routes_done_sent = bool(d.get("routes_done_sent", False))
     f._pending_events = [Event(e["t"], e["type"], e["agent"], dict(e["data"]), bool(e["needs_ack"]))
                          for e in d.get("pending_events", [])]

@@ -4,7 +4,7 @@
   queued changes are in* and queue it, or raise `MessageError` naming the field; a refused message
   changes nothing. A repeated task id with the same coordinates is accepted and changes nothing.
 - `prepare(horizon_s)` folds the queued changes into a planning job: an `Instance` with `state`
-  (PROBLEM.md section 3) at the horizon, built from the committed prefixes of the current plan.
+  (docs/PROBLEM.md section 3) at the horizon, built from the committed prefixes of the current plan.
 - `accept(job, plan)` joins committed prefixes and the new plan into the whole-mission plan, and
   makes it current only if `simulate()` finds both the new part and the whole mission feasible.
 
@@ -24,6 +24,7 @@ from ..problem.errors import InputError
 from ..problem.instance import (AERIAL, GROUND, Instance, MissionState, Task, Team, UavState,
                                 UgvState, aerial_position)
 from ..simulation.plan import Plan
+from ..simulation.rules import rules_of
 from ..simulation.simulator import StepTiming, simulate
 from .commit import Commitment, commitment, recharge_pairs, state_after
 from .messages import MessageError, TaskMessage, TeamMessage, parse_task_message, parse_team_message
@@ -376,12 +377,12 @@ class MissionModel:
     def _whole_instance(self, tasks: list, joined: dict, team: Team) -> Instance:
         uavs = list(self.all_uavs) + [a for a in team.uavs if a not in self.all_uavs]
         ugvs = list(self.all_ugvs) + [a for a in team.ugvs if a not in self.all_ugvs]
-        p = self.base.params
+        full_j = rules_of(self.base).full_j
         depot_node = self.base.task(self.base.depot).road_node
         state = None
         if joined:
             state = MissionState(0.0, frozenset(),
-                                 {a: UavState(self.base.depot, t, p.uav_battery_j) for a, t in joined.items() if a in uavs},
+                                 {a: UavState(self.base.depot, t, full_j) for a, t in joined.items() if a in uavs},
                                  {a: UgvState(depot_node, t) for a, t in joined.items() if a in ugvs})
         # every part was validated already (tasks on submission, the state is ours): built directly, which
         # spares a validation over the whole mission on every replan

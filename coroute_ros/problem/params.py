@@ -41,8 +41,6 @@ class VehicleParams:
     recharge_min_s: float = 0.0
 
     ALL_FIELDS = tuple(PARAM_HELP)
-    # the five numbers of the paper's model (ros/planner_node.py reads these until it reads ALL_FIELDS)
-    FIELDS = ALL_FIELDS[:5]
     # written to files only when they differ from the default (files of the fixed model stay as before)
     OPTIONAL = {"recharge_model": "fixed", "recharge_min_s": 0.0}
 

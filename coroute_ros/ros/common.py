@@ -11,6 +11,8 @@ import os
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
+from ..simulation.rules import rules_of
+
 # Relative names: `-r __ns:=/team_a` on a node (or `--namespace` on a coroute command) moves every
 # topic of its mission under /team_a; in the root namespace they resolve to /coroute/..., /clock, ...
 NS = "coroute"
@@ -127,18 +129,16 @@ def agent_paths(instance, plan, timelines: dict, frame_id: str, altitude_m: floa
             else:
                 poses.append(pose(task.x, task.y, altitude_m, tl.arrive_s))
         out[name] = poses
-    p = instance.params
+    rules = rules_of(instance)
     for name in instance.team.ugvs:
         s0 = instance.ugv_start(name)
         x, y = instance.roads.nodes[s0.at_node]
         poses = [pose(x, y, 0.0, s0.ready_s)]
         for step, tl in zip(plan.ugvs.get(name, []), timelines.get(name, [])):
             nodes = tl.road_path or []
-            t = tl.depart_s
-            for a, b in zip(nodes, nodes[1:]):
-                t += instance.roads.distance(a, b) / p.ugv_speed
-                bx, by = instance.roads.nodes[b]
-                poses.append(pose(bx, by, 0.0, t))
+            if nodes[1:]:  # every node passed and every point of the true road shape, stamped by the kernel
+                for t, bx, by, _ in rules.drive_waypoints(instance.roads, nodes, tl.depart_s)[1:]:
+                    poses.append(pose(bx, by, 0.0, t))
             task = instance.task(step.point)
             if not nodes[1:]:
                 poses.append(pose(task.x, task.y, 0.0, tl.arrive_s))
@@ -190,10 +190,10 @@ def markers(instance, plan, timelines: dict, visited: set, frame_id: str, altitu
         return m
 
     roads = marker("roads", Marker.LINE_LIST, (0.3, 0.3, 0.3), 1.0, 60.0)
-    for a, b in instance.roads.edges:
-        for n in (a, b):
-            x, y = instance.roads.nodes[n]
-            roads.points.append(Point(x=float(x), y=float(y), z=0.0))
+    for k in range(len(instance.roads.edges)):  # the true road shape (a straight edge is one segment)
+        line = instance.roads.edge_polyline_by_index(k)
+        for (ax, ay), (bx, by) in zip(line, line[1:]):
+            roads.points += [Point(x=float(ax), y=float(ay), z=0.0), Point(x=float(bx), y=float(by), z=0.0)]
     for kind, mtype, rgb in (("aerial", Marker.SPHERE_LIST, (0.1, 0.1, 0.8)), ("ground", Marker.CUBE_LIST, (0.1, 0.6, 0.1))):
         for done in (True, False):
             m = marker(f"tasks/{kind}/{'visited' if done else 'open'}", mtype, rgb, 0.25 if done else 1.0, 250.0)
@@ -215,10 +215,10 @@ def markers(instance, plan, timelines: dict, visited: set, frame_id: str, altitu
             line.points.append(Point(x=float(x), y=float(y), z=0.0))
         for step, tl in zip(steps, timelines.get(name, [])):
             task = instance.task(step.point)
-            if not is_uav:
-                for n in (tl.road_path or [])[1:]:
-                    x, y = instance.roads.nodes[n]
-                    line.points.append(Point(x=float(x), y=float(y), z=0.0))
+            nodes = tl.road_path or []
+            if not is_uav and nodes[1:]:  # along the true road shape
+                line.points += [Point(x=x, y=y, z=0.0) for _, x, y, _ in
+                                rules_of(instance).drive_waypoints(instance.roads, nodes, tl.depart_s)[1:]]
             z = altitude_m if (is_uav and step.action == "visit") else 0.0
             line.points.append(Point(x=task.x, y=task.y, z=z))
             if step.action == "recharge":

@@ -33,11 +33,15 @@ from ..planners import registry
 from ..problem.errors import InputError
 from ..problem.generator import DISTRIBUTIONS, generate
 from ..problem.instance import Instance
-from ..problem.params import VehicleParams
+from ..planners.contract import fallback_plan
+from ..planners.defaults import FALLBACK_METHOD, node_defaults
+from ..problem.params import PARAM_HELP, VehicleParams
+from ..simulation.rules import rules_of
 from . import common as C
 
 SCENARIO_RE = re.compile(r"^U(\d+)G(\d+)(?:-(uniform|gaussian|rayleigh))?(?:-s(\d+))?$")
-FALLBACK = "greedy-construct"
+FALLBACK = FALLBACK_METHOD
+DEFAULTS = node_defaults()  # planners/defaults.py and problem/params.py: the one place defaults live
 LATENCIES_KEEP = 100
 TEAM_PARAMS = {"team.uavs": "uavs", "team.ugvs": "ugvs"}
 BOOKKEEPING_SHARE = 0.1  # of replan_time_budget kept for the whole-mission check and the state file
@@ -71,9 +75,11 @@ D, I, S, B = (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER, P
 
 # name -> (default, descriptor args); defaults mirror config/planner.yaml
 PARAMS = {
-    "method": ("drl", ("planning method from the registry; falls back to greedy-construct if unavailable", S)),
-    "samples": (1024, ("samples for sampling decoders (drl)", I, False, 1, 100000)),
-    "replan_time_budget": (2.0, ("wall-clock seconds a replan may take (planner time_limit)", D, False, 0.05, 600.0)),
+    "method": (DEFAULTS["method"], ("planning method from the registry; falls back to greedy-construct if unavailable",
+                                    S)),
+    "samples": (DEFAULTS["samples"], ("samples for sampling decoders (drl)", I, False, 1, 100000)),
+    "replan_time_budget": (DEFAULTS["replan_time_budget"], ("wall-clock seconds a whole replan may take (a deadline)",
+                                                            D, False, 0.05, 600.0)),
     "model": ("", ("model file for the drl methods; empty: the shipped model", S)),
     "frame_id": ("map", ("frame of every pose and marker", S, True)),
     "instance_file": ("", ("coroute.instance/1 file to plan; empty: use scenario", S, True)),
@@ -82,11 +88,11 @@ PARAMS = {
                       "paper's roads", S, True)),
     "uavs": (2, ("UAVs of the initial team (scenario only)", I, True, 1, 64)),
     "ugvs": (1, ("UGVs of the initial team (scenario only)", I, True, 1, 64)),
-    "uav_speed": (10.0, ("UAV speed m/s (scenario only)", D, True, 0.1, 100.0)),
-    "ugv_speed": (4.5, ("UGV speed m/s (scenario only)", D, True, 0.1, 100.0)),
-    "uav_battery_j": (287700.0, ("UAV battery capacity J (scenario only)", D, True, 1.0, 1e9)),
-    "uav_power_w": (198.599, ("UAV power draw in flight W (scenario only)", D, True, 1.0, 1e6)),
-    "recharge_s": (900.0, ("recharge duration s (scenario only)", D, True, 0.0, 1e6)),
+    # vehicle parameters of a scenario (an instance file brings its own): docs/PROBLEM.md section 2
+    **{k: (DEFAULTS[k], (f"{PARAM_HELP[k][1]} ({PARAM_HELP[k][0]}; scenario only)", D, True, lo, hi))
+       for k, lo, hi in (("uav_speed", 0.1, 100.0), ("ugv_speed", 0.1, 100.0), ("uav_battery_j", 1.0, 1e9),
+                         ("uav_power_w", 1.0, 1e6), ("recharge_s", 0.0, 1e6), ("recharge_min_s", 0.0, 1e6))},
+    "recharge_model": (DEFAULTS["recharge_model"], (f"{PARAM_HELP['recharge_model'][1]} (scenario only)", S, True)),
     "uav_altitude": (50.0, ("z of UAV poses between take-off and landing (display only)", D, False, 0.0, 10000.0)),
     "status_period": (1.0, ("seconds between periodic status messages", D, True, 0.05, 60.0)),
     "state_file": ("", ("persist the mission here on every change and resume from it at start; empty: off", S, True)),
@@ -195,7 +201,8 @@ class PlannerNode(Node):
         if path:
             inst = Instance.load(path)
         else:
-            vp = VehicleParams(**{k: float(self.get_parameter(k).value) for k in VehicleParams.FIELDS})
+            vp = VehicleParams.from_dict({k: self.get_parameter(k).value for k in VehicleParams.ALL_FIELDS},
+                                         "parameters")
             inst = parse_scenario(self.get_parameter("scenario").value, self.get_parameter("uavs").value,
                                   self.get_parameter("ugvs").value, vp, self.get_parameter("map_file").value)
         inst.frame_id = self.frame_id
@@ -413,7 +420,8 @@ class PlannerNode(Node):
         gave_up = ev["type"] == "routes_done" and self._failed_at is not None and abs(self._failed_at - ev["t"]) < 1e-6
         if cur is not None and not self.planning and self.model.has_pending() and not gave_up:
             if ev["type"] == "recharge_start":
-                hold = float(ev.get("end_s", ev["t"] + self.model.base.params.recharge_s))
+                # the fleet times the recharge through the kernel; without end_s, the longest one can last
+                hold = float(ev.get("end_s", ev["t"] + rules_of(self.model.base).longest_recharge_s))
             else:
                 hold = float(ev["t"])
         self.answer = {"event": ev.get("seq"), "hold_s": hold, "revision": None if hold is None else cur.number + 1}
@@ -520,7 +528,7 @@ class PlannerNode(Node):
         except InputError as e:
             if used != FALLBACK:
                 self.get_logger().warning(f"{used} plan refused ({e}); trying {FALLBACK}")
-                plan = registry.get_planner(FALLBACK)(job.instance)
+                plan = fallback_plan(job.instance)
                 latency = time.perf_counter() - t0
                 try:
                     with self.model.lock:
@@ -593,20 +601,11 @@ class PlannerNode(Node):
         model = self.get_parameter("model").value
         if model:
             opts["model"] = model
-        try:
-            fn = registry.get_planner(method)
-            plan = fn(inst, **opts)
-            fb = plan.planner.get("fallback")
-            self.fallback_reason = f"{method}: {fb}" if fb else None
-            used = FALLBACK if fb else method
-        except (InputError, ImportError, OSError) as e:
-            self.fallback_reason = f"{method} unavailable ({e}); using {FALLBACK}"
+        plan, used = registry.plan_or_fallback(inst, method, **opts)  # the planner contract, with its fallback
+        fb = plan.planner.get("fallback")
+        self.fallback_reason = f"{method}: {fb}" if fb else None
+        if fb:
             self.get_logger().warning(self.fallback_reason)
-            plan, used = registry.get_planner(FALLBACK)(inst), FALLBACK
-        except Exception as e:
-            self.fallback_reason = f"{method} failed ({type(e).__name__}: {e}); using {FALLBACK}"
-            self.get_logger().error(self.fallback_reason)
-            plan, used = registry.get_planner(FALLBACK)(inst), FALLBACK
         self.method_in_use = used
         return plan, used
 

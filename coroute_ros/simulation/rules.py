@@ -18,6 +18,8 @@ full.
 """
 from __future__ import annotations
 
+import numpy as np
+
 BATTERY_SLACK_J = 1e-6  # a leg may end this far below zero (float rounding of energy sums)
 FIXED, LINEAR = "fixed", "linear"
 RECHARGE_MODELS = (FIXED, LINEAR)
@@ -72,6 +74,24 @@ class Rules:
         for a, b in zip(nodes, nodes[1:]):
             t += self.drive_s(roads.distance(a, b))
             out.append(t)
+        return out
+
+    def drive_waypoints(self, roads, nodes, depart_s: float) -> list:
+        """[(t, x, y, node)] of a UGV leaving `nodes[0]` at `depart_s` along the road path `nodes`:
+        every node it passes and every point of the true road shape between them (a shape point's
+        time is its share of the edge's length; straight edges have none; `node` of a shape point
+        is the node it came from). For the fleet's motion and the Path stamps."""
+        times = self.road_path_times(roads, nodes, depart_s)
+        x, y = roads.nodes[nodes[0]]
+        out = [(times[0], float(x), float(y), int(nodes[0]))]
+        for a, b, t0, t1 in zip(nodes, nodes[1:], times, times[1:]):
+            line = roads.edge_polyline(a, b)
+            if len(line) > 2:
+                seg = np.hypot(*np.diff(line, axis=0).T)
+                share = np.cumsum(seg)[:-1] / max(float(seg.sum()), 1e-9)
+                out.extend((t0 + f * (t1 - t0), float(px), float(py), int(a)) for (px, py), f in zip(line[1:-1], share))
+            bx, by = roads.nodes[b]
+            out.append((t1, float(bx), float(by), int(b)))
         return out
 
     # ---- recharges --------------------------------------------------------------------------
