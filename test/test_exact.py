@@ -178,3 +178,13 @@ def test_the_optimum_suite_reports_gaps(tmp_path, capsys):
     text = (out / "summary.md").read_text()
     assert "## Optimality gap" in text and "| U3G3-uniform-1-1 | optimum | exact | 2 | 0.00 |" in text
     assert (out / "plots" / "optimality_gap.png").exists()
+
+
+def test_exact_refuses_the_linear_recharge_model_by_name():
+    from coroute_ros.problem.params import VehicleParams
+
+    inst = generate(5, 3, 1, 1, seed=2, params=VehicleParams(recharge_model="linear", recharge_min_s=60.0))
+    for method in ("exact", "lower-bound"):
+        with pytest.raises(InputError) as e:
+            registry.get_planner(method)(inst)
+        assert e.value.field == "params.recharge_model"

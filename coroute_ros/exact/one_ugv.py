@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..problem.instance import Instance
+from ..simulation.rules import rules_of
 from .sorties import SortieTable
 
 EPS_S = 1e-7
@@ -35,15 +36,14 @@ class SearchResult:
 def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound_s: float,
            time_limit_s: float) -> SearchResult:
     """flight_s: [G, G, 2^m] sortie flight times, inf where over the battery."""
-    p = inst.params
     G, _, size = flight_s.shape
     full = size - 1
     masks = np.arange(size)
     nodes = inst.road_nodes[table.ground]
-    road_s = inst.roads.distances[np.ix_(nodes, nodes)] / p.ugv_speed
+    road_s = rules_of(inst).drive_s(inst.roads.distances[np.ix_(nodes, nodes)])
     depot = int(np.flatnonzero(table.ground == inst.index(inst.depot))[0])
     n_uavs = len(inst.team.uavs)
-    R = p.recharge_s
+    R = rules_of(inst).recharge_duration(0.0)  # the fixed model (exact.planner refuses the linear one)
     # a state needs at least one more recharge unless complete
     cutoff = upper_bound_s + EPS_S
     fronts: dict = {}

@@ -26,6 +26,7 @@ from ..planners.greedy_construct import plan_greedy_construct
 from ..problem.errors import InputError
 from ..problem.instance import Instance
 from ..simulation.plan import Plan, recharge, visit
+from ..simulation.rules import FIXED, rules_of
 from ..simulation.simulator import simulate
 from .dp import solve
 from .one_ugv import search
@@ -33,7 +34,6 @@ from .sorties import SortieTable, build_sortie_table
 
 MAX_TASKS = 10
 HARD_MAX_TASKS = 13  # 3^13 moves: minutes, and tables of 8192 sets per pair of ground points
-BATTERY_MARGIN_J = 1e-7  # inside the simulator's 1e-6 J slack, so every sortie kept passes simulate()
 LAMBDAS = np.linspace(0.0, 1.0, 21)
 EXACT_TIME_LIMIT_S = 60.0  # the several-UAV search: refuse rather than run on
 BOUND_TIME_LIMIT_S = 10.0  # lower-bound: how long the exact search may try to close the gap
@@ -47,22 +47,30 @@ def _check_size(inst: Instance, method: str, max_tasks: int) -> None:
                                   f"(this one has {len(inst.tasks)})")
     if inst.state is not None:
         raise InputError("state", f"{method} plans from the depot only, not from a mission under way")
+    if inst.params.recharge_model != FIXED:
+        raise InputError("params.recharge_model", f"{method} handles the fixed recharge model only (every recharge "
+                         f"the same length), got {inst.params.recharge_model!r}")
+
+
+def recharge_s(inst: Instance) -> float:
+    """What every recharge lasts under the fixed model (the kernel's rule; linear is refused above)."""
+    return rules_of(inst).recharge_duration(0.0)
 
 
 def _flight_ok(inst: Instance, length: np.ndarray) -> np.ndarray:
-    return length * inst.params.energy_per_m <= inst.params.uav_battery_j + BATTERY_MARGIN_J
+    rules = rules_of(inst)
+    return rules.battery_ok(rules.full_j - rules.energy_j(length))
 
 
 def _road_times(inst: Instance, table: SortieTable) -> np.ndarray:
     nodes = inst.road_nodes[table.ground]
-    return inst.roads.distances[np.ix_(nodes, nodes)] / inst.params.ugv_speed
+    return rules_of(inst).drive_s(inst.roads.distances[np.ix_(nodes, nodes)])
 
 
 def one_uav_optimum(inst: Instance, table: SortieTable):
     """(optimal mission time in s, the UAV's steps, the UGV's steps, for uav and ugv names)."""
-    p = inst.params
-    flight = table.length / p.uav_speed
-    cost = np.maximum(flight, _road_times(inst, table)[:, :, None]) + p.recharge_s
+    flight = rules_of(inst).flight_s(table.length)
+    cost = np.maximum(flight, _road_times(inst, table)[:, :, None]) + recharge_s(inst)
     cost[~_flight_ok(inst, table.length)] = np.inf
     depot = int(np.flatnonzero(table.ground == inst.index(inst.depot))[0])
     result = solve(cost, table.ground_bit, None, depot)
@@ -82,10 +90,9 @@ def _steps(inst: Instance, table: SortieTable, moves, uav: str, ugv: str):
 
 def one_ugv_lower_bound(inst: Instance, table: SortieTable) -> float:
     """The best lam A + (1 - lam) B over LAMBDAS (module docstring), in seconds."""
-    p = inst.params
+    R = recharge_s(inst)
     m_uavs = len(inst.team.uavs)
-    ok = _flight_ok(inst, table.length)
-    flight = np.where(ok, table.length, np.inf) / p.uav_speed  # [G, G, 2^m]
+    flight = _flight_s(inst, table)  # [G, G, 2^m]
     any_take_off = flight.min(axis=0)  # [G(landing), 2^m]
     road = _road_times(inst, table)
     depot = int(np.flatnonzero(table.ground == inst.index(inst.depot))[0])
@@ -93,11 +100,11 @@ def one_ugv_lower_bound(inst: Instance, table: SortieTable) -> float:
     best = 0.0
     with np.errstate(invalid="ignore"):  # 0 * inf where lam is 0 or 1; infeasible sorties stay inf below
         for lam in LAMBDAS:
-            uav_part = (1.0 - lam) * (any_take_off + p.recharge_s) / m_uavs  # [G, 2^m]
-            cost = lam * (p.recharge_s + road[:, :, None]) + uav_part[None, :, :]
+            uav_part = (1.0 - lam) * (any_take_off + R) / m_uavs  # [G, 2^m]
+            cost = lam * (R + road[:, :, None]) + uav_part[None, :, :]
             cost[np.broadcast_to(~np.isfinite(any_take_off)[None], cost.shape)] = np.inf
-            first = (lam * (np.maximum(road[depot][:, None], from_depot) + p.recharge_s)
-                     + (1.0 - lam) * (from_depot + p.recharge_s) / m_uavs)
+            first = (lam * (np.maximum(road[depot][:, None], from_depot) + R)
+                     + (1.0 - lam) * (from_depot + R) / m_uavs)
             first[~np.isfinite(from_depot)] = np.inf
             value = solve(cost, table.ground_bit, first, depot).value
             best = max(best, value)
@@ -122,7 +129,7 @@ def _trivial(inst: Instance, method: str, t0: float) -> Plan | None:
 
 
 def _flight_s(inst: Instance, table: SortieTable) -> np.ndarray:
-    return np.where(_flight_ok(inst, table.length), table.length, np.inf) / inst.params.uav_speed
+    return rules_of(inst).flight_s(np.where(_flight_ok(inst, table.length), table.length, np.inf))
 
 
 def _best_known(inst: Instance, table: SortieTable, single) -> Plan:
