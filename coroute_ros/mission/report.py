@@ -15,9 +15,9 @@ COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:b
 
 def _draw(ax, inst: Instance, plan: Plan, from_s: float, new_tasks=(), title: str = "", active=None):
     timings = plan.timings or {}
-    for a, b in inst.roads.edges:
-        (x0, y0), (x1, y1) = inst.roads.nodes[a], inst.roads.nodes[b]
-        ax.plot([x0 / 1000, x1 / 1000], [y0 / 1000, y1 / 1000], color="0.55", lw=2.5, zorder=1)
+    for k in range(len(inst.roads.edges)):  # the true road shape
+        line = inst.roads.edge_polyline_by_index(k) / 1000
+        ax.plot(line[:, 0], line[:, 1], color="0.55", lw=2.5, zorder=1)
     done = {inst.depot}
     for name, steps in {**plan.uavs, **plan.ugvs}.items():
         for s, t in zip(steps, timings.get(name, [])):
@@ -53,9 +53,9 @@ def _draw(ax, inst: Instance, plan: Plan, from_s: float, new_tasks=(), title: st
                 if not xs:
                     xs, ys = [px / 1000], [py / 1000]
                 if not is_uav:
-                    for n in inst.roads.path(node, task.road_node)[1:]:
-                        xs.append(inst.roads.nodes[n][0] / 1000)
-                        ys.append(inst.roads.nodes[n][1] / 1000)
+                    line = inst.roads.path_polyline(node, task.road_node)[1:] / 1000
+                    xs.extend(line[:, 0])
+                    ys.extend(line[:, 1])
                 else:
                     xs.append(task.x / 1000)
                     ys.append(task.y / 1000)
@@ -66,6 +66,9 @@ def _draw(ax, inst: Instance, plan: Plan, from_s: float, new_tasks=(), title: st
             ax.plot(xs, ys, color=COLORS[i % len(COLORS)], lw=1.0 if is_uav else 3.5, alpha=0.85 if is_uav else 0.6,
                     label=name, zorder=2 if is_uav else 1.5)
     ax.set_title(title, fontsize=9)
+    if inst.geo is not None and inst.geo.attribution:
+        ax.annotate(inst.geo.attribution, (0.99, 0.01), xycoords="axes fraction", ha="right", va="bottom",
+                    fontsize=5, color="0.3", zorder=6)
     ax.set_xlabel("x (km)", fontsize=7)
     ax.set_ylabel("y (km)", fontsize=7)
     ax.set_aspect("equal")

@@ -717,6 +717,7 @@ class PlannerNode(Node):
         self.destroy_node()
 
     def destroy_node(self):
+        self._stopping.set()  # a replan still under way publishes nothing any more
         self._jobs.put(None)
         return super().destroy_node()
 
