@@ -173,18 +173,23 @@ def _several_uavs(inst: Instance, table: SortieTable, time_limit: float):
     return _search_plan(inst, table, found.events), found.value, True
 
 
+def _start(inst: Instance, method: str, max_tasks: int, time_limit: float, t0: float) -> tuple:
+    """(time limit, the plan of a trivial instance or None, the sortie table): what both methods check first."""
+    _check_size(inst, method, max_tasks)
+    if len(inst.team.ugvs) != 1:
+        raise InputError("team", f"{method} is for teams with one UGV (this one has {len(inst.team.ugvs)})")
+    trivial = _trivial(inst, method, t0)
+    return float(time_limit), trivial, None if trivial is not None else build_sortie_table(inst, inst.start_visited())
+
+
 def plan_exact(inst: Instance, max_tasks: int = MAX_TASKS, time_limit: float | None = None, **_) -> Plan:
     """The proven optimum of an instance of at most `max_tasks` task points whose team has one UGV:
     a dynamic program for one UAV, a label-setting search (at most `time_limit` s) for several."""
     t0 = time.perf_counter()
-    _check_size(inst, "exact", max_tasks)
-    if len(inst.team.ugvs) != 1:
-        raise InputError("team", f"exact is for teams with one UGV (this one has {len(inst.team.ugvs)})")
-    limit = EXACT_TIME_LIMIT_S if time_limit is None else float(time_limit)
-    trivial = _trivial(inst, "exact", t0)
+    limit, trivial, table = _start(inst, "exact", max_tasks, EXACT_TIME_LIMIT_S if time_limit is None else time_limit,
+                                   t0)
     if trivial is not None:
         return trivial
-    table = build_sortie_table(inst, inst.start_visited())
     if len(inst.team.uavs) > 1:
         plan, value, finished = _several_uavs(inst, table, limit)
         if not finished:
@@ -209,14 +214,10 @@ def plan_lower_bound(inst: Instance, max_tasks: int = MAX_TASKS, time_limit: flo
     search's when it finishes within `time_limit` s (then the bound is the optimum), else the better
     of the one-UAV optimum and greedy-construct. `optimal` is true only when the plan meets the bound."""
     t0 = time.perf_counter()
-    _check_size(inst, "lower-bound", max_tasks)
-    if len(inst.team.ugvs) != 1:
-        raise InputError("team", f"lower-bound is for teams with one UGV (this one has {len(inst.team.ugvs)})")
-    limit = BOUND_TIME_LIMIT_S if time_limit is None else float(time_limit)
-    trivial = _trivial(inst, "lower-bound", t0)
+    limit, trivial, table = _start(inst, "lower-bound", max_tasks,
+                                   BOUND_TIME_LIMIT_S if time_limit is None else time_limit, t0)
     if trivial is not None:
         return trivial
-    table = build_sortie_table(inst, inst.start_visited())
     if len(inst.team.uavs) == 1:
         result = one_uav_optimum(inst, table)
         plan, bound, how = _best_known(inst, table, result), result.value, "the one-UAV optimum"

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..problem.errors import InstanceError
-from ..problem.generator import DISTRIBUTIONS, aerial_offsets, team_names
-from ..problem.instance import AERIAL, GROUND, Instance, Task
+from ..problem.generator import DISTRIBUTIONS, scenario_tasks, team_names
+from ..problem.instance import Instance
 from ..problem.params import VehicleParams
 from .roads_file import RoadMap
 
@@ -34,14 +34,7 @@ def generate_on_map(road_map: RoadMap, aerial: int, ground: int | None = None, u
     nodes = stops if ground == len(stops) else sorted(int(n) for n in rng.choice(stops, size=ground, replace=False))
     depot = int(rng.integers(len(nodes)))
     roads = road_map.roads
-    tasks = [Task(f"g{i}", GROUND, float(roads.nodes[n][0]), float(roads.nodes[n][1]), int(n))
-             for i, n in enumerate(nodes)]
-    if aerial:
-        centres = np.repeat(roads.nodes[nodes], aerial, axis=0)
-        candidates = centres + aerial_offsets(rng, len(centres), dist)
-        keep = rng.choice(len(candidates), size=aerial, replace=False)
-        for i, (x, y) in enumerate(candidates[keep]):
-            tasks.append(Task(f"a{i}", AERIAL, float(x), float(y)))
+    tasks = scenario_tasks(rng, roads, nodes, aerial, dist)
     name = f"{road_map.name}-U{aerial}G{ground}-{dist}-s{seed}"
     return Instance(name, params, roads, tasks, f"g{depot}", team_names(uavs, ugvs), None, road_map.frame_id,
                     road_map.geo)

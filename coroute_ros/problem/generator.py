@@ -38,6 +38,19 @@ def aerial_offsets(rng: np.random.Generator, count: int, dist: str) -> np.ndarra
     return out[:count]
 
 
+def scenario_tasks(rng, roads, ground_nodes: list, aerial: int, dist: str) -> list:
+    """Ground tasks g0.. at `ground_nodes`, then `aerial` aerial tasks a0..: `aerial` candidates drawn
+    around each ground point (`aerial_offsets`), pooled, and `aerial` of them kept at random."""
+    tasks = [Task(f"g{i}", GROUND, float(roads.nodes[n][0]), float(roads.nodes[n][1]), int(n))
+             for i, n in enumerate(ground_nodes)]
+    if aerial:
+        centres = np.repeat(roads.nodes[ground_nodes], aerial, axis=0)
+        candidates = centres + aerial_offsets(rng, len(centres), dist)
+        keep = rng.choice(len(candidates), size=aerial, replace=False)
+        tasks += [Task(f"a{i}", AERIAL, float(x), float(y)) for i, (x, y) in enumerate(candidates[keep])]
+    return tasks
+
+
 def generate(aerial: int, ground: int, uavs: int = 1, ugvs: int = 1, dist: str = "uniform",
              seed: int = 0, roads: RoadNetwork | str | None = None,
              params: VehicleParams | None = None) -> Instance:
@@ -63,13 +76,6 @@ def generate(aerial: int, ground: int, uavs: int = 1, ugvs: int = 1, dist: str =
     extra = rng.choice(others, size=ground - len(ends), replace=False).tolist() if ground > len(ends) else []
     ground_nodes = ends + sorted(int(n) for n in extra)
     depot = int(rng.integers(len(ground_nodes)))
-    tasks = [Task(f"g{i}", GROUND, float(roads.nodes[n][0]), float(roads.nodes[n][1]), int(n))
-             for i, n in enumerate(ground_nodes)]
-    if aerial:
-        centres = np.repeat(roads.nodes[ground_nodes], aerial, axis=0)
-        candidates = centres + aerial_offsets(rng, len(centres), dist)
-        keep = rng.choice(len(candidates), size=aerial, replace=False)
-        for i, (x, y) in enumerate(candidates[keep]):
-            tasks.append(Task(f"a{i}", AERIAL, float(x), float(y)))
+    tasks = scenario_tasks(rng, roads, ground_nodes, aerial, dist)
     name = f"U{aerial}G{ground}-{tag + '-' if tag else ''}{dist}-s{seed}"
     return Instance(name, params, roads, tasks, f"g{depot}", team_names(uavs, ugvs))
