@@ -61,7 +61,10 @@ def test_replan_with_no_feasible_plan_is_refused_and_keeps_the_changes(monkeypat
     def planner(inst, **_):
         return Plan(inst.name, {}, {}) if broken["on"] else plan_greedy_construct(inst)
 
+    from coroute_ros.ros import planner_node
+
     monkeypatch.setattr(registry, "get_planner", lambda method: planner)
+    monkeypatch.setattr(planner_node, "fallback_plan", planner)  # the node's own second try
     with planner_in_process(53, {"method": "greedy-construct", **SCENARIO}, "coroute_test_refused",
                             follow=(C.STATUS, C.SYNC)) as (node, client):
         events = client.create_publisher(String, C.EVENTS, C.RELIABLE)

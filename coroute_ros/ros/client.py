@@ -24,7 +24,7 @@ class Client(Node):
         self.pub_tasks = self.create_publisher(String, C.TASKS, C.RELIABLE)
         self.pub_team = self.create_publisher(String, C.TEAM, C.RELIABLE)
         for topic in follow:
-            qos = C.LATCHED if topic in (C.STATUS, C.PLAN, C.EXECUTED, C.SYNC) else (
+            qos = C.LATCHED_READER if topic in (C.STATUS, C.PLAN, C.EXECUTED, C.SYNC) else (
                 C.STREAM if topic == C.FLEET_STATE else C.RELIABLE)
             self.create_subscription(String, topic, self._cb(topic), qos)
 

@@ -47,6 +47,10 @@ def battery_topic(agent: str) -> str:
 # Latched: late joiners get the last message (paths, plan, status, markers, executed mission).
 LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# A reader of latched topics that wants every message, not only the latest: it gets the last one on
+# joining, and keeps up to 100 that arrive in a burst (a hold and its release within milliseconds).
+LATCHED_READER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # Commands and events: every message matters, none is replayed to late joiners.
 RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.VOLATILE)

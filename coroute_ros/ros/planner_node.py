@@ -113,7 +113,9 @@ class PlannerNode(Node):
         self.inbox = EventInbox()
         self.sync_seq = 0
         self.answer = None  # to the last event the fleet waits on
-        self.hold = None  # {"t", "revision", "reason"} while a replan the fleet holds for is under way
+        # {"t", "revision", "reason"} of the last replan the fleet was asked to hold for; it stays in the sync
+        # after that revision is out (a fleet that has not got the plan yet keeps holding), None once refused
+        self.hold = None
         self.verdict = None  # {"complete", "reason"} once the mission is over
         self._run = new_run_id()
         self._acks_due = False
@@ -177,7 +179,7 @@ class PlannerNode(Node):
             self.latencies = [round(r.latency_s, 4) for r in self.model.history]
             self.complete = bool(self.verdict and self.verdict.get("complete"))
             self._publish_plan(self.model.current)
-            if self.hold is not None:
+            if self.hold is not None and self.hold["revision"] > self.model.current.number:
                 # the replan died with the old process: give it up at once rather than hold the fleet while the
                 # policy loads again (seconds under load); the changes stay queued for the next recharge event
                 self.get_logger().warning(f"the replan for revision {self.hold['revision']} died with the old "
@@ -523,7 +525,6 @@ class PlannerNode(Node):
         try:
             with self.model.lock:  # persisted before anyone can see the new revision
                 rev = self.model.accept(job, plan, latency, used)
-                self.hold = None
                 self._save()
         except InputError as e:
             if used != FALLBACK:
@@ -533,7 +534,6 @@ class PlannerNode(Node):
                 try:
                     with self.model.lock:
                         rev = self.model.accept(job, plan, latency, FALLBACK)
-                        self.hold = None
                         self._save()
                     self.fallback_reason = f"{used} plan refused: {e}"
                 except InputError as e2:
@@ -557,7 +557,7 @@ class PlannerNode(Node):
         for name in list(rev.instance.team.uavs) + list(rev.instance.team.ugvs):
             self._last_seen.setdefault(name, now)
         self._publish_plan(rev)
-        self._send_sync()  # no hold: the fleet carries on once it has this revision
+        self._send_sync()  # the fleet carries on once it has this revision (the hold names it)
         for c in self.model.folded:
             if c.msg.request_id:
                 self._result({"request_id": c.msg.request_id, "topic": c.kind, "status": "folded",
