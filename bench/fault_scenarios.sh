@@ -5,8 +5,8 @@
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 runs="${1:-5}"; out="${2:-bench/results/faults}"
-mkdir -p "$out"; : > "$out/measurements.jsonl"; : > "$out/runs.txt"
-export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST COROUTE_FAULT_LOG="$PWD/$out/measurements.jsonl"
+mkdir -p "$out"; out="$(cd "$out" && pwd)"; : > "$out/measurements.jsonl"; : > "$out/runs.txt"
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST COROUTE_FAULT_LOG="$out/measurements.jsonl"
 timeout 3600 sh -c 'while :; do :; done' &
 burner=$!
 trap 'kill $burner 2>/dev/null || true' EXIT
