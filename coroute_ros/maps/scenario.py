@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..problem.errors import InstanceError
-from ..problem.generator import DISTRIBUTIONS, scenario_tasks, team_names
+from ..problem.generator import DISTRIBUTIONS, check_counts, scenario_tasks, team_names
 from ..problem.instance import Instance
 from ..problem.params import VehicleParams
 from .roads_file import RoadMap
@@ -26,10 +26,7 @@ def generate_on_map(road_map: RoadMap, aerial: int, ground: int | None = None, u
     ground = len(stops) if ground is None else ground
     if not 1 <= ground <= len(stops):
         raise InstanceError("ground", f"must be between 1 and the map's {len(stops)} ground points, got {ground}")
-    if aerial < 0:
-        raise InstanceError("tasks", f"must be >= 0, got {aerial}")
-    if uavs < 1 or ugvs < 1:
-        raise InstanceError("team", "needs at least one UAV and one UGV")
+    check_counts(aerial, uavs, ugvs)
     rng = np.random.default_rng(seed)
     nodes = stops if ground == len(stops) else sorted(int(n) for n in rng.choice(stops, size=ground, replace=False))
     depot = int(rng.integers(len(nodes)))

@@ -38,6 +38,14 @@ def aerial_offsets(rng: np.random.Generator, count: int, dist: str) -> np.ndarra
     return out[:count]
 
 
+def check_counts(aerial: int, uavs: int, ugvs: int) -> None:
+    """A scenario's aerial task count and team size, or InstanceError naming the field."""
+    if aerial < 0:
+        raise InstanceError("tasks", f"must be >= 0, got {aerial}")
+    if uavs < 1 or ugvs < 1:
+        raise InstanceError("team", "needs at least one UAV and one UGV")
+
+
 def scenario_tasks(rng, roads, ground_nodes: list, aerial: int, dist: str) -> list:
     """Ground tasks g0.. at `ground_nodes`, then `aerial` aerial tasks a0..: `aerial` candidates drawn
     around each ground point (`aerial_offsets`), pooled, and `aerial` of them kept at random."""
@@ -67,10 +75,7 @@ def generate(aerial: int, ground: int, uavs: int = 1, ugvs: int = 1, dist: str =
     ends = [e for e in ends if e is not None] if not tag else []
     if not max(len(ends), 1) <= ground <= roads.size:
         raise InstanceError("ground", f"must be between {max(len(ends), 1)} and {roads.size}, got {ground}")
-    if aerial < 0:
-        raise InstanceError("tasks", f"must be >= 0, got {aerial}")
-    if uavs < 1 or ugvs < 1:
-        raise InstanceError("team", "needs at least one UAV and one UGV")
+    check_counts(aerial, uavs, ugvs)
     rng = np.random.default_rng(seed)
     others = [n for n in range(roads.size) if n not in ends]
     extra = rng.choice(others, size=ground - len(ends), replace=False).tolist() if ground > len(ends) else []
