@@ -2,7 +2,7 @@
 
 Two rules make every message survive a peer that starts late or restarts:
 - What the planner tells the fleet is *state*, not a stream of commands: one latched message
-  (`PlannerSync`) that always holds the whole of it (events processed, the answer to the event
+  (`sync_message`) that always holds the whole of it (events processed, the answer to the event
   the fleet waits on, the hold it wants, the revision it has published, its verdict on the
   mission). A peer that (re)connects gets the latest one; sending it twice changes nothing.
 - What the fleet tells the planner is a numbered event log (`EventOutbox`): each event is kept
@@ -22,7 +22,8 @@ OUTBOX_KEEP = 5000  # events kept unacknowledged at most (a planner down for lon
 
 
 def new_run_id() -> str:
-    """Names one run of a fleet (kept across restarts through its state file)."""
+    """Names one run of a node: a fleet's is kept across restarts through its state file (event
+    numbers are per run); a planner's names the request ids it assigns."""
     return f"{os.getpid()}-{uuid.uuid4().hex[:8]}"
 
 

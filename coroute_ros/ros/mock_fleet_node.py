@@ -241,7 +241,7 @@ class MockFleetNode(Node):
         for ev in events:
             if ev.agent in dead:
                 continue  # a failed agent reports nothing
-            d = _finite({**ev.to_dict()})
+            d = _finite(ev.to_dict())
             if ev.agent in silent:  # kept, and reported once the agent is heard again
                 self.held.setdefault(ev.agent, []).append({**d, "late": True})
                 continue

@@ -40,7 +40,6 @@ from ..simulation.rules import rules_of
 from . import common as C
 
 SCENARIO_RE = re.compile(r"^U(\d+)G(\d+)(?:-(uniform|gaussian|rayleigh))?(?:-s(\d+))?$")
-FALLBACK = FALLBACK_METHOD
 DEFAULTS = node_defaults()  # planners/defaults.py and problem/params.py: the one place defaults live
 LATENCIES_KEEP = 100
 TEAM_PARAMS = {"team.uavs": "uavs", "team.ugvs": "ugvs"}
@@ -373,7 +372,7 @@ class PlannerNode(Node):
 
     def _start_replan(self, horizon_s, reason):
         """Ask the fleet to hold at `horizon_s` for the next revision, and plan it. The hold is saved
-        before it is sent, so a planner restarted from its state file plans the same revision again."""
+        before it is sent, so a planner restarted from its state file knows to release the fleet."""
         self.planning = True
         self.horizon_s = horizon_s
         self.hold = {"t": horizon_s, "revision": self._next_rev(), "reason": reason}
@@ -411,8 +410,8 @@ class PlannerNode(Node):
         if etype == "violation":
             self.get_logger().error(f"fleet reports a broken rule: {ev.get('agent')}: {ev.get('rule')}: "
                                     f"{ev.get('message')}")
-        if etype in ("recharge_start", "routes_done"):
-            self._answer(ev)
+        if etype in ("recharge_start", "routes_done") and not ev.get("late"):
+            self._answer(ev)  # a late event (a silent agent's, heard again) waits for no answer: it is past
 
     def _answer(self, ev):
         """Answer an event the fleet waits on: hold for a replan (changes are queued), or carry on;
@@ -527,13 +526,13 @@ class PlannerNode(Node):
                 rev = self.model.accept(job, plan, latency, used)
                 self._save()
         except InputError as e:
-            if used != FALLBACK:
-                self.get_logger().warning(f"{used} plan refused ({e}); trying {FALLBACK}")
+            if used != FALLBACK_METHOD:
+                self.get_logger().warning(f"{used} plan refused ({e}); trying {FALLBACK_METHOD}")
                 plan = fallback_plan(job.instance)
                 latency = time.perf_counter() - t0
                 try:
                     with self.model.lock:
-                        rev = self.model.accept(job, plan, latency, FALLBACK)
+                        rev = self.model.accept(job, plan, latency, FALLBACK_METHOD)
                         self._save()
                     self.fallback_reason = f"{used} plan refused: {e}"
                 except InputError as e2:
