@@ -421,3 +421,49 @@ def test_clone_is_independent():
         c = env.step(c, random_policy(env.observe(c), g))
     assert torch.equal(s.uav_clock, before[0]) and torch.equal(s.visited, before[1]) and len(s.log_actor) == before[2]
     check_agreement(env, batch, c)
+
+
+# ---- random vehicle sets (issue 13) --------------------------------------------------------------
+def test_random_vehicle_batches_match_their_instances_and_the_simulator():
+    """Each row's own vehicle set: the tensors equal those rebuilt from its Instance, every row's
+    aerial points stay within the radius its range allows, and random rollouts agree with the
+    simulator under fixed and linear recharges."""
+    from coroute_ros.problem.generator import RADIUS_M, aerial_radius_factor
+
+    batch = InstanceBatch.random(24, 15, 5, 2, 1, torch.Generator().manual_seed(11), vehicles="random",
+                                 paper_share=0.25)
+    insts = batch.to_instances()
+    models = {i.params.recharge_model for i in insts}
+    assert models == {"fixed", "linear"}
+    assert len({i.params.uav_speed for i in insts}) > 10
+    again = InstanceBatch.from_instances([Instance.from_dict(i.to_dict()) for i in insts])
+    for name in ("fly_time", "energy", "home_energy", "road_time", "battery_j", "recharge_s", "recharge_min_s",
+                 "uav_battery0"):
+        assert torch.allclose(getattr(batch, name), getattr(again, name), rtol=1e-9, atol=1e-6), name
+    assert torch.equal(batch.recharge_linear, again.recharge_linear)
+    assert torch.allclose(batch.vehicle, again.vehicle, atol=1e-6)
+    for inst in insts:
+        reach = RADIUS_M * aerial_radius_factor(inst.params.range_m)
+        assert inst.flight_distances[:, inst.is_ground].min(1).max() <= reach + 1e-6
+    env = CorouteEnv("sortie", "earliest")
+    g = torch.Generator().manual_seed(12)
+    s = run_policy(env, batch, 16, lambda o: random_policy(o, g))
+    check_agreement(env, batch, s)
+
+
+def test_paper_vehicles_have_zero_features_and_other_sets_do_not():
+    import dataclasses
+
+    from coroute_ros.learning.vehicles import features_of
+
+    paper = VehicleParams()
+    assert features_of(paper) == [0.0] * 5
+    assert features_of(dataclasses.replace(paper, uav_battery_j=2 * paper.uav_battery_j))[0] == pytest.approx(
+        math.log(2.0), abs=1e-6)
+    assert features_of(dataclasses.replace(paper, ugv_speed=9.0))[1] == pytest.approx(math.log(2.0), abs=1e-6)
+    linear = features_of(dataclasses.replace(paper, recharge_model="linear", recharge_min_s=225.0))
+    assert linear[3:] == pytest.approx([1.0, 0.25])
+    # the default batch is the paper's: the same tensors as before vehicle sets existed
+    a = InstanceBatch.random(4, 15, 5, 1, 1, torch.Generator().manual_seed(3))
+    b = InstanceBatch.random(4, 15, 5, 1, 1, torch.Generator().manual_seed(3), vehicles="paper")
+    assert torch.equal(a.coords, b.coords) and not a.vehicle.any()

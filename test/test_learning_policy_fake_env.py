@@ -110,3 +110,33 @@ class FakeEnv:
 
     def to_plans(self, batch, state, rows):
         return [None for _ in rows]
+
+
+def test_vehicle_aware_warm_start_equals_the_model_it_starts_from():
+    """New vehicle inputs start at zero: the warm-started model decodes exactly like the shipped one
+    on any vehicles; after a change to the new weights it differs only off the paper's vehicles."""
+    from coroute_ros.learning.decoding import rollout
+    from coroute_ros.learning.env import CorouteEnv
+    from coroute_ros.learning.instance_batch import InstanceBatch
+
+    from coroute_ros.learning.policy import CoroutePolicy
+
+    old = CoroutePolicy(d=32, heads=4, layers=1, ff=64).eval()
+    new = CoroutePolicy(d=32, heads=4, layers=1, ff=64, vehicle_aware=True).eval()
+    new.load_compatible(old.state_dict())
+    assert new.config["vehicle_aware"] and "vehicle_aware" not in old.config
+    batch = InstanceBatch.random(12, 15, 5, 2, 1, torch.Generator().manual_seed(4), vehicles="random",
+                                 paper_share=0.5)
+    env = CorouteEnv()
+    with torch.no_grad():
+        before, _, _ = rollout(old, env, batch, old.encode(batch), 1, "greedy")
+        same, _, _ = rollout(new, env, batch, new.encode(batch), 1, "greedy")
+        torch.nn.init.normal_(new.vehicle_embed.weight, std=1.0)
+        new.node_bias[0].weight[:, 5:].normal_(std=1.0)
+        changed, _, _ = rollout(new, env, batch, new.encode(batch), 1, "greedy")
+    assert torch.equal(before, same)
+    paper = ~batch.vehicle.any(1)
+    assert 0 < int(paper.sum()) < 12
+    assert not torch.equal(before[~paper], changed[~paper])
+    # the paper's rows see zero features, but batch norm mixes rows in training only: eval is per row
+    assert torch.equal(before[paper], changed[paper])

@@ -56,6 +56,11 @@ def register(sub):
     p.add_argument("--assignment", choices=("proximity", "earliest", "mixed"), default="proximity",
                    help="UAV-to-UGV assignment rule of the environment (mixed: drawn per batch)")
     p.add_argument("--dist", choices=("uniform", "gaussian", "rayleigh"), default="uniform")
+    p.add_argument("--vehicles", choices=("paper", "random"), default="paper",
+                   help="paper: the default vehicles; random: each instance draws a vehicle set (battery 0.6-1.8x, "
+                        "UAV 7-16 m/s, UGV 2.5-8 m/s, recharge 5-30 min, some linear) and the model is vehicle-aware")
+    p.add_argument("--paper-share", type=float, default=0.3,
+                   help="with --vehicles random: the share of instances that keep the paper's vehicles")
     p.add_argument("--val-per-config", type=int, default=16)
     p.add_argument("--val-samples", type=int, default=16, help="also validate best-of-K sampling (0: greedy only)")
     p.add_argument("--ckpt-minutes", type=float, default=3.0)
@@ -89,6 +94,8 @@ def run(args) -> int:
     for name in ("samples", "epoch_steps", "batch_nodes", "threads"):
         if getattr(args, name) < 1:
             raise InputError("--" + name.replace("_", "-"), "must be >= 1")
+    if not 0.0 <= args.paper_share <= 1.0:
+        raise InputError("--paper-share", f"must be between 0 and 1, got {args.paper_share}")
     if not args.lr > 0:
         raise InputError("--lr", "must be > 0")
     sizes = _pairs(args.sizes, "--sizes") if args.sizes else DEFAULT_SIZES
@@ -104,7 +111,8 @@ def run(args) -> int:
                       baseline=args.baseline, samples=args.samples if args.baseline == "shared" else 1,
                       batch_nodes=args.batch_nodes, lr=args.lr, lr_decay=args.lr_decay, sizes=sizes,
                       size_weights=sw, teams=teams, team_weights=tw, warmup_steps=args.warmup_steps,
-                      dist=args.dist, agent_selection=args.agent_selection, assignment=args.assignment,
+                      dist=args.dist, vehicles=args.vehicles, paper_share=args.paper_share,
+                      agent_selection=args.agent_selection, assignment=args.assignment,
                       val_per_config=args.val_per_config,
                       val_samples=args.val_samples,
                       ckpt_minutes=args.ckpt_minutes, seed=args.seed, device=args.device, threads=args.threads,

@@ -21,11 +21,12 @@ import math
 import numpy as np
 import torch
 
-from ..problem.generator import GAUSSIAN_SIGMA_M, RADIUS_M, RAYLEIGH_SCALE_M, team_names
+from ..problem.generator import GAUSSIAN_SIGMA_M, RADIUS_M, RAYLEIGH_SCALE_M, aerial_radius_factor, team_names
 from ..problem.instance import AERIAL, GROUND, Instance, Task
 from ..problem.params import VehicleParams
 from ..problem.roads import PAPER_ROAD_ENDS_KM, paper_road_network
 from ..simulation.rules import BATTERY_SLACK_J, LINEAR, rules_of  # noqa: F401 (BATTERY_SLACK_J: re-exported)
+from .vehicles import features_of, params_from_row, random_vehicles, vehicle_features
 
 COORD_SCALE_M = 20000.0  # the paper's area is about 20 km across
 # Centre of the box of the paper's road network (x 3-10 km, y 5-12 km). The encoder's coordinates are
@@ -63,6 +64,7 @@ class InstanceBatch:
     ugv_clock0: torch.Tensor  # [B, V] s
     ugv_near_node0: torch.Tensor  # [B, V] long: task node at (or nearest) each UGV's start, for observations
     source_index: torch.Tensor  # [B] long index into `instances`
+    vehicle: torch.Tensor  # [B, K] float32 dimensionless vehicle features (learning/vehicles.py), 0 = the paper's
 
     def __init__(self, instances: list, tensors: dict):
         self.instances = instances  # Instance objects, or None entries for random batches built lazily
@@ -126,6 +128,7 @@ class InstanceBatch:
             "uav_clock0": np.zeros((B, U), f64), "uav_battery0": np.zeros((B, U), f64),
             "uav_airborne0": np.zeros((B, U), bool), "ugv_clock0": np.zeros((B, V), f64),
             "ugv_near_node0": np.zeros((B, V), np.int64), "source_index": np.arange(B, dtype=np.int64),
+            "vehicle": np.array([features_of(i.params) for i in instances], np.float32),
         }
         for b, inst in enumerate(instances):
             p = inst.params
@@ -171,11 +174,16 @@ class InstanceBatch:
     @classmethod
     def random(cls, batch: int, aerial: int, ground: int, uavs: int, ugvs: int,
                generator: torch.Generator | None = None, dist: str = "uniform",
-               device="cpu") -> "InstanceBatch":
-        """`batch` UxGy instances drawn like problem/generator.py (paper roads, default params), no loops
-        over instances. Task order as there: ground points g0.. (road ends first), then aerial a0.."""
+               device="cpu", vehicles: str = "paper", paper_share: float = 0.3) -> "InstanceBatch":
+        """`batch` UxGy instances drawn like problem/generator.py (paper roads), no loops over instances.
+        Task order as there: ground points g0.. (road ends first), then aerial a0..
+
+        `vehicles="paper"`: every row has the default VehicleParams; `"random"`: each row draws its
+        own vehicle set (learning/vehicles.py), a share `paper_share` of them the paper's, and its
+        aerial radius shrinks with a short range as generate() does."""
         roads = paper_road_network()
-        params = VehicleParams()
+        if vehicles not in ("paper", "random"):
+            raise ValueError(f"vehicles must be paper or random, got {vehicles!r}")
         nodes = torch.as_tensor(roads.nodes, dtype=torch.float64, device=device)  # [R, 2]
         road_d = torch.as_tensor(roads.distances, dtype=torch.float64, device=device)
         ends = [roads.node_of_position(x * 1000.0, y * 1000.0) for x, y in PAPER_ROAD_ENDS_KM]
@@ -187,6 +195,17 @@ class InstanceBatch:
         def rand(*shape):
             return torch.rand(*shape, generator=generator, dtype=torch.float64, device=device)
 
+        # the paper's vehicles draw nothing, so their batches are the same as before vehicles existed
+        veh = random_vehicles(B, rand, paper_share) if vehicles == "random" else None
+        if veh is None:
+            p = VehicleParams()
+            veh = {k: torch.full((B,), float(v), dtype=torch.float64, device=device) for k, v in (
+                ("battery_j", p.uav_battery_j), ("power_w", p.uav_power_w), ("uav_speed", p.uav_speed),
+                ("ugv_speed", p.ugv_speed), ("recharge_s", p.recharge_s), ("recharge_min_s", p.recharge_min_s))}
+            veh["linear"] = torch.full((B,), p.recharge_model == LINEAR, dtype=torch.bool, device=device)
+        energy_per_m = veh["power_w"] / veh["uav_speed"]  # [B], as VehicleParams.energy_per_m
+        reach = aerial_radius_factor(veh["battery_j"] / veh["power_w"] * veh["uav_speed"])  # [B]
+
         # ground points: the road ends plus G-3 other road nodes without replacement (sorted, as generate())
         pick = rand(B, len(others)).argsort(1)[:, :G - len(ends)]
         extra = others[pick].sort(1).values
@@ -196,6 +215,8 @@ class InstanceBatch:
         if A:
             centres = gxy.repeat_interleave(A, dim=1)  # [B, G*A, 2]
             offsets = _random_offsets(rand, B, G * A, dist, generator, device)
+            if vehicles == "random":
+                offsets = offsets * reach[:, None, None]
             keep = rand(B, G * A).argsort(1)[:, :A]
             axy = torch.gather(centres + offsets, 1, keep[..., None].expand(-1, -1, 2))
         else:
@@ -205,9 +226,9 @@ class InstanceBatch:
         is_ground = torch.zeros(B, N, dtype=torch.bool, device=device)
         is_ground[:, :G] = True
         dist_m = torch.sqrt(((xy[:, :, None, :] - xy[:, None, :, :]) ** 2).sum(-1))
-        energy = dist_m * params.energy_per_m
+        energy = dist_m * energy_per_m[:, None, None]
         road_time = torch.full((B, N + ugvs, N), FAR, dtype=torch.float64, device=device)
-        gg = road_d[ground_nodes[:, :, None], ground_nodes[:, None, :]] / params.ugv_speed  # [B, G, G]
+        gg = road_d[ground_nodes[:, :, None], ground_nodes[:, None, :]] / veh["ugv_speed"][:, None, None]  # [B, G, G]
         road_time[:, :G, :G] = gg
         depot_row = gg[torch.arange(B, device=device), depot]  # [B, G]
         road_time[:, N:, :G] = depot_row[:, None, :]
@@ -220,20 +241,21 @@ class InstanceBatch:
         tensors = {
             "coords": (xy / COORD_SCALE_M).float(), "is_ground": is_ground,
             "node_valid": full((B, N), True, torch.bool), "uav_valid": full((B, uavs), True, torch.bool),
-            "ugv_valid": full((B, ugvs), True, torch.bool), "fly_time": dist_m / params.uav_speed,
+            "ugv_valid": full((B, ugvs), True, torch.bool), "fly_time": dist_m / veh["uav_speed"][:, None, None],
             "energy": energy, "home_energy": energy[:, :, :G].min(-1).values, "road_time": road_time,
-            "battery_j": full((B,), params.uav_battery_j, torch.float64),
-            "recharge_s": full((B,), params.recharge_s, torch.float64),
-            "recharge_min_s": full((B,), params.recharge_min_s, torch.float64),
-            "recharge_linear": full((B,), params.recharge_model == LINEAR, torch.bool),
+            "battery_j": veh["battery_j"].clone(), "recharge_s": veh["recharge_s"].clone(),
+            "recharge_min_s": veh["recharge_min_s"].clone(), "recharge_linear": veh["linear"].clone(),
             "start_time": full((B,), 0.0, torch.float64), "visited0": visited0,
             "uav_pos0": depot[:, None].expand(B, uavs).clone(), "uav_clock0": full((B, uavs), 0.0, torch.float64),
-            "uav_battery0": full((B, uavs), params.uav_battery_j, torch.float64),
+            "uav_battery0": veh["battery_j"][:, None].expand(B, uavs).clone(),
             "uav_airborne0": full((B, uavs), False, torch.bool), "ugv_clock0": full((B, ugvs), 0.0, torch.float64),
             "ugv_near_node0": depot[:, None].expand(B, ugvs).clone(),
             "source_index": torch.arange(B, device=device),
+            "vehicle": vehicle_features(veh["battery_j"], veh["power_w"], veh["uav_speed"], veh["ugv_speed"],
+                                        veh["recharge_s"], veh["linear"], veh["recharge_min_s"]).to(device),
             # kept so to_instances() can rebuild exact Instance objects
             "_road_nodes": ground_nodes, "_xy": xy, "_depot": depot,
+            "_vehicles": {k: v.cpu() for k, v in veh.items()},
         }
         tensors["nearest_ground"] = _nearest_ground(energy, is_ground)
         tensors["serves"] = _serves(energy, tensors["home_energy"], is_ground, tensors["node_valid"],
@@ -251,7 +273,7 @@ class InstanceBatch:
 
     def _build_random_instances(self) -> None:
         aerial, ground, uavs, ugvs, dist = self._random_spec
-        roads, params = paper_road_network(), VehicleParams()
+        roads = paper_road_network()
         xy = self._xy.cpu().numpy()
         rn = self._road_nodes.cpu().numpy()
         depot = self._depot.cpu().numpy()
@@ -262,6 +284,7 @@ class InstanceBatch:
             tasks = [Task(f"g{i}", GROUND, float(roads.nodes[n][0]), float(roads.nodes[n][1]), int(n))
                      for i, n in enumerate(rn[row])]
             tasks += [Task(f"a{i}", AERIAL, float(x), float(y)) for i, (x, y) in enumerate(xy[row, ground:])]
+            params = params_from_row(self._vehicles, int(s))
             self.instances[s] = Instance(f"U{aerial}G{ground}-{dist}-rand{s}", params, roads, tasks,
                                          f"g{int(depot[row])}", team_names(uavs, ugvs))
 

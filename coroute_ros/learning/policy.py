@@ -41,6 +41,8 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from .vehicles import VEHICLE_FEATURES
+
 # UGV time features are in hours; missions run up to ~15 h, so scale them down a little.
 TIME_SCALE = 0.1
 HOUR_S = 3600.0
@@ -114,6 +116,7 @@ class PolicyCache:
     road_h: torch.Tensor | None = None  # [B, N, N] UGV road time between ground points, hours
     home_f: torch.Tensor | None = None  # [B, N] battery fraction to the nearest ground point
     endurance_h: torch.Tensor | None = None  # [B] hours of flight on a full battery
+    vehicle: torch.Tensor | None = None  # [B, K] vehicle features (vehicle-aware models only)
 
     @property
     def batch(self) -> int:
@@ -122,9 +125,11 @@ class PolicyCache:
 
 class CoroutePolicy(nn.Module):
     def __init__(self, d: int = 128, heads: int = 8, layers: int = 3, ff: int = 512, clip: float = 10.0,
-                 time_dim: int = 32, dynamic: bool = True):
+                 time_dim: int = 32, dynamic: bool = True, vehicle_aware: bool = False):
         super().__init__()
         self.config = dict(d=d, heads=heads, layers=layers, ff=ff, clip=clip, time_dim=time_dim, dynamic=dynamic)
+        if vehicle_aware:  # only then in the config, so older models' configs stay as they were
+            self.config["vehicle_aware"] = True
         self.d, self.heads, self.clip = d, heads, clip
         self.embed = nn.Linear(3, d)
         self.layers = nn.ModuleList(EncoderLayer(d, heads, ff) for _ in range(layers))
@@ -150,9 +155,20 @@ class CoroutePolicy(nn.Module):
         # flight time, fuel left after the leg, the way home, and, for landings, when the nearest
         # UGV can be there (wait). Zero-initialised, so a model trained without them is unchanged.
         self.dynamic = dynamic
+        # extra (ours, `vehicle_aware`): the vehicle features of learning/vehicles.py (0 for the paper's
+        # vehicles) added to every node's input embedding and fed to the dynamic biases. All their
+        # weights start at zero, so a warm start from a model without them is that model exactly.
+        self.vehicle_aware = vehicle_aware
+        k = len(VEHICLE_FEATURES) if vehicle_aware else 0
+        if vehicle_aware:
+            self.vehicle_embed = nn.Linear(len(VEHICLE_FEATURES), d, bias=False)
+            nn.init.zeros_(self.vehicle_embed.weight)
         if dynamic:
-            self.node_bias = _bias_mlp(5, 2)  # -> (visit i, recharge at i)
-            self.ugv_bias = _bias_mlp(3, 1)
+            self.node_bias = _bias_mlp(5 + k, 2)  # -> (visit i, recharge at i)
+            self.ugv_bias = _bias_mlp(3 + k, 1)
+            if vehicle_aware:
+                nn.init.zeros_(self.node_bias[0].weight[:, 5:])
+                nn.init.zeros_(self.ugv_bias[0].weight[:, 3:])
         self.encode_calls = 0  # instances encoded so far (tests check the cache is shared)
 
     # ---- encoder ------------------------------------------------------------------------------
@@ -162,11 +178,16 @@ class CoroutePolicy(nn.Module):
         self.encode_calls += int(coords.shape[0])
         x = torch.cat([coords, batch.is_ground.to(coords.dtype).unsqueeze(-1)], dim=-1)
         h = self.embed(x)
+        vehicle = None
+        if self.vehicle_aware:
+            vehicle = _vehicle_of(batch, coords)
+            h = h + self.vehicle_embed(vehicle).unsqueeze(1)
         attn_mask = None if bool(valid.all()) else valid[:, None, None, :]
         for layer in self.layers:
             h = layer(h, valid, attn_mask)
         h = h * valid.unsqueeze(-1)
         cache = self.precompute(h, valid)
+        cache.vehicle = vehicle
         if self.dynamic and hasattr(batch, "fly_time") and hasattr(batch, "road_time"):
             n = h.shape[1]
             cache.fly_h = (batch.fly_time.to(h.dtype) / HOUR_S).clamp(max=FAR_H)
@@ -307,6 +328,8 @@ class CoroutePolicy(nn.Module):
         wait = (ugv_at - arrive).clamp(-5.0, 5.0)
         delay = (torch.maximum(arrive, ugv_at) - clock).clamp(0.0, 10.0)
         f = torch.stack([2.0 * fly, fuel_after.clamp(-2.0, 2.0), home.clamp(0.0, 2.0), wait, 0.5 * delay], -1)
+        if self.vehicle_aware:
+            f = torch.cat([f, cache.vehicle[inst].to(f.dtype)], -1)
         out = self.node_bias(f)  # [K, 2]: visit i, recharge at i
         bias = bias.index_put((r, i), out[:, 0])
         return bias.index_put((r, i + n), out[:, 1])
@@ -337,6 +360,9 @@ class CoroutePolicy(nn.Module):
             arrive = clock_h + drive
             f = torch.stack([2.0 * drive.clamp(max=5.0), (arrive - lt_h).clamp(-5.0, 5.0),
                              (lt_h - clock_h).clamp(-5.0, 5.0)], -1)
+            if self.vehicle_aware:
+                veh = cache.vehicle[ridx].to(f.dtype)  # [r, K]
+                f = torch.cat([f, veh[:, None, :].expand(-1, f.shape[1], -1)], -1)
             score = score + self.ugv_bias(f).squeeze(-1)
         return self.clip * torch.tanh(score), cand
 
@@ -360,11 +386,28 @@ class CoroutePolicy(nn.Module):
         return model
 
     def load_compatible(self, state: dict) -> None:
-        """load_state_dict, allowing only the zero-initialised dynamic heads to be missing."""
+        """load_state_dict, allowing only the zero-initialised extras to be missing: the dynamic heads,
+        and, for a vehicle-aware model, the vehicle inputs (the bias MLPs' first layers then get the
+        old weights in their first columns and zeros for the vehicle features)."""
+        state = dict(state)
+        own = self.state_dict()
+        for key in ("node_bias.0.weight", "ugv_bias.0.weight"):
+            if key in state and key in own and state[key].shape[1] < own[key].shape[1]:
+                grown = torch.zeros_like(own[key])
+                grown[:, :state[key].shape[1]] = state[key]
+                state[key] = grown
         missing, unexpected = self.load_state_dict(state, strict=False)
-        bad = [k for k in missing if not k.startswith(("node_bias.", "ugv_bias."))]
+        bad = [k for k in missing if not k.startswith(("node_bias.", "ugv_bias.", "vehicle_embed."))]
         if bad or unexpected:
             raise RuntimeError(f"incompatible weights: missing {bad[:5]}, unexpected {unexpected[:5]}")
+
+
+def _vehicle_of(batch, like: torch.Tensor) -> torch.Tensor:
+    """[B, K] vehicle features of a batch (zeros, the paper's vehicles, for batches without them)."""
+    vehicle = getattr(batch, "vehicle", None)
+    if vehicle is None:
+        return torch.zeros(like.shape[0], len(VEHICLE_FEATURES), dtype=like.dtype, device=like.device)
+    return vehicle.to(like.dtype)
 
 
 def _is_grouped(idx: torch.Tensor, samples: int) -> bool:

@@ -39,6 +39,9 @@ DEFAULT_SIZE_WEIGHTS = (0.40, 0.20, 0.20, 0.10, 0.10)
 DEFAULT_TEAMS = ((1, 1), (2, 1), (2, 2), (4, 2), (3, 2), (5, 3), (6, 4), (3, 1))
 DEFAULT_TEAM_WEIGHTS = (0.18, 0.18, 0.18, 0.18, 0.08, 0.08, 0.06, 0.06)
 VAL_CONFIGS = ((15, 5, 1, 1), (15, 5, 2, 1), (15, 5, 2, 2), (15, 5, 4, 2), (45, 15, 1, 1), (45, 15, 2, 2))
+# validation with other vehicles (problem/vehicle_sets.py), used when training on random vehicle sets
+VAL_VEHICLE_CONFIGS = ((15, 5, 2, 1, "battery-0.7x"), (15, 5, 2, 1, "ugv-3mps-recharge-25min"),
+                       (45, 15, 2, 1, "uav-14mps"), (45, 15, 2, 1, "linear-recharge-10min"))
 
 
 @dataclass
@@ -61,6 +64,8 @@ class TrainConfig:
     dist: str = "uniform"
     agent_selection: str = "sortie"
     assignment: str = "proximity"  # or "earliest", or "mixed": drawn per batch
+    vehicles: str = "paper"  # or "random": each instance draws a vehicle set (learning/vehicles.py)
+    paper_share: float = 0.3  # with vehicles="random": the share of instances with the paper's vehicles
     val_per_config: int = 16
     val_samples: int = 16  # also report best-of-K sampled validation (0/1: greedy only)
     val_configs: tuple = VAL_CONFIGS
@@ -185,6 +190,8 @@ class Trainer:
         model_cfg = dict(cfg.model)
         if cfg.init and not (cfg.resume and (Path(cfg.out) / "last.pt").exists()):
             model_cfg = torch.load(cfg.init, map_location="cpu", weights_only=False).get("config", model_cfg)
+        if cfg.vehicles == "random":
+            model_cfg["vehicle_aware"] = True  # a warm start from a model without vehicle inputs grows them
         self.policy = CoroutePolicy(**model_cfg).to(self.device)
         self.baseline = None
         if cfg.baseline == "rollout":
@@ -237,20 +244,26 @@ class Trainer:
         aerial, ground, uavs, ugvs = self.draw_config(step)
         b = self.rows_for(aerial + ground)
         g = torch.Generator().manual_seed(self.cfg.seed * 7919 + step * 104_729 + self.rank * 15_485_863 + 1)
-        batch = self.InstanceBatch.random(b, aerial, ground, uavs, ugvs, generator=g, dist=self.cfg.dist)
+        batch = self.InstanceBatch.random(b, aerial, ground, uavs, ugvs, generator=g, dist=self.cfg.dist,
+                                          vehicles=self.cfg.vehicles, paper_share=self.cfg.paper_share)
         return self._to(batch), (aerial, ground, uavs, ugvs)
 
     def validation_set(self):
         if self._val is None:
             from ..planners.greedy_construct import plan_greedy_construct
             from ..problem.generator import generate
+            from ..problem.vehicle_sets import vehicle_set
 
+            configs = [(*c, "paper") for c in self.cfg.val_configs]
+            if self.cfg.vehicles == "random":
+                configs += list(VAL_VEHICLE_CONFIGS)
             sets = []
-            for (a, gr, u, v) in self.cfg.val_configs:
-                insts = [generate(a, gr, u, v, self.cfg.dist, seed=900_000 + k) for k in range(self.cfg.val_per_config)]
+            for (a, gr, u, v, veh) in configs:
+                insts = [generate(a, gr, u, v, self.cfg.dist, seed=900_000 + k, params=vehicle_set(veh))
+                         for k in range(self.cfg.val_per_config)]
                 ref = [plan_greedy_construct(i).mission_time_s for i in insts]
-                sets.append((f"U{a}G{gr}_{u}-{v}", self._to(self.InstanceBatch.from_instances(insts)),
-                             sum(ref) / len(ref) / MINUTE))
+                name = f"U{a}G{gr}_{u}-{v}" + ("" if veh == "paper" else f"_{veh}")
+                sets.append((name, self._to(self.InstanceBatch.from_instances(insts)), sum(ref) / len(ref) / MINUTE))
             self._val = sets
         return self._val
 
@@ -306,6 +319,10 @@ class Trainer:
         out["val_ratio"] = round(sum(ratios) / len(ratios), 4)
         if sampled:
             out[f"val{self.cfg.val_samples}_ratio"] = round(sum(sampled) / len(sampled), 4)
+            paper = len(self.cfg.val_configs)
+            if len(sampled) > paper:  # the paper's vehicles and the other sets apart, to watch both
+                out[f"val{self.cfg.val_samples}_paper"] = round(sum(sampled[:paper]) / paper, 4)
+                out[f"val{self.cfg.val_samples}_vehicles"] = round(sum(sampled[paper:]) / (len(sampled) - paper), 4)
         self.policy.train()
         return out
 

@@ -15,6 +15,17 @@ GAUSSIAN_SIGMA_M = 2500.0
 RAYLEIGH_SCALE_M = 3500.0
 
 
+def aerial_radius_factor(range_m):
+    """How much the scenario's aerial radius shrinks for a short-range UAV: min(1, range / paper range).
+
+    The paper's aerial points lie up to RADIUS_M from a ground point, which its UAV (14.5 km range)
+    just reaches and returns from; a UAV with less range gets the scenario scaled to its reach, so
+    generated instances stay feasible. 1 for the paper's vehicles and longer ranges; works on
+    numbers and on torch tensors."""
+    ratio = range_m / VehicleParams().range_m
+    return ratio.clamp(max=1.0) if hasattr(ratio, "clamp") else min(1.0, float(ratio))
+
+
 def team_names(uavs: int, ugvs: int) -> Team:
     return Team(tuple(f"uav{i}" for i in range(uavs)), tuple(f"ugv{i}" for i in range(ugvs)))
 
@@ -46,14 +57,15 @@ def check_counts(aerial: int, uavs: int, ugvs: int) -> None:
         raise InstanceError("team", "needs at least one UAV and one UGV")
 
 
-def scenario_tasks(rng, roads, ground_nodes: list, aerial: int, dist: str) -> list:
+def scenario_tasks(rng, roads, ground_nodes: list, aerial: int, dist: str, radius_factor: float = 1.0) -> list:
     """Ground tasks g0.. at `ground_nodes`, then `aerial` aerial tasks a0..: `aerial` candidates drawn
-    around each ground point (`aerial_offsets`), pooled, and `aerial` of them kept at random."""
+    around each ground point (`aerial_offsets`, scaled by `radius_factor`), pooled, and `aerial` of
+    them kept at random."""
     tasks = [Task(f"g{i}", GROUND, float(roads.nodes[n][0]), float(roads.nodes[n][1]), int(n))
              for i, n in enumerate(ground_nodes)]
     if aerial:
         centres = np.repeat(roads.nodes[ground_nodes], aerial, axis=0)
-        candidates = centres + aerial_offsets(rng, len(centres), dist)
+        candidates = centres + radius_factor * aerial_offsets(rng, len(centres), dist)
         keep = rng.choice(len(candidates), size=aerial, replace=False)
         tasks += [Task(f"a{i}", AERIAL, float(x), float(y)) for i, (x, y) in enumerate(candidates[keep])]
     return tasks
@@ -81,6 +93,6 @@ def generate(aerial: int, ground: int, uavs: int = 1, ugvs: int = 1, dist: str =
     extra = rng.choice(others, size=ground - len(ends), replace=False).tolist() if ground > len(ends) else []
     ground_nodes = ends + sorted(int(n) for n in extra)
     depot = int(rng.integers(len(ground_nodes)))
-    tasks = scenario_tasks(rng, roads, ground_nodes, aerial, dist)
+    tasks = scenario_tasks(rng, roads, ground_nodes, aerial, dist, aerial_radius_factor(params.range_m))
     name = f"U{aerial}G{ground}-{tag + '-' if tag else ''}{dist}-s{seed}"
     return Instance(name, params, roads, tasks, f"g{depot}", team_names(uavs, ugvs))
