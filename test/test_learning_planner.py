@@ -46,9 +46,10 @@ def test_greedy_deterministic_and_sampling_not_worse(untrained):
     b = drl.plan_drl(inst, decode="greedy", model=untrained)
     assert a.to_dict()["uavs"] == b.to_dict()["uavs"] and a.mission_time_s == b.mission_time_s
     assert a.planner["method"] == "drl-greedy" and a.planner["samples"] == 1
-    s = drl.plan_drl(inst, samples=64, model=untrained, seed=0)
-    s2 = drl.plan_drl(inst, samples=64, model=untrained, seed=0)
-    assert s.mission_time_s == s2.mission_time_s  # seeded sampling is reproducible
+    # seeded sampling is reproducible (the searches after it stop at a deadline, so they are off here)
+    s = drl.plan_drl(inst, samples=64, model=untrained, seed=0, polish=0)
+    s2 = drl.plan_drl(inst, samples=64, model=untrained, seed=0, polish=0)
+    assert s.mission_time_s == s2.mission_time_s
     assert simulate(inst, s).feasible
 
 
@@ -160,9 +161,10 @@ def test_polish_after_sampling_never_worse(untrained):
     gains = 0
     for seed in range(3):
         inst = generate(10, 4, 1, 1, seed=40 + seed)
-        raw = drl.plan_drl(inst, samples=32, model=untrained, seed=seed, polish=0)
-        pol = drl.plan_drl(inst, samples=32, model=untrained, seed=seed)
-        again = drl.plan_drl(inst, samples=32, model=untrained, seed=seed)
+        # the polish alone (the 1-1 order-and-split search after it is off: test_split_search.py)
+        raw = drl.plan_drl(inst, samples=32, model=untrained, seed=seed, polish=0, resplit=0)
+        pol = drl.plan_drl(inst, samples=32, model=untrained, seed=seed, resplit=0)
+        again = drl.plan_drl(inst, samples=32, model=untrained, seed=seed, resplit=0)
         assert "polished_from_s" not in raw.planner
         r = simulate(inst, pol)
         assert r.feasible and abs(r.mission_time_s - pol.mission_time_s) < 0.1

@@ -13,6 +13,7 @@ from pathlib import Path
 from ..problem.errors import InputError
 from ..problem.generator import generate
 from ..problem.road_networks import spec_tag
+from ..problem.vehicle_sets import VEHICLE_SETS, vehicle_set
 
 SEED_BASE = 10000
 PAPER_TEAMS = ((1, 1), (2, 1), (2, 2), (4, 2))
@@ -27,6 +28,7 @@ class Config:
     dist: str = "uniform"
     roads: str = "paper"  # a spec of problem/road_networks.py
     map_file: str = ""  # a coroute.roads/1 file: the scenario on that map instead (`roads` is then unused)
+    vehicles: str = "paper"  # a named vehicle set of problem/vehicle_sets.py
 
     @property
     def size(self) -> str:
@@ -42,7 +44,8 @@ class Config:
         if self.map_file:
             return f"{self.size}-{self.dist}-{Path(self.map_file).stem}"
         tag = spec_tag(self.roads)
-        return f"{self.size}-{tag + '-' if tag else ''}{self.dist}"
+        veh = "" if self.vehicles == "paper" else f"-{self.vehicles}"
+        return f"{self.size}-{tag + '-' if tag else ''}{self.dist}{veh}"
 
     @property
     def name(self) -> str:
@@ -54,7 +57,7 @@ class Config:
             return generate_on_map(_road_map(self.map_file), self.aerial, self.ground, self.uavs, self.ugvs,
                                    self.dist, seed=seed_base + k)
         return generate(self.aerial, self.ground, self.uavs, self.ugvs, self.dist, seed=seed_base + k,
-                        roads=self.roads)
+                        roads=self.roads, params=vehicle_set(self.vehicles))
 
 
 @lru_cache(maxsize=4)
@@ -93,6 +96,11 @@ SUITES = {
     "large": Suite("large", (Config(150, 50, 4, 3, roads="grid:8x8"), Config(300, 60, 8, 5, roads="grid:8x8")),
                    instances=5, methods="greedy-construct,drl:samples=1024,bilevel-ts",
                    description="U150G50 4-3 and U300G60 8-5 on an 8x8 street grid (time, peak memory)"),
+    "vehicles": Suite("vehicles", tuple(Config(a, g, u, v, vehicles=veh) for veh in VEHICLE_SETS
+                                        for a, g, u, v in ((15, 5, 2, 1), (45, 15, 1, 1), (45, 15, 2, 1))),
+                      instances=6, methods="greedy-construct,bilevel-ts,drl:samples=1024",
+                      description="U15G5 2-1, U45G15 1-1 and 2-1 under the paper's and seven other vehicle sets "
+                                  "(problem/vehicle_sets.py)"),
     "smoke": Suite("smoke", (Config(6, 4, 1, 1), Config(6, 4, 2, 2)), instances=3,
                    methods="greedy-construct,bilevel-gls:time_limit=0.5",
                    description="CI: 3 tiny instances, two teams, short limits"),

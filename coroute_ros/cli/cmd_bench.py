@@ -75,8 +75,10 @@ def run(args) -> int:
 
 
 def _gaps(out_dir) -> str:
-    """The optimality-gap table, when the results hold an exact or lower-bound reference."""
-    from ..bench.optimum import append_to_report
+    """The optimality-gap table, when the results hold an exact or lower-bound reference, and the
+    vehicle-set table, when they hold more than one vehicle set."""
+    from ..bench import optimum, vehicles
     from ..bench.runner import CSV_NAME, read_rows
 
-    return append_to_report(out_dir, read_rows(f"{out_dir}/{CSV_NAME}"))
+    rows = read_rows(f"{out_dir}/{CSV_NAME}")
+    return optimum.append_to_report(out_dir, rows) + vehicles.append_to_report(out_dir, rows)

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import torch
 
-from ..planners.defaults import POLISH_CAP_SHARE, SAMPLES
+from ..planners.defaults import POLISH_CAP_SHARE, RESPLIT_MAX_TASKS, RESPLIT_MIN_S, RESPLIT_SHARE, SAMPLES
 from ..problem.errors import InputError
 from ..simulation.plan import Plan
 
@@ -109,7 +109,7 @@ def plan_drl(inst, **options) -> Plan:
 def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: bool = False, model=None,
                 time_limit: float | None = None, agent_selection: str = "sortie", seed: int = 0,
                 chunk: int | None = None, assignment: str = "auto", polish: float | None = None,
-                candidates: int = 0, planner: dict | None = None, **_) -> Plan:
+                candidates: int = 0, resplit: float | None = None, planner: dict | None = None, **_) -> Plan:
     """The learned policy's proposal for `inst`: the best sample (or the greedy decoding), then
     the local search; raises NoPlan when no sample is feasible. `planner` (a dict) receives the
     plan's planner info as it is known (kept by the contract on a fallback).
@@ -125,6 +125,10 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     `polish`: seconds of local search (heuristics/polish.py, iterated) on the best sample; None:
     one descent (measured: nearly all of the gain, in 1-10 % of the sampling time), capped at
     POLISH_CAP_SHARE of the sampling time; 0: off.
+
+    `resplit`: seconds of the order-and-split search (heuristics/split.py) after the polish, for
+    teams of one UAV and one UGV; None: RESPLIT_SHARE of the sampling time, at least RESPLIT_MIN_S,
+    on missions of at most RESPLIT_MAX_TASKS open tasks; 0: off.
 
     `candidates` K > 0: each step scores only the K nearest allowed visits (and LANDING_CANDIDATES
     landings) instead of every action (learning/sparse_decoder.py). Off by default: measured on
@@ -146,6 +150,8 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         raise InputError("time_limit", f"must be > 0, got {time_limit}")
     if polish is not None and not polish >= 0:
         raise InputError("polish", f"must be >= 0 seconds, got {polish}")
+    if resplit is not None and not (isinstance(resplit, (int, float)) and resplit >= 0):
+        raise InputError("resplit", f"must be >= 0 seconds, got {resplit}")
     _set_threads()
     policy, shown = load_model(model)
     if assignment == "auto":
@@ -200,9 +206,30 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         if better is not None:
             planner["polished_from_s"] = round(plan.mission_time_s, 1)
             plan = better
+    if decode == "sample" and (resplit is None or resplit > 0):
+        plan = _resplit(inst, plan, t0, deadline, time_limit, resplit, seed, planner)
     plan.planner = planner
     plan.instance = inst.name
     return plan
+
+
+def _resplit(inst, plan, t0, deadline, time_limit, option, seed, planner):
+    """The order-and-split search on a 1-UAV-1-UGV plan within its budget (the plan, improved or not)."""
+    from ..heuristics.split import applies, resplit
+
+    if not applies(inst):
+        return plan
+    if option is None and len(inst.tasks) - len(inst.start_visited()) > RESPLIT_MAX_TASKS:
+        return plan
+    now = time.perf_counter()
+    budget = max(RESPLIT_MIN_S, RESPLIT_SHARE * (now - t0)) if option is None else float(option)
+    if deadline is not None:
+        budget = min(budget, max(0.0, t0 + float(time_limit) - now))
+    better = resplit(inst, plan, now + budget, seed) if budget > 0 else None
+    if better is None:
+        return plan
+    planner["resplit_from_s"] = round(plan.mission_time_s, 1)
+    return better
 
 
 def _candidates(option, nodes: int):

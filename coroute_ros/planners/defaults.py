@@ -13,6 +13,13 @@ SAMPLES = 1024  # sampled rollouts of the drl methods
 REPLAN_TIME_BUDGET_S = 2.0  # wall seconds a replan may take (the planner node's time_limit)
 BILEVEL_TIME_LIMIT_S = 10.0  # the bilevel heuristic's default time limit
 POLISH_CAP_SHARE = 0.12  # drl's default polish (one descent) stops at this share of the sampling time
+# drl's order-and-split search for 1-UAV-1-UGV teams (heuristics/split.py): by default it runs for this
+# share of the sampling time, at least RESPLIT_MIN_S, on missions of at most RESPLIT_MAX_TASKS open tasks
+# (measured on the 10-task optimum suite: 0.1 s takes DRL(1024)'s mean gap from 2.95 % to 0.46 %;
+# at U45G15 1-1 it bought 0.06 % for 40 % more time)
+RESPLIT_SHARE = 0.25
+RESPLIT_MIN_S = 0.1
+RESPLIT_MAX_TASKS = 40
 
 
 def vehicle_defaults() -> dict:

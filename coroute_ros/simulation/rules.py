@@ -59,6 +59,11 @@ class Rules:
         """A leg that leaves `battery_j` in the battery is allowed."""
         return battery_j >= -BATTERY_SLACK_J
 
+    @staticmethod
+    def battery_ok_array(battery_j: np.ndarray) -> np.ndarray:
+        """`battery_ok` over an array (the split search's vectorised sorties)."""
+        return battery_j >= -BATTERY_SLACK_J
+
     def range_left_m(self, battery_j: float) -> float:
         """Metres a UAV with `battery_j` can still fly (with the slack the battery check allows)."""
         return (battery_j + BATTERY_SLACK_J) / self.energy_per_m
@@ -117,6 +122,14 @@ class Rules:
         arrives at `ugv_arrival_s` (after its previous recharge). The battery is full at the end."""
         start = max(landing_s, ugv_arrival_s)
         return start, start + self.recharge_duration(battery_j)
+
+    def recharge_ends(self, landing_s: np.ndarray, ugv_arrival_s: np.ndarray, battery_j: np.ndarray) -> np.ndarray:
+        """`recharge`'s end over arrays (broadcast): the same rule, for the split search's sorties."""
+        start = np.maximum(landing_s, ugv_arrival_s)
+        if self.recharge_model == FIXED:
+            return start + self.recharge_s
+        missing = np.clip(self.full_j - battery_j, 0.0, self.full_j)
+        return start + np.maximum(self.recharge_min_s, self.recharge_s * missing / self.full_j)
 
     # ---- start of planning ------------------------------------------------------------------
     def must_land_at_start(self, on_ground: bool, battery_j: float) -> bool:

@@ -1,0 +1,258 @@
+"""Order-and-split search for one UAV with one UGV: the best sorties for a visiting order, by a
+dynamic program, and a local search over the order.
+
+With one UAV and one UGV, after every recharge both vehicles stand at the same ground point with a
+full battery, so a plan is a visiting order of the open tasks cut into sorties, each ending with a
+recharge at some ground point. For a fixed order, `split` finds the cuts and landing points that
+finish first: state (tasks done, ground point) -> the earliest end of the recharge there, one
+relaxation per sortie (both vehicles leave together; the recharge starts at the later of the
+UAV's landing and the UGV's arrival by road; `Rules.recharge_ends`), plus sorties that fly
+nothing new (a relocation). The first sortie leaves from the start state (a mid-mission UAV may be
+airborne and partly drained, the UGV anywhere on the roads).
+
+`resplit` searches orders (relocate a task, 2-opt a stretch) with `split` as the evaluator,
+first-improvement until a deadline, from the order of a finished plan; it returns a better plan
+checked by the simulator, or None. This is the move the sortie-level polish lacks: it changes
+every cut and landing at once (the learned policy's misses on small instances are mostly a greedy
+first sortie that leaves a costly last one)."""
+from __future__ import annotations
+
+import random
+import time
+
+import numpy as np
+
+from ..problem.instance import Instance
+from ..simulation.plan import RECHARGE, VISIT, Plan, Step
+from ..simulation.rules import rules_of
+from ..simulation.simulator import simulate
+
+INF = float("inf")
+
+
+class OneTeamSplitter:
+    """`split(order)` for an instance with one UAV and one UGV (order: task indices)."""
+
+    def __init__(self, inst: Instance):
+        if len(inst.team.uavs) != 1 or len(inst.team.ugvs) != 1:
+            raise ValueError("the split search needs one UAV and one UGV")
+        self.inst = inst
+        self.rules = rules = rules_of(inst)
+        self.fly = inst.flight_distances
+        self.ground = inst.ground_indices  # [G] task indices
+        rn = inst.road_nodes
+        road = inst.roads.distances
+        self.drive = rules.drive_s(road[np.ix_(rn[self.ground], rn[self.ground])])  # [G, G] s
+        self.uav, self.ugv = inst.team.uavs[0], inst.team.ugvs[0]
+        u0, g0 = inst.uav_start(self.uav), inst.ugv_start(self.ugv)
+        self.start_at, self.start_t, self.start_battery = inst.index(u0.at), u0.ready_s, u0.battery_j
+        self.ugv_t0 = g0.ready_s
+        self.ugv_drive0 = rules.drive_s(road[g0.at_node, rn[self.ground]])  # [G] s from the UGV's start
+        self.max_m = rules.range_left_m(rules.full_j)  # metres a full battery flies
+
+    def split(self, order: list):
+        """(mission end, sorties [(tasks, landing task index)]) of the best cut of `order`, or (inf, None)."""
+        costs, backs = self.split_many(np.asarray([order], dtype=np.int64), with_back=True)
+        if not np.isfinite(costs[0]):
+            return INF, None
+        return float(costs[0]), self._sorties(order, backs, 0)
+
+    def split_many(self, orders: np.ndarray, with_back: bool = False):
+        """Mission ends [K] of the best cuts of K orders of one length ([K, m] task indices).
+
+        best[k, j, q]: the earliest end of a recharge at ground point q with orders[k, :j] flown;
+        one vectorised relaxation per sortie start i covers every order, sortie end j and landing q
+        at once (the searches evaluate a whole neighbourhood in one call)."""
+        r, fly, ground = self.rules, self.fly, self.ground
+        K, m = orders.shape
+        G = len(ground)
+        full = r.full_j
+        legs = fly[orders[:, :-1], orders[:, 1:]] if m > 1 else np.zeros((K, 0))
+        cum = np.concatenate([np.zeros((K, 1)), np.cumsum(legs, 1)], 1)  # [K, m]: metres order[0] -> order[k]
+        to_ground = fly[orders][:, :, ground] if m else np.zeros((K, 0, G))  # [K, m, G]
+        best = np.full((K, m + 1, G), INF)
+        back_i = np.zeros((K, m + 1, G), dtype=np.int64) if with_back else None
+        back_p = np.full((K, m + 1, G), -1, dtype=np.int64) if with_back else None  # -1: the start state
+        # the first sortie, from the start state, through orders[:, :j] (j = 0: straight to a landing)
+        metres = np.empty((K, m + 1, G))
+        metres[:, 0] = fly[self.start_at, ground]
+        if m:
+            metres[:, 1:] = (fly[self.start_at, orders[:, 0]][:, None] + cum)[:, :, None] + to_ground
+        left = self.start_battery - r.energy_j(metres)
+        ends = r.recharge_ends(self.start_t + r.flight_s(metres), self.ugv_t0 + self.ugv_drive0, left)
+        best[:] = np.where(r.battery_ok_array(left), ends, INF)
+        rows = np.arange(K)
+        for i in range(m + 1):
+            self._relocate(best, back_i, back_p, i)
+            if i == m:
+                break
+            t = best[:, i]  # [K, P]
+            if not np.isfinite(t).any():
+                continue
+            span = cum[:, i + 1:] - cum[:, i:i + 1] if i + 1 <= m else np.zeros((K, 0))  # [K, J] order[i] -> order[j-1]
+            span = np.concatenate([np.zeros((K, 1)), span], 1)[:, :m - i]  # j = i+1 .. m
+            j_max = int((span <= self.max_m).sum(1).max())
+            if j_max == 0:
+                continue
+            span = span[:, :j_max]
+            # [K, P, J, Q]: from landing p through orders[:, i:j] to landing q
+            metres = (fly[ground][:, orders[:, i]].T[:, :, None, None] + span[:, None, :, None]
+                      + to_ground[:, i:i + j_max][:, None, :, :])
+            left = full - r.energy_j(metres)
+            landing = t[:, :, None, None] + r.flight_s(metres)
+            arrival = t[:, :, None, None] + self.drive[None, :, None, :]
+            ends = np.where(r.battery_ok_array(left), r.recharge_ends(landing, arrival, left), INF)
+            p_best = ends.argmin(1)  # [K, J, Q]
+            col = np.take_along_axis(ends, p_best[:, None], 1)[:, 0]
+            target = best[:, i + 1:i + 1 + j_max]
+            better = col < target
+            if better.any():
+                best[:, i + 1:i + 1 + j_max] = np.where(better, col, target)
+                if with_back:
+                    back_i[:, i + 1:i + 1 + j_max][better] = i
+                    back_p[:, i + 1:i + 1 + j_max][better] = p_best[better]
+        costs = best[:, m].min(1)
+        return (costs, (best, back_i, back_p)) if with_back else costs
+
+    def _relocate(self, best, back_i, back_p, j):
+        """Sorties that fly nothing new: p -> q with a recharge at q (two rounds; rarely useful)."""
+        r = self.rules
+        metres = self.fly[np.ix_(self.ground, self.ground)]
+        left = r.full_j - r.energy_j(metres)
+        ok = r.battery_ok_array(left)
+        for _ in range(2):
+            t = best[:, j]  # [K, P]
+            ends = r.recharge_ends(t[:, :, None] + r.flight_s(metres), t[:, :, None] + self.drive, left)
+            ends = np.where(ok, ends, INF)
+            p_best = ends.argmin(1)  # [K, Q]
+            col = np.take_along_axis(ends, p_best[:, None], 1)[:, 0]
+            better = col < t - 1e-9
+            if not better.any():
+                return
+            best[:, j] = np.where(better, col, t)
+            if back_i is not None:
+                back_i[:, j][better] = j
+                back_p[:, j][better] = p_best[better]
+
+    def _sorties(self, order, backs, k):
+        best, back_i, back_p = backs
+        m = len(order)
+        q = int(best[k, m].argmin())
+        sorties, j = [], m
+        while True:
+            i, p = int(back_i[k, j, q]), int(back_p[k, j, q])
+            sorties.append(([order[t] for t in range(i, j)], int(self.ground[q])))
+            if p < 0:
+                break
+            j, q = i, p
+        return sorties[::-1]
+
+    def to_plan(self, sorties: list, planner: dict) -> Plan:
+        ids = [t.id for t in self.inst.tasks]
+        uav, ugv = [], []
+        for tasks, landing in sorties:
+            uav += [Step(VISIT, ids[k]) for k in tasks] + [Step(RECHARGE, ids[landing], self.ugv)]
+            ugv.append(Step(RECHARGE, ids[landing], self.uav))
+        return Plan(self.inst.name, {self.uav: uav}, {self.ugv: ugv}, None, dict(planner))
+
+
+def plan_order(inst: Instance, plan: Plan) -> list:
+    """The open tasks in the order the plan's one UAV first reaches them (visits and landings)."""
+    done = set(inst.start_visited())
+    order, seen = [], set()
+    for steps in plan.uavs.values():
+        for s in steps:
+            if s.point not in done and s.point not in seen:
+                seen.add(s.point)
+                order.append(inst.index(s.point))
+    return order
+
+
+def applies(inst: Instance) -> bool:
+    return len(inst.team.uavs) == 1 and len(inst.team.ugvs) == 1
+
+
+BATCH_CELLS = 64_000  # orders x landings^2 x sortie ends per batched relaxation: keeps each call short
+
+
+def resplit(inst: Instance, plan: Plan, deadline: float, seed: int = 0, patience: int = 100) -> Plan | None:
+    """A better plan than a feasible `plan` by the order-and-split search, checked by the
+    simulator, or None.
+
+    Each round evaluates the order's neighbours (`_neighbours`) in batched splits and moves to the
+    best improving one; at a local optimum, a kick (two random relocations of the best order) and
+    another descent, until the deadline or `patience` kicks in a row without a new best."""
+    if not applies(inst):
+        return None
+    base = simulate(inst, plan)
+    if not base.feasible:  # a search improves plans; judging proposals is the contract's (planners/contract.py)
+        return None
+    splitter = OneTeamSplitter(inst)
+    order = plan_order(inst, plan)
+    placed = set(order) | {inst.index(t) for t in inst.start_visited()}
+    order += [k for k in range(len(inst.tasks)) if k not in placed]  # covered by other means: still needs a place
+    if not order:
+        return None
+    rng = random.Random(seed)
+    batch = max(4, min(256, BATCH_CELLS // (len(splitter.ground) ** 2 * 8)))
+    cur, cur_cost = order, splitter.split(order)[0]
+    best_order, best_cost = cur, cur_cost
+    idle = 0
+    while time.perf_counter() < deadline and idle <= patience:
+        cands = _neighbours(cur)
+        found = None
+        for start in range(0, len(cands), batch):
+            if time.perf_counter() >= deadline:
+                break
+            chunk = cands[start:start + batch]
+            costs = splitter.split_many(chunk)
+            k = int(costs.argmin())
+            if costs[k] < cur_cost - 1e-6 and (found is None or costs[k] < found[1]):
+                found = (chunk[k].tolist(), float(costs[k]))
+            if found is not None:
+                break  # the best of this batch: cheap neighbours (short shifts) come first
+        if found is not None:
+            cur, cur_cost = found
+            if cur_cost < best_cost - 1e-6:
+                best_order, best_cost, idle = cur, cur_cost, 0
+            continue
+        idle += 1
+        cur = _kick(best_order, rng)  # local optimum: restart near the best order
+        cur_cost = splitter.split(cur)[0]
+    cost, sorties = splitter.split(best_order)
+    if sorties is None:
+        return None
+    out = splitter.to_plan(sorties, plan.planner or {})
+    res = simulate(inst, out)
+    if not res.feasible or res.mission_time_s >= base.mission_time_s - 1e-6:
+        return None
+    out.mission_time_s = res.mission_time_s
+    return out
+
+
+def _kick(order: list, rng, moves: int = 2) -> list:
+    out = list(order)
+    for _ in range(min(moves, len(out))):
+        k = out.pop(rng.randrange(len(out)))
+        out.insert(rng.randrange(len(out) + 1), k)
+    return out
+
+
+def _neighbours(order: list) -> np.ndarray:
+    """[K, m] orders one move away: relocations of one task (shortest shifts first), then 2-opt
+    reversals of a stretch (shortest first)."""
+    m = len(order)
+    o = np.asarray(order, dtype=np.int64)
+    out = []
+    for shift in range(1, m):
+        for a in range(m):
+            for b in (a + shift, a - shift):
+                if 0 <= b < m:
+                    cand = np.delete(o, a)
+                    out.append(np.insert(cand, b, o[a]))
+    for length in range(3, m + 1):
+        for a in range(0, m - length + 1):
+            cand = o.copy()
+            cand[a:a + length] = o[a:a + length][::-1]
+            out.append(cand)
+    return np.array(out, dtype=np.int64).reshape(-1, m)
