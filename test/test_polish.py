@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from builders import tiny_instance
-from coroute_ros.heuristics.polish import _Search, polish, read_plan
+from coroute_ros.heuristics.polish import SearchPlan, _Search, polish, read_plan
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.generator import generate
 from coroute_ros.simulation.plan import Plan
@@ -61,7 +61,7 @@ def test_recharge_handed_to_the_other_ugv():
                         "uav1": [{"visit": "a1"}, {"recharge": "g0", "ugv": "ugv0"}]},
                  {"ugv0": [{"recharge": "g0", "uav": "uav1"}, {"recharge": "g1", "uav": "uav0"}], "ugv1": []})
     assert plan.mission_time_s == pytest.approx(620.0)
-    search = _Search(inst, *read_plan(inst, plan), np.random.default_rng(0))
+    search = _Search(inst, read_plan(inst, plan), np.random.default_rng(0))
     assert search.cur[0] == pytest.approx(620.0)  # the fast timer agrees with the simulator
     assert search.reassign(time.perf_counter() + 1.0)
     assert search.cur[0] == pytest.approx(482.8427 + 100.0, abs=0.01)
@@ -119,11 +119,11 @@ def test_plan_read_back_pairs_recharges_per_ugv():
                                  {"visit": "a2"}, {"recharge": "g0", "ugv": "ugv0"}]},
                  {"ugv0": [{"recharge": "g0", "uav": "uav0"}, {"recharge": "g0", "uav": "uav0"}],
                   "ugv1": [{"recharge": "g1", "uav": "uav0"}]})
-    sorties, orders = read_plan(inst, plan)
-    assert orders == {"ugv0": [("uav0", 0), ("uav0", 2)], "ugv1": [("uav0", 1)]}
-    back = write_plan(inst, sorties, orders, {})
+    form = read_plan(inst, plan)
+    assert form.orders == {"ugv0": [("uav0", 0), ("uav0", 2)], "ugv1": [("uav0", 1)]}
+    back = write_plan(inst, form, {})
     assert back.to_dict()["uavs"] == plan.to_dict()["uavs"] and back.to_dict()["ugvs"] == plan.to_dict()["ugvs"]
-    search = _Search(inst, sorties, orders, np.random.default_rng(0))
+    search = _Search(inst, form, np.random.default_rng(0))
     assert search.cur[0] == pytest.approx(plan.mission_time_s)
 
 
@@ -139,7 +139,7 @@ def test_two_opt_uncrosses_a_sortie():
                                  {"recharge": "g0", "ugv": "ugv0"}]},
                  {"ugv0": [{"recharge": "g0", "uav": "uav0"}]})
     assert plan.mission_time_s == pytest.approx(865.03 + 100.0, abs=0.01)
-    search = _Search(inst, *read_plan(inst, plan), np.random.default_rng(0))
+    search = _Search(inst, read_plan(inst, plan), np.random.default_rng(0))
     assert search.two_opt()
     fly = inst.flight_distances
     tasks, land, _ = search.sorties["uav0"][0]
@@ -150,5 +150,5 @@ def test_two_opt_uncrosses_a_sortie():
     for a in range(len(path) - 3):
         for b in range(a + 2, len(path) - 1):
             assert fly[path[a], path[b]] + fly[path[a + 1], path[b + 1]] >= fly[path[a], path[a + 1]] + fly[path[b], path[b + 1]] - 1e-6
-    r = simulate(inst, write_plan(inst, search.sorties, search.orders, {}))
+    r = simulate(inst, write_plan(inst, SearchPlan(search.sorties, search.orders), {}))
     assert r.feasible and r.mission_time_s == pytest.approx(search.cur[0], abs=0.1)

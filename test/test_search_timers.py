@@ -1,7 +1,7 @@
 """The search evaluators are fast paths of the simulator: randomised comparisons hold them to it.
 
 PlanTimer (polish.py) and GroupTimer (improve.py) replay the kernel's rules (simulation/rules.py)
-on the searches' own plan forms. If either drifts from `simulate`, the local searches would
+on the searches' one plan form (plan_forms.SearchPlan; GroupTimer on its index of one UGV's group). If either drifts from `simulate`, the local searches would
 silently optimise the wrong thing; these tests fail instead. Plans come from the randomised greedy
 construction and from random mutations of them (tasks moved between sorties, recharge orders
 swapped, recharges handed to another UGV), under both recharge models, with and without
@@ -14,8 +14,9 @@ import numpy as np
 import pytest
 
 from builders import frozen_mid_mission
-from coroute_ros.heuristics.improve import GroupTimer
-from coroute_ros.heuristics.plan_forms import build, group_form, groups_of, read_plan, write_plan
+from coroute_ros.heuristics.bilevel import plan_bilevel
+from coroute_ros.heuristics.improve import GroupTimer, _stops, _write_group, improve_groups
+from coroute_ros.heuristics.plan_forms import SearchPlan, groups_of, read_plan, start_builder, write_plan
 from coroute_ros.heuristics.polish import PlanTimer
 from coroute_ros.planners.greedy_construct import construct
 from coroute_ros.planners.plan_builder import PlanBuilder
@@ -94,13 +95,13 @@ def test_plan_timer_agrees_with_the_simulator():
         timer = PlanTimer(inst)
         for trial in range(10):
             plan = construct(inst, rng, 0.5).to_plan({})
-            read = read_plan(inst, plan)
-            assert read is not None
-            sorties, orders = read
+            form = read_plan(inst, plan)
+            assert form is not None
+            sorties, orders = form.sorties, form.orders
             for _ in range(int(rng.integers(0, 4))):
                 sorties, orders = mutate(sorties, orders, rng)
             res = timer.evaluate(sorties, orders)
-            r = simulate(inst, write_plan(inst, sorties, orders, {}))
+            r = simulate(inst, write_plan(inst, SearchPlan(sorties, orders), {}))
             broken = {v.rule for v in r.violations} & TIMING_RULES
             if res is None:
                 infeasible += 1
@@ -113,40 +114,152 @@ def test_plan_timer_agrees_with_the_simulator():
     assert checked >= 80 and infeasible >= 10, (checked, infeasible)
 
 
-def test_group_timer_agrees_with_the_built_plan():
-    """GroupTimer times one UGV's group first come, first served at each stop, as bilevel.build
-    assembles it; the plan build makes must simulate to the timer's finish (one group per UGV)."""
+def _steps(plan):
+    d = plan.to_dict()
+    return d["uavs"], d["ugvs"]
+
+
+def _mutate_group(part, rng):
+    """Move a random task of one group's index to another sortie of the group (may break a battery)."""
+    cells = [(k, ui, si) for k, rk in enumerate(part["routes"]) for ui, r in enumerate(rk) for si in range(len(r))]
+    full = [c for c in cells if part["routes"][c[0]][c[1]][c[2]]]
+    if full and rng.random() < 0.3:
+        k, ui, si = full[rng.integers(len(full))]
+        task = part["routes"][k][ui][si].pop()
+        k2, ui2, si2 = cells[rng.integers(len(cells))]
+        part["routes"][k2][ui2][si2].insert(0, task)
+
+
+def _stop_major(form, groups, parts):
+    """The groups' indexes written back with each stop's recharges in UAV order (no timer)."""
+    out = form.copy()
+    for g, uavs in groups.items():
+        seqs, routes = parts[g]["seqs"], parts[g]["routes"]
+        for ui, u in enumerate(uavs):
+            out.sorties[u] = [[list(x), seqs[k], g] for k in range(len(seqs)) for x in routes[k][ui]]
+        count, out.orders[g] = {u: 0 for u in uavs}, []
+        for k in range(len(seqs)):
+            for ui, u in enumerate(uavs):
+                for _ in routes[k][ui]:
+                    out.orders[g].append((u, count[u]))
+                    count[u] += 1
+    return out
+
+
+def test_group_timer_agrees_with_the_simulator():
+    """GroupTimer times one UGV's group first come, first served at each stop; written back into the
+    form in the order it serves them, the plan must simulate to the timer's finish (one group per UGV)."""
     rng = np.random.default_rng(1)
     checked = refused = 0
     for inst in [i for i in instances() if i.state is None]:
         for trial in range(16):
             plan = construct(inst, rng, 0.5).to_plan({})
-            sorties, orders = read_plan(inst, plan)
-            groups = groups_of(sorties)
+            form = read_plan(inst, plan)
+            groups = groups_of(form.sorties)
             if not groups:
                 continue
-            parts = {g: group_form(inst, sorties, orders[g], uavs) for g, uavs in groups.items()}
-            for g, part in parts.items():  # move a random task to another sortie of the group
-                cells = [(k, ui, si) for k, rk in enumerate(part["routes"]) for ui, r in enumerate(rk)
-                         for si in range(len(r))]
-                full = [c for c in cells if part["routes"][c[0]][c[1]][c[2]]]
-                if full and rng.random() < 0.3:
-                    k, ui, si = full[rng.integers(len(full))]
-                    task = part["routes"][k][ui][si].pop()
-                    k2, ui2, si2 = cells[rng.integers(len(cells))]
-                    part["routes"][k2][ui2][si2].insert(0, task)
-            b0 = PlanBuilder(inst)
-            results = {g: GroupTimer(inst, b0, g, uavs).evaluate(parts[g]["seqs"], parts[g]["routes"],
-                                                               parts[g]["required"]) for g, uavs in groups.items()}
-            sol = {key: {g: parts[g][key] for g in groups} for key in ("seqs", "routes", "required")}
-            sol["prelude"] = []
-            built = build(inst, groups, sol).to_plan({})
-            r = simulate(inst, built)
+            seen = {inst.index(inst.depot)}
+            parts = {g: _stops(form, g, uavs, seen) for g, uavs in groups.items()}
+            for part in parts.values():
+                _mutate_group(part, rng)
+            b0 = start_builder(inst, form)
+            timers = {g: GroupTimer(inst, b0, g, uavs) for g, uavs in groups.items()}
+            results = {g: timers[g].evaluate(parts[g]["seqs"], parts[g]["routes"], parts[g]["required"])
+                       for g in groups}
             if any(res is None for res in results.values()):
-                assert not r.feasible, inst.name
+                # the timer refuses only on a battery, which does not depend on the recharge order
+                r = simulate(inst, write_plan(inst, _stop_major(form, groups, parts), {}))
+                assert "battery" in {v.rule for v in r.violations}, inst.name
                 refused += 1
                 continue
+            out = form.copy()
+            for g, uavs in groups.items():
+                _write_group(out, g, uavs, timers[g], parts[g])
+            r = simulate(inst, write_plan(inst, out, {}))
+            assert r.feasible, (inst.name, [str(v) for v in r.violations[:2]])
+            assert max(res[0] for res in results.values()) == pytest.approx(r.mission_time_s, abs=1e-6), inst.name
+            assert sum(res[1] for res in results.values()) == pytest.approx(metres_flown(inst, out.sorties), abs=1e-6)
+            checked += 1
+    assert checked >= 30 and refused >= 3, (checked, refused)
+
+
+def test_group_timer_after_fixed_landings_agrees_with_the_simulator():
+    """From mid-mission states the bilevel heuristic first lands the airborne UAVs (the form's fixed
+    recharges); GroupTimer starts after them, and the written-back plan simulates to its finish."""
+    rng = np.random.default_rng(2)
+    checked = with_fixed = 0
+    for inst in [i for i in instances() if i.state is not None]:
+        plan = plan_bilevel(inst, "gls", time_limit=1.0, improve=False)
+        assert "fallback" not in plan.planner, plan.planner
+        airborne = {u for u, track in PlanBuilder(inst).uavs.items() if track.needs_landing}
+        fixed = {}
+        form0 = read_plan(inst, plan)
+        for g, order in form0.orders.items():  # the airborne UAVs' first recharges lead their UGV's list
+            k = 0
+            while k < len(order) and order[k][1] == 0 and order[k][0] in airborne:
+                k += 1
+            fixed[g] = k
+        form = read_plan(inst, plan, fixed)
+        groups = groups_of(form.sorties)
+        assert groups and sum(form.fixed.values()) == len(airborne)
+        with_fixed += bool(airborne)
+        for trial in range(6):
+            seen = {inst.index(t) for t in inst.start_visited()}
+            seen |= {form.sorties[u][j][1] for g, n in form.fixed.items() for u, j in form.orders[g][:n]}
+            parts = {g: _stops(form, g, uavs, seen) for g, uavs in groups.items()}
+            for part in parts.values():
+                _mutate_group(part, rng)
+            b0 = start_builder(inst, form)
+            timers = {g: GroupTimer(inst, b0, g, uavs) for g, uavs in groups.items()}
+            results = {g: timers[g].evaluate(parts[g]["seqs"], parts[g]["routes"], parts[g]["required"])
+                       for g in groups}
+            if any(res is None for res in results.values()):
+                continue
+            out = form.copy()
+            for g, uavs in groups.items():
+                _write_group(out, g, uavs, timers[g], parts[g])
+            r = simulate(inst, write_plan(inst, out, {}))
             assert r.feasible, (inst.name, [str(v) for v in r.violations[:2]])
             assert max(res[0] for res in results.values()) == pytest.approx(r.mission_time_s, abs=1e-6), inst.name
             checked += 1
-    assert checked >= 30 and refused >= 3, (checked, refused)
+    assert checked >= 10 and with_fixed >= 2, (checked, with_fixed)
+
+
+def test_plan_to_form_and_back_is_identity():
+    """Plan -> SearchPlan -> Plan gives the same steps, and SearchPlan -> Plan -> SearchPlan the same
+    form, for greedy, bilevel and randomly mutated plans (fresh and mid-mission instances)."""
+    rng = np.random.default_rng(3)
+    n = 0
+    for inst in instances():
+        plans = [construct(inst, rng, 0.5).to_plan({}) for _ in range(4)]
+        plans.append(plan_bilevel(inst, "gls", time_limit=0.5))
+        for plan in plans:
+            form = read_plan(inst, plan)
+            assert form is not None
+            assert _steps(write_plan(inst, form, {})) == _steps(plan)
+            for _ in range(3):
+                sorties, orders = mutate(form.sorties, form.orders, rng)
+                form2 = SearchPlan(sorties, orders)
+                back = read_plan(inst, write_plan(inst, form2, {}))
+                assert back.sorties == form2.sorties and back.orders == form2.orders
+                n += 1
+    assert n >= 100
+
+
+def test_group_search_keeps_form_and_simulator_in_step():
+    """improve_groups returns a form whose plan the simulator times to GroupTimer's finish."""
+    rng = np.random.default_rng(4)
+    for inst in [i for i in instances() if i.state is None][:6]:
+        form = read_plan(inst, construct(inst, rng, 0.5).to_plan({}))
+        groups = groups_of(form.sorties)
+        if not groups:
+            continue
+        out = improve_groups(inst, form, groups, float("inf"), np.random.default_rng(0), rounds=1)
+        seen = {inst.index(inst.depot)}
+        b0 = start_builder(inst, out)
+        finish = max(GroupTimer(inst, b0, g, uavs).evaluate(**{k: v for k, v in _stops(out, g, uavs, seen).items()})[0]
+                     for g, uavs in groups.items())
+        r = simulate(inst, write_plan(inst, out, {}))
+        assert r.feasible
+        assert r.mission_time_s == pytest.approx(finish, abs=0.1)
+        assert r.mission_time_s <= simulate(inst, write_plan(inst, form, {})).mission_time_s + 1e-6

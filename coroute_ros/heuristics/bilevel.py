@@ -7,7 +7,8 @@ goes to its nearest stop, giving one subproblem per stop (source stop -> destina
 Inner level: per subproblem an E-VRPTW for the UAVs riding with that UGV (evrptw.solve_evrptw),
 under guided local search, tabu search or simulated annealing. The plan is then assembled with
 PlanBuilder, which applies the simulator's rules (UGV waits for UAVs, UAVs wait for the UGV, one
-UAV recharged at a time); `plan_bilevel` runs it under the planner contract (planners/contract.py:
+UAV recharged at a time), and the plan-level local search (improve.py) works on it as the
+searches' one form (plan_forms.SearchPlan); `plan_bilevel` runs it under the planner contract (planners/contract.py:
 the simulator judges, and if anything fails the greedy constructive plan is returned instead, with
 planner["fallback"] saying why).
 
@@ -35,8 +36,8 @@ from ..simulation.simulator import simulate
 from ..planners.defaults import BILEVEL_TIME_LIMIT_S
 from ..planners.plan_builder import PlanBuilder
 from .evrptw import VehicleStart, solve_evrptw
-from .improve import GroupTimer, improve_group
-from .plan_forms import apply_sorties, build, finish, prelude_builder
+from .improve import improve_groups
+from .plan_forms import read_plan, write_plan
 from .set_cover import CoverError, assign_to_stops, min_set_cover
 from .tsp import _metaheuristic, route_ugvs
 
@@ -114,42 +115,31 @@ def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve=T
         got = _solve_once(inst, stops, radius, metaheuristic, max(share, 0.05), dict(info))
         if got is None:
             continue
-        b, sol, sinfo = got
+        b, fixed, sinfo = got
         t_end = b.mission_time()
         tried.append({"stops": len(stops), "mission_time_s": round(t_end, 1)})
         if t_end < best_t:
-            best, best_t = (sol, sinfo), t_end
+            best, best_t = (b.to_plan(sinfo), fixed), t_end
     if best is None:
         return None
-    sol, sinfo = best
-    plan = build(inst, groups, sol).to_plan(sinfo)
+    plan, fixed = best
     plan.planner["variants"] = tried
     if improve:
-        plan = _improve(inst, groups, sol, plan, t0 + limit, seed)
+        plan = _improve(inst, groups, plan, fixed, t0 + limit, seed)
     return plan  # the planner contract judges it
 
 
-def _improve(inst, groups, sol, plan, deadline, seed):
-    """Plan-level local search (improve.py) on every UGV group, critical group first."""
-    b0 = prelude_builder(inst, sol)
-    rng = np.random.default_rng(seed)
-    timers = {g: GroupTimer(inst, b0, g, uavs) for g, uavs in groups.items()}
-    parts = {g: {"seqs": sol["seqs"][g], "routes": [[[list(s) for s in r] for r in rk] for rk in sol["routes"][g]],
-                 "required": sol["required"][g]} for g in groups}
-    finish = {g: (timers[g].evaluate(parts[g]["seqs"], parts[g]["routes"], parts[g]["required"]) or (math.inf,))[0]
-              for g in groups}
-    order = sorted(groups, key=lambda g: -finish[g])
-    for i, g in enumerate(order):
-        now = time.perf_counter()
-        slot = now + max(0.0, deadline - now) / (len(order) - i) * (1.5 if i == 0 and len(order) > 1 else 1.0)
-        improve_group(timers[g], parts[g], min(slot, deadline), rng)
-    new_sol = {"seqs": {g: parts[g]["seqs"] for g in groups}, "routes": {g: parts[g]["routes"] for g in groups},
-               "required": {g: parts[g]["required"] for g in groups}, "prelude": sol.get("prelude", [])}
-    b = build(inst, groups, new_sol)
-    if not b.all_visited():
+def _improve(inst, groups, plan, fixed, deadline, seed):
+    """Plan-level local search (improve.py) on every UGV group, critical group first, after the
+    landings of UAVs airborne at the start (`fixed`: per UGV, how many of its first recharges)."""
+    form = read_plan(inst, plan, fixed)
+    if form is None:
         return plan
-    new = b.to_plan(dict(plan.planner))
-    if simulate(inst, new).feasible and new.mission_time_s <= plan.mission_time_s + 1e-6:
+    form = improve_groups(inst, form, groups, deadline, np.random.default_rng(seed), critical_first=True)
+    new = write_plan(inst, form, plan.planner)
+    r = simulate(inst, new)
+    if r.feasible and r.mission_time_s <= plan.mission_time_s + 1e-6:
+        new.mission_time_s = r.mission_time_s
         new.planner["improved_from_s"] = round(plan.mission_time_s, 1)
         return new
     return plan
@@ -198,8 +188,7 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
     inner = max(0.05, budget - (time.perf_counter() - t_start))
     p, rules = inst.params, b.rules
     fallbacks = 0
-    sol = {"seqs": {g: [] for g in ugv_names}, "routes": {g: [] for g in ugv_names},
-           "required": {g: [] for g in ugv_names}, "prelude": prelude}
+    stops_made = 0
     for g in ugv_names:
         uavs = groups[g]
         for k, s in enumerate(seqs[g]):
@@ -220,15 +209,16 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
                 fallbacks += 1
                 routes_v = _star_sorties(b, uavs, tasks, s)
             apply_sorties(b, g, uavs, routes_v, s)
-            sol["seqs"][g].append(s)
-            sol["routes"][g].append([[list(x) for x in r] for r in routes_v])
-            sol["required"][g].append(require_dest)
+            stops_made += 1
     if not finish(b, groups):
         return None
     info.update({"stops": [inst.tasks[s].id for s in stops],
                  "ugv_routes": {g: [inst.tasks[s].id for s in seqs[g]] for g in ugv_names},
-                 "subproblems": sum(len(v) for v in sol["seqs"].values()), "subproblem_fallbacks": fallbacks})
-    return b, sol, info
+                 "subproblems": stops_made, "subproblem_fallbacks": fallbacks})
+    fixed = {}
+    for _, g, _ in prelude:
+        fixed[g] = fixed.get(g, 0) + 1
+    return b, fixed, info
 
 
 
@@ -293,3 +283,33 @@ def _star_sorties(b: PlanBuilder, uavs, tasks, dest):
     return [routes[u] for u in uavs]
 
 
+def finish(b: PlanBuilder, groups) -> bool:
+    """UAVs still airborne (only from a mid-mission state) land at the nearest ground point on
+    their UGV; True when every task is visited."""
+    for g, uavs in groups.items():
+        for u in uavs:
+            if b.uavs[u].needs_landing:
+                b.recharge(u, g, b.nearest_ground(b.uavs[u].pos))
+    return b.all_visited()
+
+
+def apply_sorties(b: PlanBuilder, ugv: str, uavs, routes_v, dest) -> None:
+    """Add one stop's sorties (per UAV, a list of task lists ending at `dest`) in landing order, so
+    the UGV recharges UAVs first come, first served."""
+    pending = {u: list(r) for u, r in zip(uavs, routes_v) if r}
+    flight_s = b.rules.flight_s
+    while pending:
+        def landing(u):
+            track = b.uavs[u]
+            pos, t = track.pos, track.t
+            for j in list(pending[u][0]) + [dest]:
+                t += flight_s(b.fly[pos, j])
+                pos = j
+            return t
+        u = min(pending, key=lambda name: (landing(name), name))
+        sortie = pending[u].pop(0)
+        for j in sortie:
+            b.visit(u, j)
+        b.recharge(u, ugv, dest)
+        if not pending[u]:
+            del pending[u]

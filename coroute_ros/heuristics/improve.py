@@ -8,19 +8,29 @@ Each candidate is timed by a fast replay of the simulator's rules for that group
 waits, one recharge at a time, exact battery; simulation/rules.py's constants and `Rules.recharge`,
 held to `simulate` by test_search_timers.py); a move is kept when the group's finish time drops
 (or stays and the flown distance drops). Groups never share agents, so they are timed apart.
+
+The search reads and returns the searches' one plan form (plan_forms.SearchPlan): `improve_groups`
+indexes each group's recharges by stop (consecutive recharges at one point are one stop; per stop
+each UAV's sorties ending there; which stops must keep a landing), searches that index, and writes
+the group back into the form in the order GroupTimer serves it.
 """
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 
 from ..simulation.rules import BATTERY_SLACK_J, rules_of
+from .plan_forms import SearchPlan, start_builder
 
 EPS_T = 1e-6
 
 
 class GroupTimer:
+    """(finish, flown metres) of one UGV's group from the state of PlanBuilder `b0` (the form's
+    fixed recharges flown), its stops' recharges timed first come, first served."""
+
     def __init__(self, inst, b0, ugv, uavs):
         self.rules = rules = rules_of(inst)
         self.fly, self.road = inst.flight_distances, inst.roads.distances
@@ -35,9 +45,10 @@ class GroupTimer:
         self.t0 = b0.inst.start_time()
         self.ground_points = inst.ground_indices
 
-    def evaluate(self, seqs, routes, required):
+    def evaluate(self, seqs, routes, required, served=None):
         """(finish time, flown metres) of the group, or None when a battery runs dry or a stop that
-        must be visited gets no recharge."""
+        must be visited gets no recharge. `served` (a list) receives (uav, stop) per recharge in
+        the order the UGV serves them (each stop first come, first served)."""
         fly, road, v, epm = self._fly, self._road, self.v, self.epm
         recharge = self.rules.recharge
         U = {u: list(self.start_uav[u]) for u in self.uavs}
@@ -69,11 +80,84 @@ class GroupTimer:
                     pos = j
                 if not pending[u]:
                     del pending[u]
+                if served is not None:
+                    served.append((u, k))
                 _, end = recharge(landing, gt + road[gnode][dnode] / self.vg, bat)
                 gnode, gt = dnode, end
                 U[u] = [dest, gt, self.full]
         finish = max([self.t0, gt] + [x[1] for x in U.values()])
         return finish, flown
+
+
+def improve_groups(inst, form: SearchPlan, groups: dict, deadline: float, rng: np.random.Generator,
+                   rounds: int | None = None, critical_first: bool = False) -> SearchPlan:
+    """improve_group on every UGV group {ugv: [uavs]} of `form` (every UAV recharging on its group's
+    UGV only), each with an equal share of the time left, or (`critical_first`, the bilevel
+    heuristic's choice) the group that finishes last first, with half as much again. Returns a new
+    SearchPlan; a group the timer refuses from the start is left as it was."""
+    start = start_builder(inst, form)
+    seen = {inst.index(t) for t in inst.start_visited()}
+    seen |= {form.sorties[u][j][1] for g, n in form.fixed.items() for u, j in form.orders[g][:n]}
+    timers = {g: GroupTimer(inst, start, g, uavs) for g, uavs in groups.items()}
+    parts = {g: _stops(form, g, uavs, seen) for g, uavs in groups.items()}
+    order = list(groups)
+    if critical_first:
+        finish = {g: (timers[g].evaluate(parts[g]["seqs"], parts[g]["routes"], parts[g]["required"]) or (math.inf,))[0]
+                  for g in groups}
+        order = sorted(groups, key=lambda g: -finish[g])
+    for i, g in enumerate(order):
+        now = time.perf_counter()
+        share = max(0.0, deadline - now) / (len(order) - i)
+        if critical_first:
+            slot = min(now + share * (1.5 if i == 0 and len(order) > 1 else 1.0), deadline)
+        else:
+            slot = now + share
+        improve_group(timers[g], parts[g], slot, rng, rounds=rounds)
+    out = form.copy()
+    for g, uavs in groups.items():
+        _write_group(out, g, uavs, timers[g], parts[g])
+    return out
+
+
+def _stops(form: SearchPlan, g, uavs, seen) -> dict:
+    """The search's index of one group: its stops in order ("seqs"; consecutive recharges at one
+    point are one stop), per stop each UAV's sorties ending there ("routes"), and which stops must
+    keep a landing ("required": the first landing at a point nothing else visits, nor was visited
+    before: `seen`)."""
+    seqs, routes = [], []
+    for u, j in form.orders[g][form.fixed.get(g, 0):]:
+        tasks, land, _ = form.sorties[u][j]
+        if not seqs or seqs[-1] != land:
+            seqs.append(land)
+            routes.append([[] for _ in uavs])
+        routes[-1][uavs.index(u)].append(list(tasks))
+    flown = {t for rk in routes for r in rk for s in r for t in s}
+    seen, required = set(seen), []
+    for p in seqs:
+        required.append(p not in flown and p not in seen)
+        seen.add(p)
+    return {"seqs": seqs, "routes": routes, "required": required}
+
+
+def _write_group(form: SearchPlan, g, uavs, timer: GroupTimer, part: dict) -> None:
+    """Put a group's searched stops back into `form` (in place): each UAV's sorties after its fixed
+    ones, the UGV's recharges after its fixed ones in the order the timer serves them."""
+    served = []
+    if timer.evaluate(part["seqs"], part["routes"], part["required"], served) is None:
+        return
+    prefix = form.orders[g][:form.fixed.get(g, 0)]
+    count = {u: 0 for u in uavs}
+    for u, j in prefix:
+        count[u] = max(count[u], j + 1)
+    seqs = part["seqs"]
+    for ui, u in enumerate(uavs):
+        form.sorties[u] = form.sorties[u][:count[u]] + [[list(s), seqs[k], g] for k in range(len(seqs))
+                                                        for s in part["routes"][k][ui]]
+    order = list(prefix)
+    for u, _ in served:
+        order.append((u, count[u]))
+        count[u] += 1
+    form.orders[g] = order
 
 
 def improves(res, cur) -> bool:

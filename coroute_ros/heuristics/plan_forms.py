@@ -1,19 +1,22 @@
-"""The searches' plan forms, and every conversion between them and `Plan`, in one place.
+"""The searches' one plan form, `SearchPlan`, and its conversion to and from `Plan` (here only).
 
-Sorties form (the shared currency of the searches): sorties {uav: [[tasks], landing, ugv]} (task
-indices; every sortie ends with a recharge at `landing` on `ugv`) and orders {ugv: [(uav, sortie
-index)]} (each UGV's recharges in order). polish.py searches it directly (PlanTimer times it).
+A SearchPlan is a plan as the local searches see it:
+- sorties {uav: [[tasks], landing, ugv]}: per UAV, what it flies between recharges (task indices),
+  each sortie ending with a recharge at ground point `landing` on `ugv`;
+- orders {ugv: [(uav, sortie index)]}: each UGV's recharges in the order it serves them;
+- fixed {ugv: n}: the first n recharges of each UGV stay as they are (the landings of UAVs airborne
+  at a mid-mission start, which the bilevel heuristic makes first); the searches start after them.
 
-Group form (improve.py's search and the bilevel heuristic's solution): per UGV group, "seqs" (its
-stops in order), "routes" (per stop, each UAV's sorties ending there) and "required" (stops that
-must keep a landing), plus "prelude" (recharges of UAVs airborne at a mid-mission start). It is
-the sorties form of groups where every UAV recharges on one UGV, with each stop's recharges
-timed first come, first served (GroupTimer, and `build` below, which replays it with PlanBuilder).
-
-Conversions: Plan -> sorties (`read_plan`), sorties -> Plan (`write_plan`), sorties -> groups
-(`groups_of`, `group_form`), groups -> Plan (`build`, then PlanBuilder.to_plan).
+polish.py searches it directly (PlanTimer times it); improve.py's group search (the bilevel
+heuristic's and polish's first stage) reads one UGV's group from it, searches the group's stops,
+and writes the group back (GroupTimer times the group and says in which order each stop's
+recharges come, first come, first served); the bilevel heuristic builds its plan with PlanBuilder
+and hands it over as a SearchPlan. `read_plan` (Plan -> SearchPlan) and `write_plan`
+(SearchPlan -> Plan) are the only conversions.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass, field
 
 from ..planners.plan_builder import PlanBuilder
 from ..problem.instance import Instance
@@ -21,10 +24,20 @@ from ..simulation.plan import RECHARGE, VISIT, Plan, Step
 from ..simulation.rules import pair_recharges
 
 
-def read_plan(inst: Instance, plan: Plan):
-    """(sorties {uav: [[tasks], landing, ugv]}, orders {ugv: [(uav, sortie)]}) or None if the
-    plan has visits after a UAV's last recharge or recharge lists that do not match (paired as the
-    simulator pairs them: rules.pair_recharges)."""
+@dataclass
+class SearchPlan:
+    sorties: dict  # uav -> [[tasks], landing, ugv]
+    orders: dict  # ugv -> [(uav, sortie index)]
+    fixed: dict = field(default_factory=dict)  # ugv -> leading recharges the searches keep
+
+    def copy(self) -> "SearchPlan":
+        return SearchPlan({u: [[list(t), l, g] for t, l, g in ss] for u, ss in self.sorties.items()},
+                          {g: list(o) for g, o in self.orders.items()}, dict(self.fixed))
+
+
+def read_plan(inst: Instance, plan: Plan, fixed: dict | None = None) -> SearchPlan | None:
+    """The plan as a SearchPlan, or None if it has visits after a UAV's last recharge or recharge
+    lists that do not match (paired as the simulator pairs them: rules.pair_recharges)."""
     uav_routes = {u: plan.uavs.get(u, []) for u in inst.team.uavs}
     ugv_routes = {g: plan.ugvs.get(g, []) for g in inst.team.ugvs}
     sorties, sortie_of = {}, {}
@@ -54,14 +67,16 @@ def read_plan(inst: Instance, plan: Plan):
                 return None
             u, ku = by_ugv[g, kg]
             orders[g].append((u, sortie_of[u, ku]))
-    return sorties, orders
+    return SearchPlan(sorties, orders, {g: n for g, n in (fixed or {}).items() if n})
 
 
-def write_plan(inst: Instance, sorties: dict, orders: dict, planner: dict) -> Plan:
+def write_plan(inst: Instance, form: SearchPlan, planner: dict) -> Plan:
+    """The SearchPlan as a Plan (mission time unset: the simulator times it)."""
     ids = [t.id for t in inst.tasks]
+    sorties = form.sorties
     uavs = {u: [st for tasks, land, g in ss for st in [Step(VISIT, ids[k]) for k in tasks] + [Step(RECHARGE, ids[land], g)]]
             for u, ss in sorties.items()}
-    ugvs = {g: [Step(RECHARGE, ids[sorties[u][j][1]], u) for u, j in order] for g, order in orders.items()}
+    ugvs = {g: [Step(RECHARGE, ids[sorties[u][j][1]], u) for u, j in order] for g, order in form.orders.items()}
     return Plan(inst.name, uavs, ugvs, None, dict(planner))
 
 
@@ -77,67 +92,13 @@ def groups_of(sorties: dict):
     return groups
 
 
-def group_form(inst: Instance, sorties: dict, order: list, uavs: list) -> dict:
-    """improve.py's form of one UGV's group: its stops (consecutive recharges at one point are one
-    stop), per stop each UAV's sorties ending there, and which stops must keep a landing."""
-    seqs, routes = [], []
-    for u, j in order:
-        tasks, land, _ = sorties[u][j]
-        if not seqs or seqs[-1] != land:
-            seqs.append(land)
-            routes.append([[] for _ in uavs])
-        routes[-1][uavs.index(u)].append(list(tasks))
-    flown = {t for rk in routes for r in rk for s in r for t in s}
-    seen, required = {inst.index(inst.depot)}, []
-    for p in seqs:  # the first landing at a point nothing else visits must stay
-        required.append(p not in flown and p not in seen)
-        seen.add(p)
-    return {"seqs": seqs, "routes": routes, "required": required}
-
-
-def prelude_builder(inst: Instance, sol) -> PlanBuilder:
+def start_builder(inst: Instance, form: SearchPlan) -> PlanBuilder:
+    """A PlanBuilder that has flown the form's fixed recharges: where the searches start."""
     b = PlanBuilder(inst)
-    for u, g, point in sol.get("prelude", []):
-        b.recharge(u, g, point)
+    for g, n in form.fixed.items():
+        for u, j in form.orders[g][:n]:
+            tasks, land, _ = form.sorties[u][j]
+            for k in tasks:
+                b.visit(u, k)
+            b.recharge(u, g, land)
     return b
-
-
-def build(inst: Instance, groups, sol) -> PlanBuilder:
-    """Replay a solution (per UGV: stops in order, per stop the UAVs' sorties) with PlanBuilder."""
-    b = prelude_builder(inst, sol)
-    for g, uavs in groups.items():
-        for s, routes_v in zip(sol["seqs"][g], sol["routes"][g]):
-            apply_sorties(b, g, uavs, routes_v, s)
-    finish(b, groups)
-    return b
-
-
-def finish(b: PlanBuilder, groups) -> bool:
-    """UAVs still airborne (only from a mid-mission state) land at the nearest ground point on
-    their UGV; True when every task is visited."""
-    for g, uavs in groups.items():
-        for u in uavs:
-            if b.uavs[u].needs_landing:
-                b.recharge(u, g, b.nearest_ground(b.uavs[u].pos))
-    return b.all_visited()
-
-
-def apply_sorties(b: PlanBuilder, ugv: str, uavs, routes_v, dest) -> None:
-    """Add the sorties in landing order, so the UGV recharges UAVs first come, first served."""
-    pending = {u: list(r) for u, r in zip(uavs, routes_v) if r}
-    flight_s = b.rules.flight_s
-    while pending:
-        def landing(u):
-            track = b.uavs[u]
-            pos, t = track.pos, track.t
-            for j in list(pending[u][0]) + [dest]:
-                t += flight_s(b.fly[pos, j])
-                pos = j
-            return t
-        u = min(pending, key=lambda name: (landing(name), name))
-        sortie = pending[u].pop(0)
-        for j in sortie:
-            b.visit(u, j)
-        b.recharge(u, ugv, dest)
-        if not pending[u]:
-            del pending[u]

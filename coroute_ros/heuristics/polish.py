@@ -1,8 +1,8 @@
 """A local search after any planner: shorter missions from a finished, feasible plan.
 
-The plan is read as sorties (per UAV: the tasks flown, then the landing point and the UGV that
-recharges it there) and, per UGV, the order of its recharges (plan_forms.py: the searches' form). A fast timer replays the
-simulator's rules on that form (a recharge starts when both the UAV has landed and the UGV has
+The plan is read as the searches' one form (plan_forms.SearchPlan): sorties (per UAV: the tasks
+flown, then the landing point and the UGV that recharges it there) and, per UGV, the order of its
+recharges. A fast timer replays the simulator's rules on that form (a recharge starts when both the UAV has landed and the UGV has
 driven there after its previous recharge; exact battery per sortie; deadlock = infeasible). The
 moves keep the pairing of recharges and change what is flown:
 - merge a sortie into the same UAV's next one (one recharge fewer; a landing point nothing else
@@ -25,15 +25,14 @@ from collections import Counter
 
 import numpy as np
 
-from ..planners.plan_builder import PlanBuilder
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
 from ..simulation.rules import BATTERY_SLACK_J, rules_of
 from ..simulation.simulator import simulate
-from .improve import GroupTimer, _cheapest_insert, improve_group, improves
-from .plan_forms import build, group_form, groups_of, read_plan, write_plan
+from .improve import _cheapest_insert, improve_groups, improves
+from .plan_forms import SearchPlan, groups_of, read_plan, write_plan
 
-__all__ = ["PlanTimer", "polish", "read_plan", "write_plan"]
+__all__ = ["PlanTimer", "polish", "read_plan", "write_plan", "SearchPlan"]
 
 MAX_TARGETS = 6  # cheapest insertion places tried per relocated task
 
@@ -102,9 +101,9 @@ class PlanTimer:
 
 
 class _Search:
-    def __init__(self, inst: Instance, sorties, orders, rng):
+    def __init__(self, inst: Instance, form: SearchPlan, rng):
         self.inst, self.timer, self.rng = inst, PlanTimer(inst), rng
-        self.sorties, self.orders = sorties, orders
+        self.sorties, self.orders = sorties, orders = form.sorties, form.orders
         self.ground = inst.ground_indices
         self.always = {inst.index(inst.depot)} | (
             {inst.index(v) for v in inst.state.visited} | {inst.index(s.at) for s in inst.state.uavs.values()}
@@ -406,10 +405,10 @@ def polish(inst: Instance, plan: Plan, deadline: float, seed: int = 0, rounds: i
 
 
 def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, rounds) -> Plan | None:
-    read = read_plan(inst, plan)
-    if read is None:
+    form = read_plan(inst, plan)
+    if form is None:
         return None
-    search = _Search(inst, *read, np.random.default_rng(seed))
+    search = _Search(inst, form, np.random.default_rng(seed))
     if search.cur is None:
         return None
     search.descend(deadline)
@@ -425,7 +424,7 @@ def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, roun
         if improves(search.cur, best[0]):
             best = (search.cur, search._copy())
     sorties, orders = best[1]
-    new = write_plan(inst, sorties, orders, plan.planner)
+    new = write_plan(inst, SearchPlan(sorties, orders), plan.planner)
     r = simulate(inst, new)
     if r.feasible and r.mission_time_s < plan.mission_time_s - 1e-6:
         new.mission_time_s = r.mission_time_s
@@ -439,24 +438,14 @@ def _polish_by_groups(inst: Instance, plan: Plan, deadline: float, seed: int, ro
     re-times each stop's recharges first come, first served and shifts sorties between stops."""
     if inst.state is not None:
         return None  # mid-mission starts may be airborne: improve.py's timer assumes they are not
-    read = read_plan(inst, plan)
-    groups = None if read is None else groups_of(read[0])
+    form = read_plan(inst, plan)
+    groups = None if form is None else groups_of(form.sorties)
     if not groups:
         return None
-    parts = {g: group_form(inst, read[0], read[1][g], uavs) for g, uavs in groups.items()}
-    b0 = PlanBuilder(inst)
-    rng = np.random.default_rng(seed)
-    order = list(groups)
-    for i, g in enumerate(order):
-        now = time.perf_counter()
-        slot = now + max(0.0, deadline - now) / (len(order) - i)
-        improve_group(GroupTimer(inst, b0, g, groups[g]), parts[g], slot, rng, rounds=rounds)
-    sol = {k: {g: parts[g][k] for g in groups} for k in ("seqs", "routes", "required")}
-    sol["prelude"] = []
-    b = build(inst, groups, sol)
-    if not b.all_visited():
-        return None
-    new = b.to_plan(dict(plan.planner))
-    if simulate(inst, new).feasible and new.mission_time_s < plan.mission_time_s - 1e-6:
+    form = improve_groups(inst, form, groups, deadline, np.random.default_rng(seed), rounds=rounds)
+    new = write_plan(inst, form, plan.planner)
+    r = simulate(inst, new)
+    if r.feasible and r.mission_time_s < plan.mission_time_s - 1e-6:
+        new.mission_time_s = r.mission_time_s
         return new
     return None
