@@ -4,8 +4,8 @@ import time
 
 import numpy as np
 import pytest
-
 from builders import tiny_instance
+
 from coroute_ros.heuristics.polish import SearchPlan, _Search, polish, read_plan
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.generator import generate

@@ -12,11 +12,22 @@ import dataclasses
 
 import numpy as np
 import pytest
-
 from builders import frozen_mid_mission
+
 from coroute_ros.heuristics.bilevel import plan_bilevel
-from coroute_ros.heuristics.improve import GroupTimer, _stops, _write_group, improve_groups
-from coroute_ros.heuristics.plan_forms import SearchPlan, groups_of, read_plan, start_builder, write_plan
+from coroute_ros.heuristics.improve import (
+    GroupTimer,
+    _stops,
+    _write_group,
+    improve_groups,
+)
+from coroute_ros.heuristics.plan_forms import (
+    SearchPlan,
+    groups_of,
+    read_plan,
+    start_builder,
+    write_plan,
+)
 from coroute_ros.heuristics.polish import PlanTimer
 from coroute_ros.planners.greedy_construct import construct
 from coroute_ros.planners.plan_builder import PlanBuilder
