@@ -132,7 +132,7 @@ def test_vehicle_aware_warm_start_equals_the_model_it_starts_from():
         before, _, _ = rollout(old, env, batch, old.encode(batch), 1, "greedy")
         same, _, _ = rollout(new, env, batch, new.encode(batch), 1, "greedy")
         torch.nn.init.normal_(new.vehicle_embed.weight, std=1.0)
-        new.node_bias[0].weight[:, 5:].normal_(std=1.0)
+        new.node_bias_vehicle.weight.normal_(std=1.0)
         changed, _, _ = rollout(new, env, batch, new.encode(batch), 1, "greedy")
     assert torch.equal(before, same)
     paper = ~batch.vehicle.any(1)

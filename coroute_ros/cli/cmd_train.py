@@ -59,6 +59,8 @@ def register(sub):
     p.add_argument("--vehicles", choices=("paper", "random"), default="paper",
                    help="paper: the default vehicles; random: each instance draws a vehicle set (battery 0.6-1.8x, "
                         "UAV 7-16 m/s, UGV 2.5-8 m/s, recharge 5-30 min, some linear) and the model is vehicle-aware")
+    p.add_argument("--new-lr-scale", type=float, default=1.0,
+                   help="learning-rate factor of the vehicle inputs (zero-initialised on a warm start)")
     p.add_argument("--paper-share", type=float, default=0.3,
                    help="with --vehicles random: the share of instances that keep the paper's vehicles")
     p.add_argument("--val-per-config", type=int, default=16)
@@ -94,6 +96,8 @@ def run(args) -> int:
     for name in ("samples", "epoch_steps", "batch_nodes", "threads"):
         if getattr(args, name) < 1:
             raise InputError("--" + name.replace("_", "-"), "must be >= 1")
+    if not args.new_lr_scale > 0:
+        raise InputError("--new-lr-scale", f"must be > 0, got {args.new_lr_scale}")
     if not 0.0 <= args.paper_share <= 1.0:
         raise InputError("--paper-share", f"must be between 0 and 1, got {args.paper_share}")
     if not args.lr > 0:
@@ -112,6 +116,7 @@ def run(args) -> int:
                       batch_nodes=args.batch_nodes, lr=args.lr, lr_decay=args.lr_decay, sizes=sizes,
                       size_weights=sw, teams=teams, team_weights=tw, warmup_steps=args.warmup_steps,
                       dist=args.dist, vehicles=args.vehicles, paper_share=args.paper_share,
+                      new_lr_scale=args.new_lr_scale,
                       agent_selection=args.agent_selection, assignment=args.assignment,
                       val_per_config=args.val_per_config,
                       val_samples=args.val_samples,

@@ -159,16 +159,17 @@ class CoroutePolicy(nn.Module):
         # vehicles) added to every node's input embedding and fed to the dynamic biases. All their
         # weights start at zero, so a warm start from a model without them is that model exactly.
         self.vehicle_aware = vehicle_aware
-        k = len(VEHICLE_FEATURES) if vehicle_aware else 0
         if vehicle_aware:
             self.vehicle_embed = nn.Linear(len(VEHICLE_FEATURES), d, bias=False)
             nn.init.zeros_(self.vehicle_embed.weight)
         if dynamic:
-            self.node_bias = _bias_mlp(5 + k, 2)  # -> (visit i, recharge at i)
-            self.ugv_bias = _bias_mlp(3 + k, 1)
-            if vehicle_aware:
-                nn.init.zeros_(self.node_bias[0].weight[:, 5:])
-                nn.init.zeros_(self.ugv_bias[0].weight[:, 3:])
+            self.node_bias = _bias_mlp(5, 2)  # -> (visit i, recharge at i)
+            self.ugv_bias = _bias_mlp(3, 1)
+            if vehicle_aware:  # the vehicle features' share of the bias MLPs' hidden layers
+                self.node_bias_vehicle = nn.Linear(len(VEHICLE_FEATURES), self.node_bias[0].out_features, bias=False)
+                self.ugv_bias_vehicle = nn.Linear(len(VEHICLE_FEATURES), self.ugv_bias[0].out_features, bias=False)
+                nn.init.zeros_(self.node_bias_vehicle.weight)
+                nn.init.zeros_(self.ugv_bias_vehicle.weight)
         self.encode_calls = 0  # instances encoded so far (tests check the cache is shared)
 
     # ---- encoder ------------------------------------------------------------------------------
@@ -328,11 +329,16 @@ class CoroutePolicy(nn.Module):
         wait = (ugv_at - arrive).clamp(-5.0, 5.0)
         delay = (torch.maximum(arrive, ugv_at) - clock).clamp(0.0, 10.0)
         f = torch.stack([2.0 * fly, fuel_after.clamp(-2.0, 2.0), home.clamp(0.0, 2.0), wait, 0.5 * delay], -1)
-        if self.vehicle_aware:
-            f = torch.cat([f, cache.vehicle[inst].to(f.dtype)], -1)
-        out = self.node_bias(f)  # [K, 2]: visit i, recharge at i
+        out = self._bias(self.node_bias, f, self.node_bias_vehicle(cache.vehicle)[inst] if self.vehicle_aware else None)
         bias = bias.index_put((r, i), out[:, 0])
         return bias.index_put((r, i + n), out[:, 1])
+
+    @staticmethod
+    def _bias(mlp, f, vehicle_hidden):
+        """A bias MLP on features f, plus the vehicle features' share of its hidden layer (if any)."""
+        if vehicle_hidden is None:
+            return mlp(f)  # [K, 2]: visit i, recharge at i (or [r, L, 1] for the UGV head)
+        return mlp[2](mlp[1](mlp[0](f) + vehicle_hidden.to(f.dtype)))
 
     def _ugv_logits(self, cache, obs, idx, rows):
         """Scores [r, L] of the L candidate landing points `cand` [r, L] of the UGV rows `rows`."""
@@ -360,10 +366,8 @@ class CoroutePolicy(nn.Module):
             arrive = clock_h + drive
             f = torch.stack([2.0 * drive.clamp(max=5.0), (arrive - lt_h).clamp(-5.0, 5.0),
                              (lt_h - clock_h).clamp(-5.0, 5.0)], -1)
-            if self.vehicle_aware:
-                veh = cache.vehicle[ridx].to(f.dtype)  # [r, K]
-                f = torch.cat([f, veh[:, None, :].expand(-1, f.shape[1], -1)], -1)
-            score = score + self.ugv_bias(f).squeeze(-1)
+            veh = self.ugv_bias_vehicle(cache.vehicle)[ridx][:, None, :] if self.vehicle_aware else None
+            score = score + self._bias(self.ugv_bias, f, veh).squeeze(-1)
         return self.clip * torch.tanh(score), cand
 
     # ---- whole rollouts (what DistributedDataParallel wraps) ------------------------------
@@ -386,20 +390,14 @@ class CoroutePolicy(nn.Module):
         return model
 
     def load_compatible(self, state: dict) -> None:
-        """load_state_dict, allowing only the zero-initialised extras to be missing: the dynamic heads,
-        and, for a vehicle-aware model, the vehicle inputs (the bias MLPs' first layers then get the
-        old weights in their first columns and zeros for the vehicle features)."""
-        state = dict(state)
-        own = self.state_dict()
-        for key in ("node_bias.0.weight", "ugv_bias.0.weight"):
-            if key in state and key in own and state[key].shape[1] < own[key].shape[1]:
-                grown = torch.zeros_like(own[key])
-                grown[:, :state[key].shape[1]] = state[key]
-                state[key] = grown
+        """load_state_dict, allowing only the zero-initialised extras to be missing: the dynamic heads
+        and the vehicle inputs (`vehicle_aware`)."""
         missing, unexpected = self.load_state_dict(state, strict=False)
-        bad = [k for k in missing if not k.startswith(("node_bias.", "ugv_bias.", "vehicle_embed."))]
+        bad = [k for k in missing if not k.startswith(("node_bias", "ugv_bias", "vehicle_embed."))]
         if bad or unexpected:
             raise RuntimeError(f"incompatible weights: missing {bad[:5]}, unexpected {unexpected[:5]}")
+
+    VEHICLE_PARAMETERS = ("vehicle_embed.", "node_bias_vehicle.", "ugv_bias_vehicle.")
 
 
 def _vehicle_of(batch, like: torch.Tensor) -> torch.Tensor:

@@ -66,6 +66,7 @@ class TrainConfig:
     assignment: str = "proximity"  # or "earliest", or "mixed": drawn per batch
     vehicles: str = "paper"  # or "random": each instance draws a vehicle set (learning/vehicles.py)
     paper_share: float = 0.3  # with vehicles="random": the share of instances with the paper's vehicles
+    new_lr_scale: float = 1.0  # learning-rate factor of the vehicle inputs (CoroutePolicy.VEHICLE_PARAMETERS)
     val_per_config: int = 16
     val_samples: int = 16  # also report best-of-K sampled validation (0/1: greedy only)
     val_configs: tuple = VAL_CONFIGS
@@ -198,7 +199,13 @@ class Trainer:
             self.baseline = copy.deepcopy(self.policy).eval()
         elif cfg.baseline != "shared":
             raise ValueError(f"unknown baseline {cfg.baseline!r}")
-        self.opt = torch.optim.Adam(self.policy.parameters(), lr=cfg.lr)
+        # the zero-initialised vehicle inputs of a warm start may learn faster than the trained weights
+        fresh = [p for n, p in self.policy.named_parameters() if n.startswith(CoroutePolicy.VEHICLE_PARAMETERS)]
+        rest = [p for n, p in self.policy.named_parameters() if not n.startswith(CoroutePolicy.VEHICLE_PARAMETERS)]
+        groups = [{"params": rest, "lr": cfg.lr, "scale": 1.0}]
+        if fresh:
+            groups.append({"params": fresh, "lr": cfg.lr * cfg.new_lr_scale, "scale": cfg.new_lr_scale})
+        self.opt = torch.optim.Adam(groups, lr=cfg.lr)
         self.step = 0
         self.epoch = 0
         self.instances = 0
@@ -330,7 +337,7 @@ class Trainer:
         cfg = self.cfg
         self.epoch += 1
         for group in self.opt.param_groups:
-            group["lr"] = cfg.lr * cfg.lr_decay ** self.epoch
+            group["lr"] = cfg.lr * group.get("scale", 1.0) * cfg.lr_decay ** self.epoch
         if self.baseline is not None:
             self.update_baseline()
 
