@@ -19,6 +19,9 @@ def register(sub):
     p.add_argument("--time-limit", type=float, default=None, help="seconds (anytime DRL, heuristics)")
     p.add_argument("--polish", type=float, default=None,
                    help="DRL: seconds of local search on the best sample (default: one quick descent; 0: off)")
+    p.add_argument("--resplit", type=float, default=None,
+                   help="DRL, one UAV with one UGV: seconds of the order-and-split search after the polish "
+                        "(default: a quarter of the sampling time, at least 0.1 s, up to 40 open tasks; 0: off)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-o", "--output", default=None, help="plan file (coroute.plan/1)")
     p.add_argument("--png", default=None, help="also draw the routes")
@@ -28,7 +31,7 @@ def register(sub):
 def run(args) -> int:
     inst = Instance.load(args.instance)
     options = {"seed": args.seed}
-    for key in ("samples", "model", "time_limit", "polish"):
+    for key in ("samples", "model", "time_limit", "polish", "resplit"):
         value = getattr(args, key)
         if value is not None:
             options[key] = value
@@ -38,6 +41,8 @@ def run(args) -> int:
         raise InputError("--time-limit", f"must be > 0, got {args.time_limit}")
     if args.polish is not None and not args.polish >= 0:
         raise InputError("--polish", f"must be >= 0 seconds, got {args.polish}")
+    if args.resplit is not None and not args.resplit >= 0:
+        raise InputError("--resplit", f"must be >= 0 seconds, got {args.resplit}")
     if args.augment:
         options["augment"] = True
     plan = run_planner(inst, args.method, **options)
