@@ -73,3 +73,15 @@ def test_bad_arguments_exit_2(tmp_path):
     assert code == 2 and "ground" in err and "Traceback" not in err
     code, _, err = coroute("plan", tmp_path / "missing.json", "--method", "greedy-construct")
     assert code == 2 and "cannot read" in err
+
+
+def test_generate_with_a_named_vehicle_set(tmp_path, capsys):
+    import json
+
+    out = tmp_path / "v.json"
+    assert main(["generate", "--tasks", "6", "--ground", "4", "--vehicles", "battery-1.5x", "-o", str(out)]) == 0
+    params = json.loads(out.read_text())["params"]
+    assert params["uav_battery_j"] == 1.5 * 287700.0 and params["uav_speed"] == 10.0
+    assert main(["generate", "--tasks", "6", "--ground", "4", "--vehicles", "rocket", "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--vehicles" in err[0] and "battery-0.7x" in err[0]

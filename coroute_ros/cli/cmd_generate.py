@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..problem.errors import InputError
+from ..problem.errors import InputError, InstanceError
 from ..problem.generator import DISTRIBUTIONS, generate
 
 
@@ -19,6 +19,9 @@ def register(sub):
     p.add_argument("--uavs", type=int, default=1)
     p.add_argument("--ugvs", type=int, default=1)
     p.add_argument("--dist", choices=DISTRIBUTIONS, default="uniform")
+    p.add_argument("--vehicles", default="paper",
+                   help="a named vehicle set (paper, battery-0.7x, uav-14mps, linear-recharge-10min, ...: "
+                        "problem/vehicle_sets.py); edit the file's params for your own")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--count", type=int, default=None, help="write COUNT files (seeds SEED..) into folder PATH")
     p.add_argument("-o", "--output", required=True, help="instance file, or a folder with --count")
@@ -26,7 +29,13 @@ def register(sub):
 
 
 def run(args) -> int:
+    from ..problem.vehicle_sets import vehicle_set
+
     out = Path(args.output)
+    try:
+        params = vehicle_set(args.vehicles)
+    except InstanceError as e:
+        raise InputError("--vehicles", e.reason) from None
     if args.map:
         if args.roads != "paper":
             raise InputError("--roads", "give either --roads or --map, not both")
@@ -35,13 +44,14 @@ def run(args) -> int:
         road_map = RoadMap.load(args.map)
 
         def make(seed):
-            return generate_on_map(road_map, args.tasks, args.ground, args.uavs, args.ugvs, args.dist, seed)
+            return generate_on_map(road_map, args.tasks, args.ground, args.uavs, args.ugvs, args.dist, seed, params)
     else:
         if args.ground is None:
             raise InputError("--ground", "required without --map")
 
         def make(seed):
-            return generate(args.tasks, args.ground, args.uavs, args.ugvs, args.dist, seed, roads=args.roads)
+            return generate(args.tasks, args.ground, args.uavs, args.ugvs, args.dist, seed, roads=args.roads,
+                            params=params)
     if args.count is None:
         inst = make(args.seed)
         out.parent.mkdir(parents=True, exist_ok=True)
