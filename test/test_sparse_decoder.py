@@ -13,15 +13,26 @@ from coroute_ros.problem.generator import generate
 torch.set_num_threads(1)
 
 
-def _setup(aerial, ground, uavs, ugvs, seed=3):
+def _setup(aerial, ground, uavs, ugvs, seed=3, vehicle_aware=False):
     policy, _ = load_model(None)
-    batch = InstanceBatch.from_instances([generate(aerial, ground, uavs, ugvs, seed=seed)])
+    params = None
+    if vehicle_aware:  # the shipped weights with vehicle inputs that are not zero, on other vehicles
+        from coroute_ros.learning.policy import CoroutePolicy
+        from coroute_ros.problem.vehicle_sets import vehicle_set
+
+        aware = CoroutePolicy(**policy.config, vehicle_aware=True).eval()
+        aware.load_compatible(policy.state_dict())
+        g = torch.Generator().manual_seed(1)
+        for layer in (aware.vehicle_embed, aware.node_bias_vehicle, aware.ugv_bias_vehicle):
+            layer.weight.data.normal_(0.0, 0.5, generator=g)
+        policy, params = aware, vehicle_set("linear-recharge-10min")
+    batch = InstanceBatch.from_instances([generate(aerial, ground, uavs, ugvs, seed=seed, params=params)])
     return policy, batch, CorouteEnv(assignment="earliest")
 
 
-@pytest.mark.parametrize("team", [(1, 1), (2, 2)])
-def test_with_every_action_a_candidate_the_scores_are_the_dense_heads(team):
-    policy, batch, env = _setup(15, 5, *team)
+@pytest.mark.parametrize("team,vehicle_aware", [((1, 1), False), ((2, 2), False), ((2, 1), True)])
+def test_with_every_action_a_candidate_the_scores_are_the_dense_heads(team, vehicle_aware):
+    policy, batch, env = _setup(15, 5, *team, vehicle_aware=vehicle_aware)
     n = batch.num_nodes
     with torch.inference_mode():
         cache = policy.encode(batch)

@@ -157,5 +157,6 @@ def _bias(policy, cache, obs, idx, fuel, nodes, is_visit, fly):
     wait = (ugv_at - arrive).clamp(-5.0, 5.0)
     delay = (torch.maximum(arrive, ugv_at) - clock).clamp(0.0, 10.0)
     f = torch.stack([2.0 * fly, fuel_after.clamp(-2.0, 2.0), home.clamp(0.0, 2.0), wait, 0.5 * delay], -1)
-    out = policy.node_bias(f)  # [S, C, 2]
+    veh = policy.node_bias_vehicle(cache.vehicle)[idx][:, None, :] if policy.vehicle_aware else None
+    out = policy._bias(policy.node_bias, f, veh)  # [S, C, 2]
     return torch.where(is_visit, out[..., 0], out[..., 1])
