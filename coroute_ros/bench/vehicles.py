@@ -56,6 +56,12 @@ def table(rows) -> list:
     return sorted(out, key=lambda r: (order.index(r["vehicles"]), r["config"]))
 
 
+def _size_team(config: str) -> str:
+    """'U45G15-uniform-battery-0.7x-2-1' -> 'U45G15 2-1'."""
+    parts = config.split("-")
+    return f"{parts[0]} {parts[-2]}-{parts[-1]}"
+
+
 def _f(x, nd=1):
     return "-" if x is None else f"{x:.{nd}f}"
 
@@ -69,15 +75,14 @@ def markdown(rows: list) -> str:
         note = f" ({r['failed']} failed)" if r["failed"] else ""
         lines.append(f"| {r['vehicles']} | {r['config']}{note} | {r['n']} | {_f(r['greedy'])} | {_f(r['bilevel'])} "
                      f"| {_f(r['drl'])} | {_f(r['vs_bilevel'], 3)} | {_f(r['vs_greedy'], 3)} |")
-    for label, keep in (("the paper's vehicles", lambda v: v == "paper"), ("other vehicle sets", lambda v: v != "paper")):
-        for team in ("2-1", ""):
-            sel = [r for r in rows if keep(r["vehicles"]) and r["config"].endswith(team) and r["vs_bilevel"]]
+    lines += ["", "Means of the ratios per size and team:", "",
+              "| size, team | vehicle sets | DRL / bilevel-ts | DRL / greedy-construct |", "|---|---|---|---|"]
+    for key in sorted({_size_team(r["config"]) for r in rows}):
+        for label, keep in (("the paper's", lambda v: v == "paper"), ("the others", lambda v: v != "paper")):
+            sel = [r for r in rows if keep(r["vehicles"]) and _size_team(r["config"]) == key and r["vs_bilevel"]]
             if sel:
-                where = f" at {team} teams" if team else ""
-                lines.append("")
-                lines.append(f"Mean over {label}{where}: DRL / bilevel-ts "
-                             f"{statistics.fmean(r['vs_bilevel'] for r in sel):.3f}, DRL / greedy-construct "
-                             f"{statistics.fmean(r['vs_greedy'] for r in sel):.3f} ({len(sel)} configurations).")
+                lines.append(f"| {key} | {label} ({len(sel)}) | {statistics.fmean(r['vs_bilevel'] for r in sel):.3f} "
+                             f"| {statistics.fmean(r['vs_greedy'] for r in sel):.3f} |")
     return "\n".join(lines) + "\n"
 
 
