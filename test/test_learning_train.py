@@ -118,3 +118,30 @@ def test_sigterm_saves_and_stops(tmp_path):
     ck = torch.load(tmp_path / "run" / "last.pt", weights_only=False)
     assert ck["step"] == 3
     assert signal.getsignal(signal.SIGTERM) == before  # handler restored
+
+
+def test_random_vehicle_training_grows_and_trains_the_vehicle_inputs(tmp_path):
+    """A warm start from a model without vehicle inputs: the trainer makes the model vehicle-aware,
+    the new inputs start at zero (the same scores as the start model) and learn at the scaled rate,
+    and validation adds the vehicle sets."""
+    from coroute_ros.learning.policy import CoroutePolicy
+    from coroute_ros.learning.train import atomic_save
+
+    start = CoroutePolicy(**TINY_MODEL)
+    init = tmp_path / "start.pt"
+    atomic_save({"config": start.config, "model": start.state_dict()}, init)
+    cfg = tiny_cfg(tmp_path, vehicles="random", paper_share=0.2, new_lr_scale=10.0, init=str(init), lr=1e-3,
+                   val_configs=((4, 3, 1, 1),), sizes=((15, 5),), size_weights=(1.0,), teams=((2, 1),),
+                   warmup_steps=0, val_per_config=2, val_samples=2,
+                   val_vehicle_configs=((4, 3, 2, 1, "battery-0.7x"), (4, 3, 1, 1, "linear-recharge-10min")))
+    trainer = Trainer(cfg)
+    policy = trainer.policy
+    assert policy.vehicle_aware and not policy.vehicle_embed.weight.any()
+    lrs = sorted(g["lr"] for g in trainer.opt.param_groups)
+    assert lrs == pytest.approx([1e-3, 1e-2])
+    trainer.run()
+    assert policy.vehicle_embed.weight.abs().sum() > 0 and policy.node_bias_vehicle.weight.abs().sum() > 0
+    row = trainer.curve[-1]
+    for a, g, u, v, veh in cfg.val_vehicle_configs:
+        assert f"val_U{a}G{g}_{u}-{v}_{veh}" in row
+    assert {"val2_paper", "val2_vehicles"} <= set(row)

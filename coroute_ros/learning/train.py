@@ -70,6 +70,7 @@ class TrainConfig:
     val_per_config: int = 16
     val_samples: int = 16  # also report best-of-K sampled validation (0/1: greedy only)
     val_configs: tuple = VAL_CONFIGS
+    val_vehicle_configs: tuple = VAL_VEHICLE_CONFIGS  # added with vehicles="random"
     ttest_size: int = 256
     ckpt_minutes: float = 3.0
     seed: int = 0
@@ -263,7 +264,7 @@ class Trainer:
 
             configs = [(*c, "paper") for c in self.cfg.val_configs]
             if self.cfg.vehicles == "random":
-                configs += list(VAL_VEHICLE_CONFIGS)
+                configs += list(self.cfg.val_vehicle_configs)
             sets = []
             for (a, gr, u, v, veh) in configs:
                 insts = [generate(a, gr, u, v, self.cfg.dist, seed=900_000 + k, params=vehicle_set(veh))
