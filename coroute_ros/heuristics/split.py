@@ -10,9 +10,9 @@ UAV's landing and the UGV's arrival by road; `Rules.recharge_ends`), plus sortie
 nothing new (a relocation). The first sortie leaves from the start state (a mid-mission UAV may be
 airborne and partly drained, the UGV anywhere on the roads).
 
-`resplit` searches orders (relocate a task, 2-opt a stretch) with `split` as the evaluator,
-first-improvement until a deadline, from the order of a finished plan; it returns a better plan
-checked by the simulator, or None. This is the move the sortie-level polish lacks: it changes
+`resplit` searches orders (relocate a task, reverse a stretch) with `split` as the evaluator, a
+batch of neighbours per call (`split_many`), with kicks at local optima, until a deadline, from
+the order of a finished plan; it returns a better plan checked by the simulator, or None. This is the move the sortie-level polish lacks: it changes
 every cut and landing at once (the learned policy's misses on small instances are mostly a greedy
 first sortie that leaves a costly last one)."""
 from __future__ import annotations
@@ -169,7 +169,8 @@ def plan_order(inst: Instance, plan: Plan) -> list:
 
 
 def applies(inst: Instance) -> bool:
-    return len(inst.team.uavs) == 1 and len(inst.team.ugvs) == 1
+    """One UAV with one UGV, neither lost (a lost agent's route is fixed: model.py)."""
+    return len(inst.team.uavs) == 1 and len(inst.team.ugvs) == 1 and not inst.team.failed
 
 
 BATCH_CELLS = 64_000  # orders x landings^2 x sortie ends per batched relaxation: keeps each call short
