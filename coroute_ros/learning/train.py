@@ -384,6 +384,8 @@ class Trainer:
         ck = torch.load(path, map_location="cpu", weights_only=False)
         self.policy.load_state_dict(ck["model"])
         self.opt.load_state_dict(ck["optimizer"])
+        for group in self.opt.param_groups[1:]:  # a resumed run may give the vehicle inputs another rate
+            group["scale"] = self.cfg.new_lr_scale
         if self.baseline is not None and ck.get("baseline") is not None:
             self.baseline.load_state_dict(ck["baseline"])
         self.step, self.epoch, self.instances = ck["step"], ck["epoch"], ck["instances"]
