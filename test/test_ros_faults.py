@@ -21,7 +21,9 @@ def record(what: str, **values):
     if path:
         with open(path, "a") as fh:
             fh.write(json.dumps({"what": what, **values}) + "\n")
-FAST_FLEET = {"speedup": 1200.0, "ack_timeout": 3.0, "hold_timeout": 40.0}
+# twice the speedup at twice the rate: the same simulated step per tick (what the fleet does, and what a
+# test sees of it), half the wall time
+FAST_FLEET = {"speedup": 2400.0, "rate_hz": 20.0, "ack_timeout": 3.0, "hold_timeout": 40.0}
 
 
 def _assert_finished_cleanly(m: Mission, ex: dict):
@@ -42,7 +44,7 @@ def test_planner_killed_while_planning_after_answering_a_hold(tmp_path):
     recharge event; nothing is lost or visited twice."""
     m = Mission(tmp_path, 11, {"method": "drl", "samples": 100000, "replan_time_budget": 2.0,
                                "scenario": "U15G5-uniform-s2", "uavs": 2, "ugvs": 1},
-                {**FAST_FLEET, "speedup": 600.0})
+                {**FAST_FLEET, "speedup": 1200.0})
     try:
         m.start("planner")
         m.wait(lambda: m.status.get("revision") == 1, 60.0, "the first plan")
@@ -106,7 +108,7 @@ def test_an_agent_that_dies_mid_mission(tmp_path, team, victim, moment):
     died) passes `coroute check`."""
     m = Mission(tmp_path, 17 + sum(team) + len(moment), {
         "method": "greedy-construct", "scenario": "U15G5-uniform-s5", "uavs": team[0], "ugvs": team[1],
-        "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 800.0})
+        "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 1600.0})
     try:
         m.start("planner")
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
@@ -127,7 +129,7 @@ def test_the_last_uav_dies_and_the_planner_says_the_mission_failed(tmp_path):
     stays false, and the fleet ends with the planner's verdict (not complete) and an executed
     mission that checks as far as it went."""
     m = Mission(tmp_path, 19, {"method": "greedy-construct", "scenario": "U15G5-uniform-s5", "uavs": 1, "ugvs": 1,
-                               "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 800.0})
+                               "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 1600.0})
     try:
         m.start("planner")
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")

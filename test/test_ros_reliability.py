@@ -46,7 +46,8 @@ def _planner(py, env, state, log):
 
 
 def _fleet(py, env, state, out, log):
-    return subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args", "-p", "speedup:=1500.0",
+    return subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args", "-p", "speedup:=3000.0",
+                             "-p", "rate_hz:=20.0",
                              "-p", f"out_dir:={out}", "-p", "exit_on_complete:=true", "-p", "dead:=ugv1",
                              "-p", "ack_timeout:=3.0", "-p", f"state_file:={state}"],
                             cwd=ROOT, env=env, stdout=log, stderr=subprocess.STDOUT)

@@ -29,7 +29,8 @@ def test_lost_agent_and_resume_after_sigkill(tmp_path):
     state = tmp_path / "mission.json"
     py = sys.executable
     logs = [open(tmp_path / n, "w") for n in ("fleet.log", "planner1.log", "planner2.log")]
-    fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args", "-p", "speedup:=800.0",
+    fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args", "-p", "speedup:=1600.0",
+                              "-p", "rate_hz:=20.0",
                               "-p", f"out_dir:={tmp_path}", "-p", "exit_on_complete:=true", "-p", "silent:=uav1",
                               "-p", "ack_timeout:=2.0"],
                              cwd=ROOT, env=env, stdout=logs[0], stderr=subprocess.STDOUT)

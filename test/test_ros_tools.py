@@ -115,7 +115,7 @@ def test_the_team_as_parameters_and_rviz_input():
 def test_two_missions_in_two_namespaces_on_one_domain(tmp_path):
     """`-r __ns:=/team_a` and `/team_b` on both nodes of each mission: both complete, and nothing of
     one reaches the other (each planner's tasks, team and plan are its own)."""
-    fleet = {"speedup": 1500.0, "ack_timeout": 3.0}
+    fleet = {"speedup": 3000.0, "rate_hz": 20.0, "ack_timeout": 3.0}
     a = Mission(tmp_path / "a", 41, {"method": "greedy-construct", "scenario": "U12G4-uniform-s1", "uavs": 1,
                                      "ugvs": 1}, fleet, namespace="/team_a")
     b = Mission(tmp_path / "b", 41, {"method": "greedy-construct", "scenario": "U16G5-uniform-s2", "uavs": 2,
