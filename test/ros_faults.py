@@ -64,6 +64,18 @@ class Mission:
                                             stdout=log, stderr=subprocess.STDOUT)
         return self.procs[role]
 
+    def fleet_heard(self) -> bool:
+        """Whether this client's fleet-state subscription is matched with a publisher (the fleet's)."""
+        return any(s.get_publisher_count() > 0 for s in self.client.subscriptions
+                   if s.topic_name.endswith(self.C.FLEET_STATE.lstrip("/")))
+
+    def start_fleet_first(self, timeout: float = 30.0):
+        """The fleet, then the planner once this client hears the fleet: the fleet waits for the first
+        plan and starts at once, so a fast mission never runs ahead of what the client hears of it."""
+        self.start("fleet")
+        self.wait(self.fleet_heard, timeout, "the fleet's state publisher")
+        return self.start("planner")
+
     def kill(self, role: str, sig=signal.SIGKILL):
         p = self.procs[role]
         p.send_signal(sig)

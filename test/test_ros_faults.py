@@ -22,7 +22,8 @@ def record(what: str, **values):
         with open(path, "a") as fh:
             fh.write(json.dumps({"what": what, **values}) + "\n")
 # twice the speedup at twice the rate: the same simulated step per tick (what the fleet does, and what a
-# test sees of it), half the wall time
+# test sees of it), half the wall time. Not for the tests that wait to see an agent in a given mode: a
+# mode lasts half as long then, and a client on a loaded machine can miss it.
 FAST_FLEET = {"speedup": 2400.0, "rate_hz": 20.0, "ack_timeout": 3.0, "hold_timeout": 40.0}
 
 
@@ -46,9 +47,8 @@ def test_planner_killed_while_planning_after_answering_a_hold(tmp_path):
                                "scenario": "U15G5-uniform-s2", "uavs": 2, "ugvs": 1},
                 {**FAST_FLEET, "speedup": 1200.0})
     try:
-        m.start("planner")
+        m.start_fleet_first()
         m.wait(lambda: m.status.get("revision") == 1, 60.0, "the first plan")
-        m.start("fleet")
         m.wait(lambda: m.fleet_state.get("revision") == 1, 30.0, "the fleet")
         m.add_task(NEW_TASK)
         m.wait(lambda: m.status["planning"] and m.status["replan_horizon_s"] is not None, 60.0, "a replan")
@@ -80,9 +80,8 @@ def test_fleet_killed_and_restarted_reports_every_visit(tmp_path):
     m = Mission(tmp_path, 13, {"method": "greedy-construct", "scenario": "U20G6-uniform-s4", "uavs": 2, "ugvs": 1},
                 FAST_FLEET)
     try:
-        m.start("planner")
+        m.start_fleet_first()
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
-        m.start("fleet")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 3000.0, 40.0, "the mission under way")
         m.kill("fleet")
         m.start("fleet")
@@ -108,11 +107,10 @@ def test_an_agent_that_dies_mid_mission(tmp_path, team, victim, moment):
     died) passes `coroute check`."""
     m = Mission(tmp_path, 17 + sum(team) + len(moment), {
         "method": "greedy-construct", "scenario": "U15G5-uniform-s5", "uavs": team[0], "ugvs": team[1],
-        "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 1600.0})
+        "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 800.0, "rate_hz": 10.0})
     try:
-        m.start("planner")
+        m.start_fleet_first()
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
-        m.start("fleet")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 600.0
                and m.fleet_state["agents"][victim]["mode"] in moment.split(), 60.0, f"{victim} {moment}")
         m.set_fleet_param("dead", victim)
@@ -129,11 +127,10 @@ def test_the_last_uav_dies_and_the_planner_says_the_mission_failed(tmp_path):
     stays false, and the fleet ends with the planner's verdict (not complete) and an executed
     mission that checks as far as it went."""
     m = Mission(tmp_path, 19, {"method": "greedy-construct", "scenario": "U15G5-uniform-s5", "uavs": 1, "ugvs": 1,
-                               "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 1600.0})
+                               "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 800.0, "rate_hz": 10.0})
     try:
-        m.start("planner")
+        m.start_fleet_first()
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
-        m.start("fleet")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 1200.0
                and m.fleet_state["agents"]["uav0"]["mode"] == "flying", 60.0, "uav0 flying")
         m.set_fleet_param("dead", "uav0")
