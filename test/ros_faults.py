@@ -104,8 +104,8 @@ class Mission:
                 break
         assert v["accepted"], v
 
-    def set_fleet_param(self, name: str, value: str, timeout: float = 10.0):
-        """What `ros2 param set /coroute_mock_fleet NAME VALUE` does."""
+    def set_fleet_param(self, name: str, value, timeout: float = 10.0):
+        """What `ros2 param set /coroute_mock_fleet NAME VALUE` does (VALUE a string or a float)."""
         import rclpy
         from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
@@ -113,8 +113,9 @@ class Mission:
         cli = self.client.create_client(SetParameters, "coroute_mock_fleet/set_parameters")
         try:
             assert cli.wait_for_service(timeout_sec=timeout), "the fleet's parameter service is not up"
-            req = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
-                type=ParameterType.PARAMETER_STRING, string_value=value))])
+            pv = (ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value) if isinstance(value, float)
+                  else ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value))
+            req = SetParameters.Request(parameters=[Parameter(name=name, value=pv)])
             fut = cli.call_async(req)
             end = time.monotonic() + timeout
             while not fut.done() and time.monotonic() < end:

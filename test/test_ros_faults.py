@@ -115,6 +115,7 @@ def test_an_agent_that_dies_mid_mission(tmp_path, team, victim, moment):
                and m.fleet_state["agents"][victim]["mode"] in moment.split(), 60.0, f"{victim} {moment}")
         m.set_fleet_param("dead", victim)
         m.wait(lambda: victim in m.status["lost"], 20.0, f"{victim} marked lost")
+        m.set_fleet_param("speedup", 2400.0)  # live, as `ros2 param set`: the rest of the mission, at FAST_FLEET's
         ex = m.executed()
     finally:
         m.close()
