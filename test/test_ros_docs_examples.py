@@ -47,7 +47,7 @@ def test_the_docs_have_such_examples():
 def test_every_ros_args_param_and_namespace_example_works(tmp_path):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain_for(43)),
                PYTHONUNBUFFERED="1")
-    started, results = [], []
+    started, commands, results = [], [], []
     try:
         for i, line in enumerate(example_lines()):
             argv, background = as_coroute(line, tmp_path)
@@ -62,13 +62,25 @@ def test_every_ros_args_param_and_namespace_example_works(tmp_path):
                 argv += ["--timeout", "40"]
             elif argv[3] in ("tasks", "team", "status"):
                 argv += ["--timeout", "40"]
-            r = None
-            for _ in range(3):  # a node started by an earlier line may still be planning its first plan
-                r = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
-                if r.returncode == 0:
+            commands.append((line, argv))
+        # the commands, once every node is started: all at once (each one waits for its node), then
+        # again one by one for those that failed
+        first = [(line, argv, subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                                               stderr=subprocess.STDOUT, text=True)) for line, argv in commands]
+        for line, argv, p in first:
+            try:
+                out, _ = p.communicate(timeout=120)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                out, _ = p.communicate()
+            code = p.returncode
+            for _ in range(2):  # a node started by an earlier line may still be planning its first plan
+                if code == 0:
                     break
                 time.sleep(2.0)
-            results.append((line, r.returncode, r.stdout + r.stderr))
+                r = subprocess.run(argv, cwd=ROOT, env=env, capture_output=True, text=True, timeout=120)
+                code, out = r.returncode, r.stdout + r.stderr
+            results.append((line, code, out))
         for p, line, _ in started:
             assert p.poll() is None, f"{line!r} exited with {p.returncode}"
     finally:

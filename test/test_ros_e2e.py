@@ -41,6 +41,17 @@ def _bad_messages(far_xy):
     ]
 
 
+def _completed(p: subprocess.Popen, timeout: float) -> subprocess.CompletedProcess:
+    """What subprocess.run gives, for a process already started."""
+    try:
+        out, err = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.communicate()
+        raise
+    return subprocess.CompletedProcess(p.args, p.returncode, out, err)
+
+
 @pytest.fixture(scope="module")
 def mission(tmp_path_factory):
     out = tmp_path_factory.mktemp("e2e")
@@ -80,6 +91,7 @@ def mission(tmp_path_factory):
         from rclpy.parameter_client import AsyncParameterClient
 
         pc = AsyncParameterClient(node, "coroute_planner")
+        fleet_params = AsyncParameterClient(node, "coroute_mock_fleet")
         assert pc.wait_for_services(10.0)
         outcomes = []
         for name, value in (("samples", 256), ("samples", 0), ("method", "nope"), ("frame_id", "odom"),
@@ -103,23 +115,29 @@ def mission(tmp_path_factory):
                   (0.40, "team", json.dumps({"op": "add", "uavs": ["uav2"], "ugvs": ["ugv1"]}))]
         sent_rev = 1
         verdicts = []
+        sped_up = None
         deadline = time.monotonic() + 60.0
         while time.monotonic() < deadline and C.EXECUTED not in node.last:
             node.spin_for(0.05)
             t = node.last.get(C.FLEET_STATE, {}).get("t", 0.0)
             rev = node.last[C.PLAN]["revision"]
+            if not script and rev >= sent_rev and sped_up is None and fleet_params.wait_for_services(5.0):
+                # every change folded in: the rest of the mission at twice the speed (live, as `ros2 param set`)
+                sped_up = fleet_params.set_parameters([Parameter("speedup", value=2 * SPEEDUP)])
             while script and t >= script[0][0] * t1 and rev >= sent_rev:
                 frac, topic, text = script.pop(0)
                 verdicts.append((frac, t, node.send(topic, text, 10.0)["accepted"]))
                 if not script or script[0][0] != frac:
                     sent_rev = rev + 1
         node.spin_for(0.5)
-        # the command line, against the same (still running) planner
+        # the command line, against the same (still running) planner: three commands at once (the two
+        # changes are refused, so none of them changes what another one sees)
         cli = [sys.executable, "-m", "coroute_ros.cli.main"]
-        res["cli"] = [subprocess.run(cli + args + ["--domain-id", str(DOMAIN), "--timeout", "15"], cwd=ROOT, env=env,
-                                     capture_output=True, text=True, timeout=60)
-                      for args in (["status", "--json"], ["tasks", "add", "--aerial", "far", "90000", "90000"],
-                                   ["team", "set", "--uavs", "uav0", "--ugvs", ""])]
+        runs = [subprocess.Popen(cli + args + ["--domain-id", str(DOMAIN), "--timeout", "15"], cwd=ROOT, env=env,
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                for args in (["status", "--json"], ["tasks", "add", "--aerial", "far", "90000", "90000"],
+                             ["team", "set", "--uavs", "uav0", "--ugvs", ""])]
+        res["cli"] = [_completed(p, 60) for p in runs]
         res.update(verdicts=verdicts, executed=node.last.get(C.EXECUTED), status=node.status,
                    plans=node.received.get(C.PLAN, []))
     finally:
