@@ -84,6 +84,7 @@ def test_fleet_killed_and_restarted_reports_every_visit(tmp_path):
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 3000.0, 40.0, "the mission under way")
         m.kill("fleet")
+        m.params["fleet"]["speedup"] = 2 * FAST_FLEET["speedup"]  # the restarted fleet: the rest of the mission
         m.start("fleet")
         ex = m.executed()
     finally:
