@@ -60,6 +60,13 @@ def test_lost_agent_and_resume_after_sigkill(tmp_path):
             if v["accepted"] is not None:
                 break
         assert v["accepted"], v
+        # the rest of the mission at twice the speed (live, as `ros2 param set /coroute_mock_fleet speedup`)
+        from rclpy.parameter import Parameter
+        from rclpy.parameter_client import AsyncParameterClient
+        fleet_params = AsyncParameterClient(node, "coroute_mock_fleet")
+        if fleet_params.wait_for_services(5.0):
+            rclpy.spin_until_future_complete(node, fleet_params.set_parameters([Parameter("speedup", value=3200.0)]),
+                                             timeout_sec=5.0)
         assert node.wait_for(lambda: C.EXECUTED in node.last, 60.0), "mission did not finish"
         node.spin_for(0.3)
         ex = node.last[C.EXECUTED]
