@@ -21,10 +21,13 @@ def record(what: str, **values):
     if path:
         with open(path, "a") as fh:
             fh.write(json.dumps({"what": what, **values}) + "\n")
-# twice the speedup at twice the rate: the same simulated step per tick (what the fleet does, and what a
-# test sees of it), half the wall time. Not for the tests that wait to see an agent in a given mode: a
-# mode lasts half as long then, and a client on a loaded machine can miss it.
-FAST_FLEET = {"speedup": 2400.0, "rate_hz": 20.0, "ack_timeout": 3.0, "hold_timeout": 40.0}
+FAST_FLEET = {"speedup": 1200.0, "ack_timeout": 3.0, "hold_timeout": 40.0}
+# Faster where nothing depends on it: twice the speedup at twice the rate is the same simulated step per
+# tick (what the fleet does, and what a test sees of it) in half the wall time. Not where a test waits to
+# see an agent in a given mode (a mode lasts half as long, and a client on a loaded machine can miss it),
+# nor for a fleet killed and restarted (it spends more of its time waiting for answers, so a kill lands
+# in such a wait more often, and the restarted fleet's repeated question must beat discovery).
+TWICE = {"rate_hz": 20.0}
 
 
 def _assert_finished_cleanly(m: Mission, ex: dict):
@@ -45,7 +48,7 @@ def test_planner_killed_while_planning_after_answering_a_hold(tmp_path):
     recharge event; nothing is lost or visited twice."""
     m = Mission(tmp_path, 11, {"method": "drl", "samples": 100000, "replan_time_budget": 2.0,
                                "scenario": "U15G5-uniform-s2", "uavs": 2, "ugvs": 1},
-                {**FAST_FLEET, "speedup": 1200.0})
+                {**FAST_FLEET, **TWICE, "speedup": 1200.0})
     try:
         m.start_fleet_first()
         m.wait(lambda: m.status.get("revision") == 1, 60.0, "the first plan")
@@ -84,7 +87,6 @@ def test_fleet_killed_and_restarted_reports_every_visit(tmp_path):
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 3000.0, 40.0, "the mission under way")
         m.kill("fleet")
-        m.params["fleet"]["speedup"] = 2 * FAST_FLEET["speedup"]  # the restarted fleet: the rest of the mission
         m.start("fleet")
         ex = m.executed()
     finally:
@@ -108,7 +110,7 @@ def test_an_agent_that_dies_mid_mission(tmp_path, team, victim, moment):
     died) passes `coroute check`."""
     m = Mission(tmp_path, 17 + sum(team) + len(moment), {
         "method": "greedy-construct", "scenario": "U15G5-uniform-s5", "uavs": team[0], "ugvs": team[1],
-        "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 800.0, "rate_hz": 10.0})
+        "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 800.0})
     try:
         m.start_fleet_first()
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
@@ -116,7 +118,7 @@ def test_an_agent_that_dies_mid_mission(tmp_path, team, victim, moment):
                and m.fleet_state["agents"][victim]["mode"] in moment.split(), 60.0, f"{victim} {moment}")
         m.set_fleet_param("dead", victim)
         m.wait(lambda: victim in m.status["lost"], 20.0, f"{victim} marked lost")
-        m.set_fleet_param("speedup", 2400.0)  # live, as `ros2 param set`: the rest of the mission, at FAST_FLEET's
+        m.set_fleet_param("speedup", 2400.0)  # the rest of the mission, faster: live, as `ros2 param set`
         ex = m.executed()
     finally:
         m.close()
@@ -129,7 +131,7 @@ def test_the_last_uav_dies_and_the_planner_says_the_mission_failed(tmp_path):
     stays false, and the fleet ends with the planner's verdict (not complete) and an executed
     mission that checks as far as it went."""
     m = Mission(tmp_path, 19, {"method": "greedy-construct", "scenario": "U15G5-uniform-s5", "uavs": 1, "ugvs": 1,
-                               "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 800.0, "rate_hz": 10.0})
+                               "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 800.0})
     try:
         m.start_fleet_first()
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
