@@ -104,15 +104,18 @@ class Mission:
                 break
         assert v["accepted"], v
 
-    def set_fleet_param(self, name: str, value, timeout: float = 10.0):
-        """What `ros2 param set /coroute_mock_fleet NAME VALUE` does (VALUE a string or a float)."""
+    def set_fleet_param(self, name: str, value, timeout: float = 10.0, check: bool = True):
+        """What `ros2 param set /coroute_mock_fleet NAME VALUE` does (VALUE a string or a float); `check`:
+        assert that it was set (else a speed knob, say, may stay as it was)."""
         import rclpy
         from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
 
         cli = self.client.create_client(SetParameters, "coroute_mock_fleet/set_parameters")
         try:
-            assert cli.wait_for_service(timeout_sec=timeout), "the fleet's parameter service is not up"
+            if not cli.wait_for_service(timeout_sec=timeout):
+                assert not check, "the fleet's parameter service is not up"
+                return
             pv = (ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value) if isinstance(value, float)
                   else ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value))
             req = SetParameters.Request(parameters=[Parameter(name=name, value=pv)])
@@ -120,7 +123,8 @@ class Mission:
             end = time.monotonic() + timeout
             while not fut.done() and time.monotonic() < end:
                 rclpy.spin_once(self.client, timeout_sec=0.05)
-            assert fut.done() and fut.result().results[0].successful, "setting the fleet parameter failed"
+            ok = fut.done() and fut.result().results[0].successful
+            assert ok or not check, "setting the fleet parameter failed"
         finally:
             self.client.destroy_client(cli)
 

@@ -86,8 +86,12 @@ def test_fleet_killed_and_restarted_reports_every_visit(tmp_path):
         m.start_fleet_first()
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 3000.0, 40.0, "the mission under way")
+        t_kill = m.fleet_state["t"]
         m.kill("fleet")
         m.start("fleet")
+        # once the restarted fleet has carried on (its repeated question answered), the rest faster
+        m.wait(lambda: m.fleet_state.get("t", 0.0) > t_kill + 600.0, 30.0, "the restarted fleet under way")
+        m.set_fleet_param("speedup", 2 * FAST_FLEET["speedup"], timeout=5.0, check=False)
         ex = m.executed()
     finally:
         m.close()
