@@ -64,6 +64,18 @@ class Mission:
                                             stdout=log, stderr=subprocess.STDOUT)
         return self.procs[role]
 
+    def fleet_heard(self) -> bool:
+        """Whether this client's fleet-state subscription is matched with a publisher (the fleet's)."""
+        return any(s.get_publisher_count() > 0 for s in self.client.subscriptions
+                   if s.topic_name.endswith(self.C.FLEET_STATE.lstrip("/")))
+
+    def start_fleet_first(self, timeout: float = 30.0):
+        """The fleet, then the planner once this client hears the fleet: the fleet waits for the first
+        plan and starts at once, so a fast mission never runs ahead of what the client hears of it."""
+        self.start("fleet")
+        self.wait(self.fleet_heard, timeout, "the fleet's state publisher")
+        return self.start("planner")
+
     def kill(self, role: str, sig=signal.SIGKILL):
         p = self.procs[role]
         p.send_signal(sig)
@@ -92,22 +104,27 @@ class Mission:
                 break
         assert v["accepted"], v
 
-    def set_fleet_param(self, name: str, value: str, timeout: float = 10.0):
-        """What `ros2 param set /coroute_mock_fleet NAME VALUE` does."""
+    def set_fleet_param(self, name: str, value, timeout: float = 10.0, check: bool = True):
+        """What `ros2 param set /coroute_mock_fleet NAME VALUE` does (VALUE a string or a float); `check`:
+        assert that it was set (else a speed knob, say, may stay as it was)."""
         import rclpy
         from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
 
         cli = self.client.create_client(SetParameters, "coroute_mock_fleet/set_parameters")
         try:
-            assert cli.wait_for_service(timeout_sec=timeout), "the fleet's parameter service is not up"
-            req = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
-                type=ParameterType.PARAMETER_STRING, string_value=value))])
+            if not cli.wait_for_service(timeout_sec=timeout):
+                assert not check, "the fleet's parameter service is not up"
+                return
+            pv = (ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value) if isinstance(value, float)
+                  else ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value))
+            req = SetParameters.Request(parameters=[Parameter(name=name, value=pv)])
             fut = cli.call_async(req)
             end = time.monotonic() + timeout
             while not fut.done() and time.monotonic() < end:
                 rclpy.spin_once(self.client, timeout_sec=0.05)
-            assert fut.done() and fut.result().results[0].successful, "setting the fleet parameter failed"
+            ok = fut.done() and fut.result().results[0].successful
+            assert ok or not check, "setting the fleet parameter failed"
         finally:
             self.client.destroy_client(cli)
 

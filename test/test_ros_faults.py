@@ -22,6 +22,12 @@ def record(what: str, **values):
         with open(path, "a") as fh:
             fh.write(json.dumps({"what": what, **values}) + "\n")
 FAST_FLEET = {"speedup": 1200.0, "ack_timeout": 3.0, "hold_timeout": 40.0}
+# Faster where nothing depends on it: twice the speedup at twice the rate is the same simulated step per
+# tick (what the fleet does, and what a test sees of it) in half the wall time. Not where a test waits to
+# see an agent in a given mode (a mode lasts half as long, and a client on a loaded machine can miss it),
+# nor for a fleet killed and restarted (it spends more of its time waiting for answers, so a kill lands
+# in such a wait more often, and the restarted fleet's repeated question must beat discovery).
+TWICE = {"rate_hz": 20.0}
 
 
 def _assert_finished_cleanly(m: Mission, ex: dict):
@@ -42,11 +48,10 @@ def test_planner_killed_while_planning_after_answering_a_hold(tmp_path):
     recharge event; nothing is lost or visited twice."""
     m = Mission(tmp_path, 11, {"method": "drl", "samples": 100000, "replan_time_budget": 2.0,
                                "scenario": "U15G5-uniform-s2", "uavs": 2, "ugvs": 1},
-                {**FAST_FLEET, "speedup": 600.0})
+                {**FAST_FLEET, **TWICE, "speedup": 1200.0})
     try:
-        m.start("planner")
+        m.start_fleet_first()
         m.wait(lambda: m.status.get("revision") == 1, 60.0, "the first plan")
-        m.start("fleet")
         m.wait(lambda: m.fleet_state.get("revision") == 1, 30.0, "the fleet")
         m.add_task(NEW_TASK)
         m.wait(lambda: m.status["planning"] and m.status["replan_horizon_s"] is not None, 60.0, "a replan")
@@ -78,12 +83,15 @@ def test_fleet_killed_and_restarted_reports_every_visit(tmp_path):
     m = Mission(tmp_path, 13, {"method": "greedy-construct", "scenario": "U20G6-uniform-s4", "uavs": 2, "ugvs": 1},
                 FAST_FLEET)
     try:
-        m.start("planner")
+        m.start_fleet_first()
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
-        m.start("fleet")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 3000.0, 40.0, "the mission under way")
+        t_kill = m.fleet_state["t"]
         m.kill("fleet")
         m.start("fleet")
+        # once the restarted fleet has carried on (its repeated question answered), the rest faster
+        m.wait(lambda: m.fleet_state.get("t", 0.0) > t_kill + 600.0, 30.0, "the restarted fleet under way")
+        m.set_fleet_param("speedup", 2 * FAST_FLEET["speedup"], timeout=5.0, check=False)
         ex = m.executed()
     finally:
         m.close()
@@ -108,13 +116,13 @@ def test_an_agent_that_dies_mid_mission(tmp_path, team, victim, moment):
         "method": "greedy-construct", "scenario": "U15G5-uniform-s5", "uavs": team[0], "ugvs": team[1],
         "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 800.0})
     try:
-        m.start("planner")
+        m.start_fleet_first()
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
-        m.start("fleet")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 600.0
                and m.fleet_state["agents"][victim]["mode"] in moment.split(), 60.0, f"{victim} {moment}")
         m.set_fleet_param("dead", victim)
         m.wait(lambda: victim in m.status["lost"], 20.0, f"{victim} marked lost")
+        m.set_fleet_param("speedup", 2400.0)  # the rest of the mission, faster: live, as `ros2 param set`
         ex = m.executed()
     finally:
         m.close()
@@ -129,9 +137,8 @@ def test_the_last_uav_dies_and_the_planner_says_the_mission_failed(tmp_path):
     m = Mission(tmp_path, 19, {"method": "greedy-construct", "scenario": "U15G5-uniform-s5", "uavs": 1, "ugvs": 1,
                                "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 800.0})
     try:
-        m.start("planner")
+        m.start_fleet_first()
         m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
-        m.start("fleet")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 1200.0
                and m.fleet_state["agents"]["uav0"]["mode"] == "flying", 60.0, "uav0 flying")
         m.set_fleet_param("dead", "uav0")
