@@ -172,3 +172,4 @@ def test_a_signal_during_the_first_plan_exits_cleanly(tmp_path, sig):
             json.loads(state.read_text())
     finally:
         m.close()
+

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import signal
 import sys
 import time
 from pathlib import Path
@@ -16,6 +17,7 @@ import rclpy
 from rcl_interfaces.msg import ParameterType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from ..storage.atomic_file import write_text_atomic
@@ -398,14 +400,20 @@ def main(args=None):
         print(USAGE)
         return 0
     C.ensure_local_discovery()
-    rclpy.init(args=args)
+    # our own handlers, as the planner's: with rclpy's, a signal shuts the context down from another
+    # thread, and an executor that is between two waits then fails to build its wait set (exit 1)
+    stop = []
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, frame: stop.append(signum))
     node = None
     code = 0
     try:
         node = MockFleetNode()
         ex = SingleThreadedExecutor()
         ex.add_node(node)
-        ex.spin()
+        while not stop and rclpy.ok():
+            ex.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as e:
