@@ -19,7 +19,7 @@ from coroute_ros.ros import common as C  # noqa: E402  (needs rclpy)
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = int(os.environ.get("ROS_DOMAIN_ID") or 1 + (os.getpid() * 7 + 29) % 100)
-SPEEDUP = 2000.0  # at twice the default rate: the simulated step per tick of speedup 1000
+SPEEDUP = 1000.0
 
 
 @pytest.fixture(scope="module")
@@ -38,8 +38,7 @@ def recorded(tmp_path_factory):
         time.sleep(0.1)
     procs = [
         subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args", "-p", f"speedup:={SPEEDUP}",
-                          "-p", "rate_hz:=20.0", "-p", f"out_dir:={out}", "-p", "exit_on_complete:=true",
-                          "-p", "ack_timeout:=20.0"],
+                          "-p", f"out_dir:={out}", "-p", "exit_on_complete:=true", "-p", "ack_timeout:=20.0"],
                          cwd=ROOT, env=env, stdout=logs["fleet"], stderr=subprocess.STDOUT),
         subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args", "-p", "method:=greedy-construct",
                           "-p", "scenario:=U15G5-uniform-s3"],
