@@ -9,6 +9,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from .runner import OK
+from .summary import append_section, save_figure
 
 REFERENCES = ("exact", "lower-bound")
 AT_OPTIMUM_PCT = 0.01
@@ -105,12 +106,7 @@ def plot(table: dict, path) -> Path | None:
         ax.set_title(f"{config}\nvs {table[config]['reference']}", fontsize=8)
         ax.set_ylabel("gap %")
         ax.grid(axis="y", alpha=0.3)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def append_to_report(out_dir, rows) -> str:
@@ -121,9 +117,4 @@ def append_to_report(out_dir, rows) -> str:
     table = gaps(rows)
     if not table:
         return ""
-    out_dir = Path(out_dir)
-    png = plot(table, out_dir / "plots" / "optimality_gap.png")
-    text = "\n" + markdown(table) + (f"\nPlot: plots/{png.name}\n" if png else "")
-    with (out_dir / "summary.md").open("a") as f:
-        f.write(text)
-    return text
+    return append_section(out_dir, markdown(table), plot(table, Path(out_dir) / "plots" / "optimality_gap.png"))

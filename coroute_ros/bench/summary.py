@@ -167,3 +167,23 @@ def write_report(out_dir, include_paper: bool = True, title: str | None = None) 
     text += "\nPlots: " + ", ".join(f"plots/{p.name}" for p in pngs) + "\n"
     (out_dir / "summary.md").write_text(text)
     return text
+
+
+def save_figure(fig, path) -> Path:
+    """Write a matplotlib figure as a PNG (folders made) and close it."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def append_section(out_dir, text: str, png: Path | None) -> str:
+    """Append a markdown section (and a line naming its plot) to OUT/summary.md; returns what was added."""
+    added = "\n" + text + (f"\nPlot: plots/{png.name}\n" if png else "")
+    with (Path(out_dir) / "summary.md").open("a") as f:
+        f.write(added)
+    return added

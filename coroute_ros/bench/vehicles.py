@@ -9,6 +9,7 @@ from pathlib import Path
 
 from ..problem.vehicle_sets import VEHICLE_SETS
 from .runner import OK
+from .summary import append_section, save_figure
 
 GREEDY, BILEVEL = "greedy-construct", "bilevel-ts"
 
@@ -106,12 +107,7 @@ def plot(rows: list, path) -> Path | None:
     ax.set_ylabel("DRL / bilevel-ts (per instance)")
     ax.set_title("DRL against bilevel-ts under each vehicle set", fontsize=9)
     ax.grid(axis="y", alpha=0.3)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def append_to_report(out_dir, rows) -> str:
@@ -122,9 +118,4 @@ def append_to_report(out_dir, rows) -> str:
     t = table(rows)
     if not t:
         return ""
-    out_dir = Path(out_dir)
-    png = plot(t, out_dir / "plots" / "vehicles.png")
-    text = "\n" + markdown(t) + (f"\nPlot: plots/{png.name}\n" if png else "")
-    with (out_dir / "summary.md").open("a") as f:
-        f.write(text)
-    return text
+    return append_section(out_dir, markdown(t), plot(t, Path(out_dir) / "plots" / "vehicles.png"))
