@@ -20,7 +20,7 @@ def _setup(aerial, ground, uavs, ugvs, seed=3, vehicle_aware=False):
         from coroute_ros.learning.policy import CoroutePolicy
         from coroute_ros.problem.vehicle_sets import vehicle_set
 
-        aware = CoroutePolicy(**policy.config, vehicle_aware=True).eval()
+        aware = CoroutePolicy(**dict(policy.config, vehicle_aware=True)).eval()
         aware.load_compatible(policy.state_dict())
         g = torch.Generator().manual_seed(1)
         for layer in (aware.vehicle_embed, aware.node_bias_vehicle, aware.ugv_bias_vehicle):
