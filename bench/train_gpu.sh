@@ -10,7 +10,8 @@ PY=${PY:-$( [ -x .venv/bin/python ] && echo .venv/bin/python || echo python3 )}
 MINUTES=${MINUTES:-10}
 OUT=${OUT:-runs/gpu}
 NPROC=${NPROC:-1}
-LR=${LR:-3e-4}
+LR=${LR:-1e-4}
+VEHICLES=${VEHICLES:-random}  # random vehicle sets per instance (the shipped model is vehicle-aware); or paper
 mkdir -p "$OUT"
 "$PY" - <<'PY'
 import torch
@@ -18,7 +19,8 @@ print("torch", torch.__version__, "cuda", torch.cuda.is_available(),
       torch.cuda.get_device_name(0) if torch.cuda.is_available() else "-")
 PY
 ARGS=(train --out "$OUT" --minutes "$MINUTES" --device auto --lr "$LR" --samples 16
-      --batch-nodes 81920 --epoch-steps 25 --warmup-steps 50 --ckpt-minutes 2 --threads 4 --resume)
+      --batch-nodes 81920 --epoch-steps 25 --warmup-steps 50 --ckpt-minutes 2 --threads 4 --resume
+      --vehicles "$VEHICLES" --paper-share 0.3 --new-lr-scale "${NEW_LR_SCALE:-10}")
 if [ -n "${RESUME_FROM:-}" ]; then
   ARGS+=(--init "$RESUME_FROM")  # warm start (used only when $OUT has no last.pt yet)
 fi
