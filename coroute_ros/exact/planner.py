@@ -69,8 +69,11 @@ def _road_times(inst: Instance, table: SortieTable) -> np.ndarray:
 
 def one_uav_optimum(inst: Instance, table: SortieTable):
     """(optimal mission time in s, the UAV's steps, the UGV's steps, for uav and ugv names)."""
-    flight = rules_of(inst).flight_s(table.length)
-    cost = np.maximum(flight, _road_times(inst, table)[:, :, None]) + recharge_s(inst)
+    rules = rules_of(inst)
+    # each sortie leaves a recharge with both vehicles and a full battery, so its cost is the kernel's
+    # recharge end measured from that departure: max(flight, drive) + the recharge's duration
+    cost = rules.recharge_ends(rules.flight_s(table.length), _road_times(inst, table)[:, :, None],
+                               rules.full_j - rules.energy_j(table.length))
     cost[~_flight_ok(inst, table.length)] = np.inf
     depot = int(np.flatnonzero(table.ground == inst.index(inst.depot))[0])
     result = solve(cost, table.ground_bit, None, depot)
