@@ -180,10 +180,29 @@ def test_the_optimum_suite_reports_gaps(tmp_path, capsys):
     assert (out / "plots" / "optimality_gap.png").exists()
 
 
-def test_exact_refuses_the_linear_recharge_model_by_name():
+@pytest.mark.parametrize("seed", range(3))
+def test_the_one_uav_optimum_under_the_linear_recharge_matches_a_brute_force(seed):
+    """One UAV leaves every recharge full, so the dynamic program holds for recharges whose length
+    follows the energy used: the same optimum as a brute force over every short plan."""
+    rng = np.random.default_rng(10 + seed)
+    aerial = [tuple(rng.uniform(-2500.0, 4500.0, size=2)) for _ in range(2)]
+    params = {"uav_battery_j": float(rng.uniform(700.0, 1400.0)), "ugv_speed": float(rng.uniform(1.0, 8.0)),
+              "recharge_model": "linear", "recharge_min_s": float(rng.uniform(0.0, 60.0))}  # recharge_s is 100
+    try:
+        inst = tiny_instance(aerial=aerial, params=params)
+    except InputError:
+        pytest.skip("unreachable draw")
+    plan, t = _optimum(inst)
+    assert len(plan.uavs["uav0"]) <= 6
+    assert _brute_force(inst, 6) == pytest.approx(t, abs=1e-6)
+    fixed = tiny_instance(aerial=aerial, params={k: v for k, v in params.items() if not k.startswith("recharge_")})
+    assert t < _optimum(fixed)[1] - 1.0  # partial recharges are shorter: the linear rule was used
+
+
+def test_exact_refuses_the_linear_recharge_model_for_several_uavs_by_name():
     from coroute_ros.problem.params import VehicleParams
 
-    inst = generate(5, 3, 1, 1, seed=2, params=VehicleParams(recharge_model="linear", recharge_min_s=60.0))
+    inst = generate(5, 3, 2, 1, seed=2, params=VehicleParams(recharge_model="linear", recharge_min_s=60.0))
     for method in ("exact", "lower-bound"):
         with pytest.raises(InputError) as e:
             registry.get_planner(method)(inst)

@@ -47,9 +47,6 @@ def _check_size(inst: Instance, method: str, max_tasks: int) -> None:
                                   f"(this one has {len(inst.tasks)})")
     if inst.state is not None:
         raise InputError("state", f"{method} plans from the depot only, not from a mission under way")
-    if inst.params.recharge_model != FIXED:
-        raise InputError("params.recharge_model", f"{method} handles the fixed recharge model only (every recharge "
-                         f"the same length), got {inst.params.recharge_model!r}")
 
 
 def recharge_s(inst: Instance) -> float:
@@ -181,6 +178,11 @@ def _start(inst: Instance, method: str, max_tasks: int, time_limit: float, t0: f
     _check_size(inst, method, max_tasks)
     if len(inst.team.ugvs) != 1:
         raise InputError("team", f"{method} is for teams with one UGV (this one has {len(inst.team.ugvs)})")
+    # one UAV: every sortie leaves full, so a recharge's length is the sortie's own (any model); the
+    # several-UAV search and its bound take every recharge to last the same
+    if inst.params.recharge_model != FIXED and len(inst.team.uavs) > 1:
+        raise InputError("params.recharge_model", f"{method} handles the fixed recharge model only for several UAVs "
+                         f"(every recharge the same length), got {inst.params.recharge_model!r}")
     trivial = _trivial(inst, method, t0)
     return float(time_limit), trivial, None if trivial is not None else build_sortie_table(inst, inst.start_visited())
 
