@@ -81,7 +81,6 @@ class OneTeamSplitter:
         left = self.start_battery - r.energy_j(metres)
         ends = r.recharge_ends(self.start_t + r.flight_s(metres), self.ugv_t0 + self.ugv_drive0, left)
         best[:] = np.where(r.battery_ok_array(left), ends, INF)
-        rows = np.arange(K)
         for i in range(m + 1):
             self._relocate(best, back_i, back_p, i)
             if i == m:
