@@ -23,9 +23,10 @@ import time
 import numpy as np
 
 from ..problem.instance import Instance
-from ..simulation.plan import RECHARGE, VISIT, Plan, Step
+from ..simulation.plan import Plan
 from ..simulation.rules import rules_of
 from ..simulation.simulator import simulate
+from .plan_forms import SearchPlan, write_plan
 
 INF = float("inf")
 
@@ -49,6 +50,10 @@ class OneTeamSplitter:
         self.ugv_t0 = g0.ready_s
         self.ugv_drive0 = rules.drive_s(road[g0.at_node, rn[self.ground]])  # [G] s from the UGV's start
         self.max_m = rules.range_left_m(rules.full_j)  # metres a full battery flies
+        # relocation sorties (ground point to ground point, nothing new flown): the same for every row
+        hop_m = inst.flight_distances[np.ix_(self.ground, self.ground)]
+        self.hop_s, self.hop_left = rules.flight_s(hop_m), rules.full_j - rules.energy_j(hop_m)
+        self.hop_ok = rules.battery_ok_array(self.hop_left)
 
     def split(self, order: list):
         """(mission end, sorties [(tasks, landing task index)]) of the best cut of `order`, or (inf, None)."""
@@ -115,14 +120,10 @@ class OneTeamSplitter:
 
     def _relocate(self, best, back_i, back_p, j):
         """Sorties that fly nothing new: p -> q with a recharge at q (two rounds; rarely useful)."""
-        r = self.rules
-        metres = self.fly[np.ix_(self.ground, self.ground)]
-        left = r.full_j - r.energy_j(metres)
-        ok = r.battery_ok_array(left)
         for _ in range(2):
             t = best[:, j]  # [K, P]
-            ends = r.recharge_ends(t[:, :, None] + r.flight_s(metres), t[:, :, None] + self.drive, left)
-            ends = np.where(ok, ends, INF)
+            ends = self.rules.recharge_ends(t[:, :, None] + self.hop_s, t[:, :, None] + self.drive, self.hop_left)
+            ends = np.where(self.hop_ok, ends, INF)
             p_best = ends.argmin(1)  # [K, Q]
             col = np.take_along_axis(ends, p_best[:, None], 1)[:, 0]
             better = col < t - 1e-9
@@ -147,12 +148,10 @@ class OneTeamSplitter:
         return sorties[::-1]
 
     def to_plan(self, sorties: list, planner: dict) -> Plan:
-        ids = [t.id for t in self.inst.tasks]
-        uav, ugv = [], []
-        for tasks, landing in sorties:
-            uav += [Step(VISIT, ids[k]) for k in tasks] + [Step(RECHARGE, ids[landing], self.ugv)]
-            ugv.append(Step(RECHARGE, ids[landing], self.uav))
-        return Plan(self.inst.name, {self.uav: uav}, {self.ugv: ugv}, None, dict(planner))
+        """The sorties as a Plan, through the searches' one conversion (plan_forms.write_plan)."""
+        form = SearchPlan({self.uav: [[list(tasks), landing, self.ugv] for tasks, landing in sorties]},
+                          {self.ugv: [(self.uav, j) for j in range(len(sorties))]})
+        return write_plan(self.inst, form, planner)
 
 
 def plan_order(inst: Instance, plan: Plan) -> list:
