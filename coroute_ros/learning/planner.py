@@ -198,22 +198,29 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         from ..heuristics.polish import polish as local_search
 
         now = time.perf_counter()
-        budget = max(0.02, POLISH_CAP_SHARE * (now - t0)) if polish is None else float(polish)
-        if deadline is not None:
-            budget = min(budget, max(0.0, t0 + float(time_limit) - now))
+        budget = _search_budget(polish, 0.02, POLISH_CAP_SHARE, t0, now, time_limit)
         rounds = 0 if polish is None else None
         better = local_search(inst, plan, now + budget, seed, rounds=rounds) if budget > 0 else None
         if better is not None:
             planner["polished_from_s"] = round(plan.mission_time_s, 1)
             plan = better
     if decode == "sample" and (resplit is None or resplit > 0):
-        plan = _resplit(inst, plan, t0, deadline, time_limit, resplit, seed, planner)
+        plan = _resplit(inst, plan, t0, time_limit, resplit, seed, planner)
     plan.planner = planner
     plan.instance = inst.name
     return plan
 
 
-def _resplit(inst, plan, t0, deadline, time_limit, option, seed, planner):
+def _search_budget(option, floor_s: float, share: float, t0: float, now: float, time_limit) -> float:
+    """Seconds a search after sampling may run: `option` if given, else `share` of the time spent so
+    far (at least `floor_s`); never past the time limit."""
+    budget = max(floor_s, share * (now - t0)) if option is None else float(option)
+    if time_limit is not None:
+        budget = min(budget, max(0.0, t0 + float(time_limit) - now))
+    return budget
+
+
+def _resplit(inst, plan, t0, time_limit, option, seed, planner):
     """The order-and-split search on a 1-UAV-1-UGV plan within its budget (the plan, improved or not)."""
     from ..heuristics.split import applies, resplit
 
@@ -222,9 +229,7 @@ def _resplit(inst, plan, t0, deadline, time_limit, option, seed, planner):
     if option is None and len(inst.tasks) - len(inst.start_visited()) > RESPLIT_MAX_TASKS:
         return plan
     now = time.perf_counter()
-    budget = max(RESPLIT_MIN_S, RESPLIT_SHARE * (now - t0)) if option is None else float(option)
-    if deadline is not None:
-        budget = min(budget, max(0.0, t0 + float(time_limit) - now))
+    budget = _search_budget(option, RESPLIT_MIN_S, RESPLIT_SHARE, t0, now, time_limit)
     better = resplit(inst, plan, now + budget, seed) if budget > 0 else None
     if better is None:
         return plan
