@@ -157,6 +157,28 @@ def _stop_major(form, groups, parts):
     return out
 
 
+def _time_mutated_groups(inst, form, groups, seen, rng):
+    """Each UGV group's stops read from the form and mutated, and GroupTimer's result on them."""
+    parts = {g: _stops(form, g, uavs, seen) for g, uavs in groups.items()}
+    for part in parts.values():
+        _mutate_group(part, rng)
+    b0 = start_builder(inst, form)
+    timers = {g: GroupTimer(inst, b0, g, uavs) for g, uavs in groups.items()}
+    results = {g: timers[g].evaluate(parts[g]["seqs"], parts[g]["routes"], parts[g]["required"]) for g in groups}
+    return parts, timers, results
+
+
+def _written_back(inst, form, groups, timers, parts, results):
+    """The groups written back into a copy of the form; its plan must simulate feasibly to the timers' finish."""
+    out = form.copy()
+    for g, uavs in groups.items():
+        _write_group(out, g, uavs, timers[g], parts[g])
+    r = simulate(inst, write_plan(inst, out, {}))
+    assert r.feasible, (inst.name, [str(v) for v in r.violations[:2]])
+    assert max(res[0] for res in results.values()) == pytest.approx(r.mission_time_s, abs=1e-6), inst.name
+    return out
+
+
 def test_group_timer_agrees_with_the_simulator():
     """GroupTimer times one UGV's group first come, first served at each stop; written back into the
     form in the order it serves them, the plan must simulate to the timer's finish (one group per UGV)."""
@@ -170,25 +192,14 @@ def test_group_timer_agrees_with_the_simulator():
             if not groups:
                 continue
             seen = {inst.index(inst.depot)}
-            parts = {g: _stops(form, g, uavs, seen) for g, uavs in groups.items()}
-            for part in parts.values():
-                _mutate_group(part, rng)
-            b0 = start_builder(inst, form)
-            timers = {g: GroupTimer(inst, b0, g, uavs) for g, uavs in groups.items()}
-            results = {g: timers[g].evaluate(parts[g]["seqs"], parts[g]["routes"], parts[g]["required"])
-                       for g in groups}
+            parts, timers, results = _time_mutated_groups(inst, form, groups, seen, rng)
             if any(res is None for res in results.values()):
                 # the timer refuses only on a battery, which does not depend on the recharge order
                 r = simulate(inst, write_plan(inst, _stop_major(form, groups, parts), {}))
                 assert "battery" in {v.rule for v in r.violations}, inst.name
                 refused += 1
                 continue
-            out = form.copy()
-            for g, uavs in groups.items():
-                _write_group(out, g, uavs, timers[g], parts[g])
-            r = simulate(inst, write_plan(inst, out, {}))
-            assert r.feasible, (inst.name, [str(v) for v in r.violations[:2]])
-            assert max(res[0] for res in results.values()) == pytest.approx(r.mission_time_s, abs=1e-6), inst.name
+            out = _written_back(inst, form, groups, timers, parts, results)
             assert sum(res[1] for res in results.values()) == pytest.approx(metres_flown(inst, out.sorties), abs=1e-6)
             checked += 1
     assert checked >= 30 and refused >= 3, (checked, refused)
@@ -217,21 +228,10 @@ def test_group_timer_after_fixed_landings_agrees_with_the_simulator():
         for trial in range(6):
             seen = {inst.index(t) for t in inst.start_visited()}
             seen |= {form.sorties[u][j][1] for g, n in form.fixed.items() for u, j in form.orders[g][:n]}
-            parts = {g: _stops(form, g, uavs, seen) for g, uavs in groups.items()}
-            for part in parts.values():
-                _mutate_group(part, rng)
-            b0 = start_builder(inst, form)
-            timers = {g: GroupTimer(inst, b0, g, uavs) for g, uavs in groups.items()}
-            results = {g: timers[g].evaluate(parts[g]["seqs"], parts[g]["routes"], parts[g]["required"])
-                       for g in groups}
+            parts, timers, results = _time_mutated_groups(inst, form, groups, seen, rng)
             if any(res is None for res in results.values()):
                 continue
-            out = form.copy()
-            for g, uavs in groups.items():
-                _write_group(out, g, uavs, timers[g], parts[g])
-            r = simulate(inst, write_plan(inst, out, {}))
-            assert r.feasible, (inst.name, [str(v) for v in r.violations[:2]])
-            assert max(res[0] for res in results.values()) == pytest.approx(r.mission_time_s, abs=1e-6), inst.name
+            _written_back(inst, form, groups, timers, parts, results)
             checked += 1
     assert checked >= 10 and with_fixed >= 2, (checked, with_fixed)
 
