@@ -71,7 +71,7 @@ def _phases(inst, samples: int) -> dict:
     from coroute_ros.learning.decoding import decode
     from coroute_ros.learning.env import CorouteEnv
     from coroute_ros.learning.instance_batch import InstanceBatch
-    from coroute_ros.learning.planner import load_model
+    from coroute_ros.learning.planner import default_chunk, load_model
     from coroute_ros.simulation.simulator import simulate
 
     policy, _ = load_model(None)
@@ -80,7 +80,7 @@ def _phases(inst, samples: int) -> dict:
     batch = InstanceBatch.from_instances([inst])
     phases = {"batch_s": time.perf_counter() - t}
     n = batch.num_nodes
-    chunk = max(128, min(1024, 131072 // max(1, n)))
+    chunk = default_chunk(n)
     with torch.inference_mode():
         t = time.perf_counter()
         policy.encode(batch)

@@ -225,3 +225,74 @@ def test_rollout_inference_mode_has_no_grad():
         cache = policy.encode(batch)
         cost, logp, _ = rollout(policy, env, batch, cache, 4, "sample")
     assert not cost.requires_grad and torch.all(logp == 0)
+
+
+def test_sample_categorical_follows_softmax_and_never_picks_a_masked_action():
+    """The sampler's frequencies match softmax(scores) (chi-square-free check: every frequency
+    within 4 standard errors), masked (-inf) actions are never drawn, a row with one allowed
+    action always draws it, and one seed gives one sequence."""
+    from coroute_ros.learning.decoding import sample_categorical
+
+    scores = torch.tensor([[0.0, 1.0, float("-inf"), 2.0, -1.0],
+                           [float("-inf"), float("-inf"), float("-inf"), 0.3, float("-inf")]])
+    rows = 20000
+    g = torch.Generator().manual_seed(3)
+    draws = sample_categorical(scores[:1].expand(rows, 5).contiguous(), g)
+    freq = torch.bincount(draws, minlength=5).double() / rows
+    p = torch.softmax(scores[0].double(), 0)
+    err = torch.sqrt(p * (1 - p) / rows)
+    assert freq[2] == 0
+    assert torch.all((freq - p).abs() <= 4 * err + 1e-12), (freq, p)
+    assert torch.all(sample_categorical(scores[1:].expand(1000, 5).contiguous(), g) == 3)
+    a = sample_categorical(scores.repeat(50, 1), torch.Generator().manual_seed(9))
+    b = sample_categorical(scores.repeat(50, 1), torch.Generator().manual_seed(9))
+    assert torch.equal(a, b)
+
+
+def test_uav_bias_equals_its_formula_entry_by_entry():
+    """The dynamic UAV bias of every allowed (row, node), computed entry by entry from the
+    instance's tables and the MLP's weights, on a padded two-instance batch with other vehicles,
+    non-zero vehicle weights and rows part-way through real rollouts; 0 where nothing is allowed."""
+    from coroute_ros.learning.env import CorouteEnv
+    from coroute_ros.learning.policy import HOUR_S
+    from coroute_ros.problem.vehicle_sets import vehicle_set
+
+    policy = small_policy(vehicle_aware=True).eval()
+    g = torch.Generator().manual_seed(4)
+    for p in policy.parameters():
+        if p.dim() >= 1:
+            p.data.normal_(0.0, 0.3, generator=g)
+    insts = [generate(6, 3, 2, 1, seed=3, params=vehicle_set("battery-1.5x")), generate(9, 4, 1, 1, seed=5)]
+    batch = InstanceBatch.from_instances(insts)
+    env = CorouteEnv(assignment="earliest")
+    with torch.inference_mode():
+        cache = policy.encode(batch)
+        state = env.reset(batch, 3)
+        for _ in range(4):  # a few random steps, so rows differ in node, battery and clock
+            state = env.step(state, torch.multinomial(state.mask.float(), 1, generator=g).squeeze(1))
+        obs = env.observe(state)
+        n = batch.num_nodes
+        ridx, cur = obs["instance_index"].long(), obs["cur_node"].long()
+        fuel = obs["fuel"].unsqueeze(-1)
+        bias = policy._uav_bias(cache, obs, ridx, cur, fuel, n)
+        w0, b0 = policy.node_bias[0].weight, policy.node_bias[0].bias
+        w2, b2 = policy.node_bias[2].weight, policy.node_bias[2].bias
+        veh = policy.node_bias_vehicle.weight @ cache.vehicle.T  # [hidden, B]
+        checked = 0
+        for r in range(bias.shape[0]):
+            b = int(ridx[r])
+            power = batch.battery_j[b] / (cache.endurance_h[b] * HOUR_S)
+            for i in range(n):
+                allowed = bool(obs["mask"][r, i] or obs["mask"][r, n + i]) and int(obs["phase"][r]) == 0
+                if not allowed:
+                    assert bias[r, i] == 0 and bias[r, n + i] == 0
+                    continue
+                fly = float(batch.fly_time[b, cur[r], i]) / HOUR_S
+                after = float(fuel[r, 0]) - fly * HOUR_S * float(power) / float(batch.battery_j[b])
+                home = float(batch.home_energy[b, i] / batch.battery_j[b])
+                f = torch.tensor([2 * fly, min(max(after, -2.0), 2.0), min(max(home, 0.0), 2.0), 0.0,
+                                  0.5 * min(fly, 10.0)])
+                want = w2 @ torch.relu(w0 @ f + b0 + veh[:, b]) + b2
+                assert torch.allclose(torch.stack([bias[r, i], bias[r, n + i]]), want, atol=1e-4), (r, i)
+                checked += 1
+    assert checked > 20

@@ -33,6 +33,20 @@ def symmetry_coords(coords: torch.Tensor) -> torch.Tensor:
     return (out + _CENTRE).reshape(-1, *coords.shape[1:])
 
 
+def sample_categorical(scores: torch.Tensor, generator: torch.Generator | None = None) -> torch.Tensor:
+    """One action per row of `scores` [S, A] (-inf: not allowed), drawn from softmax(scores).
+
+    By the inverse CDF: the first action whose cumulative probability reaches a uniform draw. One
+    random number per row instead of Gumbel-max's one per action (measured 3x faster at 1024 x 400
+    on this machine). A chosen action always has probability > 0: the draw is > 0, and the
+    cumulative sum only rises at actions with positive probability."""
+    cum = torch.softmax(scores, 1).cumsum(1)
+    total = cum[:, -1:]
+    u = torch.rand(total.shape, generator=generator, device=scores.device, dtype=cum.dtype)
+    draw = u.clamp(min=1e-7) * total
+    return (cum < draw).sum(1).clamp(max=scores.shape[1] - 1)
+
+
 def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: str = "sample",
             generator: torch.Generator | None = None, state=None, temperature: float = 1.0,
             greedy_first: bool = False, abort_at: float | None = None, candidates: tuple | None = None):
@@ -49,7 +63,6 @@ def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: st
     """
     if candidates is not None and torch.is_grad_enabled():
         raise ValueError("candidate-restricted decoding is for inference only")
-    first = None
     if state is None:
         state = env.reset(batch, samples)
     logp = None
@@ -72,14 +85,11 @@ def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: st
         if decode == "greedy":
             action = scores.argmax(1)
         else:
-            u = torch.rand(scores.shape, generator=generator, device=scores.device, dtype=scores.dtype)
-            gumbel = -torch.log(-torch.log(u.clamp(1e-20, 1.0 - 1e-7)))
-            if greedy_first and samples > 1:
-                if first is None:
-                    first = (torch.arange(scores.shape[0], device=scores.device) % samples == 0)[:, None]
-                gumbel = gumbel.masked_fill(first, 0.0)
             sc = scores.detach() if temperature == 1.0 else scores.detach() / temperature
-            action = (sc + gumbel).argmax(1)
+            action = sample_categorical(sc, generator)
+            if greedy_first and samples > 1:
+                # rows 0, samples, 2*samples, ... are each instance's greedy rollout
+                action[::samples] = sc[::samples].argmax(1)
         if choices is not None:
             action = choices.gather(1, action[:, None]).squeeze(1)
         if torch.is_grad_enabled():

@@ -167,11 +167,8 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     batch = InstanceBatch.from_instances([inst])
     n = batch.num_nodes
     restrict = _candidates(candidates, n)
-    if chunk is None and restrict is not None:
-        chunk = 1024  # a step's work no longer grows with N: one chunk saves the per-step overhead
     if chunk is None:
-        # bound memory and keep chunks big enough to amortise the per-step overhead
-        chunk = max(128, min(1024, 131072 // max(1, n)))  # measured: bigger chunks are faster per sample
+        chunk = default_chunk(n, restrict is not None)
     g = torch.Generator().manual_seed(int(seed))
     deadline = None if time_limit is None else t0 + float(time_limit) * 0.9
     planner = {} if planner is None else planner
@@ -209,6 +206,16 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     plan.planner = planner
     plan.instance = inst.name
     return plan
+
+
+def default_chunk(nodes: int, restricted: bool = False) -> int:
+    """Rows decoded at once for an instance of `nodes` nodes (planner default)."""
+    if restricted:
+        return 1024  # a step's work no longer grows with N: one chunk saves the per-step overhead
+    # bound memory and keep chunks big enough to amortise the per-step overhead; measured: bigger
+    # chunks are faster per sample (one chunk of 1024 against 655 + 369 at U150G50 4-3: 3.3 s
+    # against 3.7 s; 9.0 against 10.5 s at U300G60 8-5), and a row's tensors are O(N)
+    return max(128, min(1024, (1 << 20) // max(1, nodes)))
 
 
 def _search_budget(option, floor_s: float, share: float, t0: float, now: float, time_limit) -> float:

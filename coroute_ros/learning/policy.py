@@ -303,35 +303,30 @@ class CoroutePolicy(nn.Module):
         """[s, 2N] additive scores from dynamic per-node features (see __init__).
 
         Computed only where a UAV action on node i is allowed (elsewhere the score is masked, so
-        the bias is left 0): the work follows the number of allowed actions, not S x N."""
+        the bias is left 0): the work follows the number of allowed actions, not S x N. The
+        per-row tables are whole rows of the instance's tables (index_select), and the K allowed
+        entries are taken from and put back into them by one flat index: much cheaper than
+        gathering K scattered (row, node) pairs from the [B, N, N] tables."""
         mask = obs["mask"]
         s = mask.shape[0]
         allowed = (mask[:, :n] | mask[:, n:]) & (obs["phase"] == 0).unsqueeze(1)
-        r, i = allowed.nonzero(as_tuple=True)  # [K] rows and nodes
-        bias = torch.zeros(s, 2 * n, dtype=cache.h.dtype, device=mask.device)
-        if r.numel() == 0:
-            return bias
-        inst = ridx[r]
-        fly = cache.fly_h[inst, cur[r], i]  # [K] hours
-        clock = obs["clock"].to(fly.dtype)[r]
-        fuel_after = fuel[r, 0] - fly / cache.endurance_h[inst]
-        home = cache.home_f[inst, i]
-        arrive = clock + fly
-        if "ugv_node" in obs and "ugv_clock" in obs:
-            unode = obs["ugv_node"].long()[r]  # [K, V]
-            road = cache.road_h[inst[:, None], unode, i[:, None]]  # [K, V]
-            ready = obs["ugv_clock"].to(fly.dtype)[r] + road
-            if "ugv_valid" in obs:
-                ready = ready.masked_fill(~obs["ugv_valid"][r], FAR_H)
-            ugv_at = ready.min(1).values  # [K] earliest a UGV can be at node i
-        else:
-            ugv_at = arrive
-        wait = (ugv_at - arrive).clamp(-5.0, 5.0)
-        delay = (torch.maximum(arrive, ugv_at) - clock).clamp(0.0, 10.0)
-        f = torch.stack([2.0 * fly, fuel_after.clamp(-2.0, 2.0), home.clamp(0.0, 2.0), wait, 0.5 * delay], -1)
-        out = self._bias(self.node_bias, f, self.node_bias_vehicle(cache.vehicle)[inst] if self.vehicle_aware else None)
-        bias = bias.index_put((r, i), out[:, 0])
-        return bias.index_put((r, i + n), out[:, 1])
+        at = allowed.view(-1).nonzero().squeeze(1)  # [K] flat (row, node) entries
+        bias = torch.zeros(s * n, 2, dtype=cache.h.dtype, device=mask.device)
+        if at.numel() == 0:
+            return bias.view(s, 2 * n)
+        fly_rows = cache.fly_h.reshape(-1, n).index_select(0, ridx * n + cur)  # [s, N] hours
+        fuel_rows = fuel - fly_rows / cache.endurance_h.index_select(0, ridx)[:, None]
+        home_rows = cache.home_f.index_select(0, ridx)
+        f = uav_bias_features(fly_rows.view(-1).index_select(0, at), fuel_rows.view(-1).index_select(0, at),
+                              home_rows.view(-1).index_select(0, at))
+        vehicle = None
+        if self.vehicle_aware:
+            hidden = self.node_bias_vehicle(cache.vehicle)  # [B, hidden]
+            # one instance: the same for every entry; else each entry's instance
+            vehicle = hidden if hidden.shape[0] == 1 else hidden.index_select(0, ridx.index_select(0, at // n))
+        out = self._bias(self.node_bias, f, vehicle)  # [K, 2]: visit i, recharge at i
+        bias.index_copy_(0, at, out)
+        return bias.view(s, n, 2).transpose(1, 2).reshape(s, 2 * n)
 
     @staticmethod
     def _bias(mlp, f, vehicle_hidden):
@@ -398,6 +393,20 @@ class CoroutePolicy(nn.Module):
             raise RuntimeError(f"incompatible weights: missing {bad[:5]}, unexpected {unexpected[:5]}")
 
     VEHICLE_PARAMETERS = ("vehicle_embed.", "node_bias_vehicle.", "ugv_bias_vehicle.")
+
+
+def uav_bias_features(fly_h, fuel_after, home_f) -> torch.Tensor:
+    """[..., 5] inputs of the UAV bias MLP for legs of `fly_h` hours that leave `fuel_after` of the
+    battery, to nodes `home_f` of a battery from their nearest ground point.
+
+    As the shipped model was trained: flight time, battery left after the leg, battery needed to
+    get home, 0, and half the flight time. The 4th and 5th were meant as the wait for the nearest
+    UGV and the delay until the recharge could start, but the observation never carried the UGV
+    clocks under the key the bias read, so the model learned with the wait at 0 and the delay
+    equal to the flight time (found while profiling, session 6). A model trained with them can
+    put them back here."""
+    return torch.stack([2.0 * fly_h, fuel_after.clamp(-2.0, 2.0), home_f.clamp(0.0, 2.0), torch.zeros_like(fly_h),
+                        0.5 * fly_h.clamp(0.0, 10.0)], -1)
 
 
 def _vehicle_of(batch, like: torch.Tensor) -> torch.Tensor:

@@ -16,7 +16,7 @@ import math
 
 import torch
 
-from .policy import FAR_H, TIME_SCALE, PolicyCache
+from .policy import TIME_SCALE, PolicyCache, uav_bias_features
 
 VISIT_CANDIDATES = 24
 LANDING_CANDIDATES = 8
@@ -141,22 +141,8 @@ def _uav_scores(policy, cache, obs, idx, cur, nodes, is_visit, seen, fly_h):
 
 def _bias(policy, cache, obs, idx, fuel, nodes, is_visit, fly):
     """policy._uav_bias's features and MLP, at the candidates ([S, C])."""
-    clock = obs["clock"].to(fly.dtype)[:, None]
     fuel_after = fuel - fly / cache.endurance_h[idx][:, None]
-    home = cache.home_f[idx[:, None], nodes]
-    arrive = clock + fly
-    if "ugv_node" in obs and "ugv_clock" in obs:  # the same keys the dense head looks for
-        unode = obs["ugv_node"].long()  # [S, V]
-        road = cache.road_h[idx[:, None, None], unode[:, None, :], nodes[:, :, None]]  # [S, C, V]
-        ready = obs["ugv_clock"].to(fly.dtype)[:, None, :] + road
-        if "ugv_valid" in obs:
-            ready = ready.masked_fill(~obs["ugv_valid"][:, None, :], FAR_H)
-        ugv_at = ready.min(2).values
-    else:
-        ugv_at = arrive
-    wait = (ugv_at - arrive).clamp(-5.0, 5.0)
-    delay = (torch.maximum(arrive, ugv_at) - clock).clamp(0.0, 10.0)
-    f = torch.stack([2.0 * fly, fuel_after.clamp(-2.0, 2.0), home.clamp(0.0, 2.0), wait, 0.5 * delay], -1)
+    f = uav_bias_features(fly, fuel_after, cache.home_f[idx[:, None], nodes])
     veh = policy.node_bias_vehicle(cache.vehicle)[idx][:, None, :] if policy.vehicle_aware else None
     out = policy._bias(policy.node_bias, f, veh)  # [S, C, 2]
     return torch.where(is_visit, out[..., 0], out[..., 1])
