@@ -249,26 +249,28 @@ def test_sample_categorical_follows_softmax_and_never_picks_a_masked_action():
     assert torch.equal(a, b)
 
 
-def test_uav_bias_equals_its_formula_entry_by_entry():
+@pytest.mark.parametrize("ugv_aware", [False, True])
+def test_uav_bias_equals_its_formula_entry_by_entry(ugv_aware):
     """The dynamic UAV bias of every allowed (row, node), computed entry by entry from the
     instance's tables and the MLP's weights, on a padded two-instance batch with other vehicles,
-    non-zero vehicle weights and rows part-way through real rollouts; 0 where nothing is allowed."""
+    non-zero vehicle weights and rows part-way through real rollouts; 0 where nothing is allowed.
+    ugv_aware: plus the wait for the earliest UGV (after its recharges this round) and the delay."""
     from coroute_ros.learning.env import CorouteEnv
-    from coroute_ros.learning.policy import HOUR_S
+    from coroute_ros.learning.policy import FAR_H, HOUR_S
     from coroute_ros.problem.vehicle_sets import vehicle_set
 
-    policy = small_policy(vehicle_aware=True).eval()
+    policy = small_policy(vehicle_aware=True, ugv_aware=ugv_aware).eval()
     g = torch.Generator().manual_seed(4)
     for p in policy.parameters():
         if p.dim() >= 1:
             p.data.normal_(0.0, 0.3, generator=g)
-    insts = [generate(6, 3, 2, 1, seed=3, params=vehicle_set("battery-1.5x")), generate(9, 4, 1, 1, seed=5)]
+    insts = [generate(6, 3, 2, 1, seed=3, params=vehicle_set("battery-1.5x")), generate(9, 4, 2, 2, seed=5)]
     batch = InstanceBatch.from_instances(insts)
     env = CorouteEnv(assignment="earliest")
     with torch.inference_mode():
         cache = policy.encode(batch)
-        state = env.reset(batch, 3)
-        for _ in range(4):  # a few random steps, so rows differ in node, battery and clock
+        state = env.reset(batch, 8)
+        for _ in range(3):  # a few random steps, so rows differ in node, battery and clock
             state = env.step(state, torch.multinomial(state.mask.float(), 1, generator=g).squeeze(1))
         obs = env.observe(state)
         n = batch.num_nodes
@@ -292,7 +294,16 @@ def test_uav_bias_equals_its_formula_entry_by_entry():
                 home = float(batch.home_energy[b, i] / batch.battery_j[b])
                 f = torch.tensor([2 * fly, min(max(after, -2.0), 2.0), min(max(home, 0.0), 2.0), 0.0,
                                   0.5 * min(fly, 10.0)])
-                want = w2 @ torch.relu(w0 @ f + b0 + veh[:, b]) + b2
+                hidden = w0 @ f + b0 + veh[:, b]
+                if ugv_aware:
+                    ready = min(float(state.plan_free[r, v]) / HOUR_S
+                                + min(float(batch.road_time[b, state.plan_pos[r, v], i]) / HOUR_S, FAR_H)
+                                for v in range(batch.num_ugvs) if bool(batch.ugv_valid[b, v]))
+                    clock = float(obs["clock"][r])
+                    wait = min(max(ready - clock - fly, -5.0), 5.0)
+                    delay = 0.5 * min(max(max(clock + fly, ready) - clock, 0.0), 10.0)
+                    hidden = hidden + policy.node_bias_ugv.weight @ torch.tensor([wait, delay])
+                want = w2 @ torch.relu(hidden) + b2
                 assert torch.allclose(torch.stack([bias[r, i], bias[r, n + i]]), want, atol=1e-4), (r, i)
                 checked += 1
     assert checked > 20

@@ -16,14 +16,14 @@ torch.set_num_threads(1)
 def _setup(aerial, ground, uavs, ugvs, seed=3, vehicle_aware=False):
     policy, _ = load_model(None)
     params = None
-    if vehicle_aware:  # the shipped weights with vehicle inputs that are not zero, on other vehicles
+    if vehicle_aware:  # the shipped weights with vehicle and UGV inputs that are not zero, on other vehicles
         from coroute_ros.learning.policy import CoroutePolicy
         from coroute_ros.problem.vehicle_sets import vehicle_set
 
-        aware = CoroutePolicy(**dict(policy.config, vehicle_aware=True)).eval()
+        aware = CoroutePolicy(**dict(policy.config, vehicle_aware=True, ugv_aware=True)).eval()
         aware.load_compatible(policy.state_dict())
         g = torch.Generator().manual_seed(1)
-        for layer in (aware.vehicle_embed, aware.node_bias_vehicle, aware.ugv_bias_vehicle):
+        for layer in (aware.vehicle_embed, aware.node_bias_vehicle, aware.ugv_bias_vehicle, aware.node_bias_ugv):
             layer.weight.data.normal_(0.0, 0.5, generator=g)
         policy, params = aware, vehicle_set("linear-recharge-10min")
     batch = InstanceBatch.from_instances([generate(aerial, ground, uavs, ugvs, seed=seed, params=params)])

@@ -61,6 +61,9 @@ def register(sub):
                         "UAV 7-16 m/s, UGV 2.5-8 m/s, recharge 5-30 min, some linear) and the model is vehicle-aware")
     p.add_argument("--new-lr-scale", type=float, default=1.0,
                    help="learning-rate factor of the vehicle inputs (zero-initialised on a warm start)")
+    p.add_argument("--ugv-aware", action="store_true",
+                   help="give the UAV's dynamic bias when a UGV could be at each node (new inputs, zero-initialised "
+                        "on a warm start; learning rate as the vehicle inputs')")
     p.add_argument("--paper-share", type=float, default=0.3,
                    help="with --vehicles random: the share of instances that keep the paper's vehicles")
     p.add_argument("--val-per-config", type=int, default=16)
@@ -116,7 +119,7 @@ def run(args) -> int:
                       batch_nodes=args.batch_nodes, lr=args.lr, lr_decay=args.lr_decay, sizes=sizes,
                       size_weights=sw, teams=teams, team_weights=tw, warmup_steps=args.warmup_steps,
                       dist=args.dist, vehicles=args.vehicles, paper_share=args.paper_share,
-                      new_lr_scale=args.new_lr_scale,
+                      new_lr_scale=args.new_lr_scale, ugv_aware=args.ugv_aware,
                       agent_selection=args.agent_selection, assignment=args.assignment,
                       val_per_config=args.val_per_config,
                       val_samples=args.val_samples,

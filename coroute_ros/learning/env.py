@@ -482,6 +482,10 @@ class CorouteEnv:
             "uav_clock_s": s.uav_clock, "uav_battery_j": s.uav_battery, "uav_landed": s.uav_landed,
             "uav_valid": s.uav_valid, "ugv_node": s.ugv_node, "ugv_clock_s": s.ugv_clock,
             "ugv_valid": s.ugv_valid, "battery_full_j": s.row_battery,
+            # when and where each UGV is free after the recharges given to it this round (sortie mode;
+            # mf: its clock and position; road rows N.. are the UGV starts)
+            "ugv_free_h": ((s.plan_free if self.agent_selection == "sortie" else s.ugv_clock) / HOUR).to(f32),
+            "ugv_free_node": s.plan_pos if self.agent_selection == "sortie" else s.ugv_pos,
         }
 
     @staticmethod

@@ -117,6 +117,7 @@ class PolicyCache:
     home_f: torch.Tensor | None = None  # [B, N] battery fraction to the nearest ground point
     endurance_h: torch.Tensor | None = None  # [B] hours of flight on a full battery
     vehicle: torch.Tensor | None = None  # [B, K] vehicle features (vehicle-aware models only)
+    road_from_h: torch.Tensor | None = None  # [B, N+V, N] road time from any UGV position (ugv-aware models)
 
     @property
     def batch(self) -> int:
@@ -125,11 +126,13 @@ class PolicyCache:
 
 class CoroutePolicy(nn.Module):
     def __init__(self, d: int = 128, heads: int = 8, layers: int = 3, ff: int = 512, clip: float = 10.0,
-                 time_dim: int = 32, dynamic: bool = True, vehicle_aware: bool = False):
+                 time_dim: int = 32, dynamic: bool = True, vehicle_aware: bool = False, ugv_aware: bool = False):
         super().__init__()
         self.config = dict(d=d, heads=heads, layers=layers, ff=ff, clip=clip, time_dim=time_dim, dynamic=dynamic)
         if vehicle_aware:  # only then in the config, so older models' configs stay as they were
             self.config["vehicle_aware"] = True
+        if ugv_aware:
+            self.config["ugv_aware"] = True
         self.d, self.heads, self.clip = d, heads, clip
         self.embed = nn.Linear(3, d)
         self.layers = nn.ModuleList(EncoderLayer(d, heads, ff) for _ in range(layers))
@@ -170,6 +173,13 @@ class CoroutePolicy(nn.Module):
                 self.ugv_bias_vehicle = nn.Linear(len(VEHICLE_FEATURES), self.ugv_bias[0].out_features, bias=False)
                 nn.init.zeros_(self.node_bias_vehicle.weight)
                 nn.init.zeros_(self.ugv_bias_vehicle.weight)
+        # extra (ours, `ugv_aware`, session 6): when a UGV could be at each node (ugv_ready_h) as two more
+        # inputs of the UAV bias MLP's hidden layer: the UAV's wait there and the delay until a recharge
+        # there could start. Zero-initialised like the vehicle inputs.
+        self.ugv_aware = ugv_aware and dynamic
+        if self.ugv_aware:
+            self.node_bias_ugv = nn.Linear(2, self.node_bias[0].out_features, bias=False)
+            nn.init.zeros_(self.node_bias_ugv.weight)
         self.encode_calls = 0  # instances encoded so far (tests check the cache is shared)
 
     # ---- encoder ------------------------------------------------------------------------------
@@ -193,6 +203,8 @@ class CoroutePolicy(nn.Module):
             n = h.shape[1]
             cache.fly_h = (batch.fly_time.to(h.dtype) / HOUR_S).clamp(max=FAR_H)
             cache.road_h = (batch.road_time[:, :n, :].to(h.dtype) / HOUR_S).clamp(max=FAR_H)
+            if self.ugv_aware:  # with the UGVs' start rows N.. N+V-1
+                cache.road_from_h = (batch.road_time.to(h.dtype) / HOUR_S).clamp(max=FAR_H)
             cache.home_f = (batch.home_energy / batch.battery_j[:, None]).to(h.dtype).clamp(max=FAR_H)
             # power = energy / flight time over real legs; endurance = battery / power
             leg = (batch.fly_time > 0) & (batch.energy < 1e17) & valid[:, :, None] & valid[:, None, :]
@@ -317,14 +329,20 @@ class CoroutePolicy(nn.Module):
         fly_rows = cache.fly_h.reshape(-1, n).index_select(0, ridx * n + cur)  # [s, N] hours
         fuel_rows = fuel - fly_rows / cache.endurance_h.index_select(0, ridx)[:, None]
         home_rows = cache.home_f.index_select(0, ridx)
-        f = uav_bias_features(fly_rows.view(-1).index_select(0, at), fuel_rows.view(-1).index_select(0, at),
-                              home_rows.view(-1).index_select(0, at))
-        vehicle = None
+        fly = fly_rows.view(-1).index_select(0, at)
+        f = uav_bias_features(fly, fuel_rows.view(-1).index_select(0, at), home_rows.view(-1).index_select(0, at))
+        row = at // n
+        extra = None  # [K or 1, hidden]: the other inputs' share of the hidden layer
         if self.vehicle_aware:
             hidden = self.node_bias_vehicle(cache.vehicle)  # [B, hidden]
             # one instance: the same for every entry; else each entry's instance
-            vehicle = hidden if hidden.shape[0] == 1 else hidden.index_select(0, ridx.index_select(0, at // n))
-        out = self._bias(self.node_bias, f, vehicle)  # [K, 2]: visit i, recharge at i
+            extra = hidden if hidden.shape[0] == 1 else hidden.index_select(0, ridx.index_select(0, row))
+        if self.ugv_aware:
+            ready = ugv_ready_h(cache, obs, ridx).view(-1).index_select(0, at)
+            clock = obs["clock"].to(fly.dtype).index_select(0, row)
+            ugv = self.node_bias_ugv(ugv_bias_features(clock, fly, ready))
+            extra = ugv if extra is None else ugv + extra
+        out = self._bias(self.node_bias, f, extra)  # [K, 2]: visit i, recharge at i
         bias.index_copy_(0, at, out)
         return bias.view(s, n, 2).transpose(1, 2).reshape(s, 2 * n)
 
@@ -388,11 +406,12 @@ class CoroutePolicy(nn.Module):
         """load_state_dict, allowing only the zero-initialised extras to be missing: the dynamic heads
         and the vehicle inputs (`vehicle_aware`)."""
         missing, unexpected = self.load_state_dict(state, strict=False)
-        bad = [k for k in missing if not k.startswith(("node_bias", "ugv_bias", "vehicle_embed."))]
+        bad = [k for k in missing if not k.startswith(("node_bias", "ugv_bias", "vehicle_embed."))]  # incl. node_bias_ugv
         if bad or unexpected:
             raise RuntimeError(f"incompatible weights: missing {bad[:5]}, unexpected {unexpected[:5]}")
 
-    VEHICLE_PARAMETERS = ("vehicle_embed.", "node_bias_vehicle.", "ugv_bias_vehicle.")
+    # the inputs added to a trained model, zero-initialised (their own learning rate in training)
+    VEHICLE_PARAMETERS = ("vehicle_embed.", "node_bias_vehicle.", "ugv_bias_vehicle.", "node_bias_ugv.")
 
 
 def uav_bias_features(fly_h, fuel_after, home_f) -> torch.Tensor:
@@ -407,6 +426,25 @@ def uav_bias_features(fly_h, fuel_after, home_f) -> torch.Tensor:
     put them back here."""
     return torch.stack([2.0 * fly_h, fuel_after.clamp(-2.0, 2.0), home_f.clamp(0.0, 2.0), torch.zeros_like(fly_h),
                         0.5 * fly_h.clamp(0.0, 10.0)], -1)
+
+
+def ugv_ready_h(cache: PolicyCache, obs: dict, ridx: torch.Tensor) -> torch.Tensor:
+    """[s, N] hours: the earliest any UGV of the row could be at node i, after the recharges it was
+    already given this round (obs ugv_free_h / ugv_free_node: the env's plan_free / plan_pos);
+    FAR_H where no UGV can drive (aerial nodes)."""
+    b, rows, n = cache.road_from_h.shape
+    free_node = obs["ugv_free_node"].long()  # [s, V] road rows 0 .. N+V-1
+    s, v = free_node.shape
+    road = cache.road_from_h.reshape(b * rows, n).index_select(0, (ridx[:, None] * rows + free_node).view(-1))
+    ready = road.view(s, v, n) + obs["ugv_free_h"].to(road.dtype)[:, :, None]
+    return ready.masked_fill(~obs["ugv_valid"][:, :, None], FAR_H).amin(1).clamp(max=FAR_H)
+
+
+def ugv_bias_features(clock_h, fly_h, ready_h) -> torch.Tensor:
+    """[..., 2] the ugv-aware inputs for legs of `fly_h` hours from `clock_h`, to nodes a UGV can
+    reach at `ready_h`: the UAV's wait for it there and the delay until a recharge could start."""
+    arrive = clock_h + fly_h
+    return torch.stack([(ready_h - arrive).clamp(-5.0, 5.0), 0.5 * (torch.maximum(arrive, ready_h) - clock_h).clamp(0.0, 10.0)], -1)
 
 
 def _vehicle_of(batch, like: torch.Tensor) -> torch.Tensor:

@@ -16,7 +16,7 @@ import math
 
 import torch
 
-from .policy import TIME_SCALE, PolicyCache, uav_bias_features
+from .policy import TIME_SCALE, PolicyCache, uav_bias_features, ugv_bias_features, ugv_ready_h
 
 VISIT_CANDIDATES = 24
 LANDING_CANDIDATES = 8
@@ -143,6 +143,10 @@ def _bias(policy, cache, obs, idx, fuel, nodes, is_visit, fly):
     """policy._uav_bias's features and MLP, at the candidates ([S, C])."""
     fuel_after = fuel - fly / cache.endurance_h[idx][:, None]
     f = uav_bias_features(fly, fuel_after, cache.home_f[idx[:, None], nodes])
-    veh = policy.node_bias_vehicle(cache.vehicle)[idx][:, None, :] if policy.vehicle_aware else None
-    out = policy._bias(policy.node_bias, f, veh)  # [S, C, 2]
+    extra = policy.node_bias_vehicle(cache.vehicle)[idx][:, None, :] if policy.vehicle_aware else None
+    if policy.ugv_aware:
+        ready = ugv_ready_h(cache, obs, idx).gather(1, nodes)
+        ugv = policy.node_bias_ugv(ugv_bias_features(obs["clock"].to(fly.dtype)[:, None], fly, ready))
+        extra = ugv if extra is None else ugv + extra
+    out = policy._bias(policy.node_bias, f, extra)  # [S, C, 2]
     return torch.where(is_visit, out[..., 0], out[..., 1])

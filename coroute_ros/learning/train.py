@@ -67,6 +67,7 @@ class TrainConfig:
     vehicles: str = "paper"  # or "random": each instance draws a vehicle set (learning/vehicles.py)
     paper_share: float = 0.3  # with vehicles="random": the share of instances with the paper's vehicles
     new_lr_scale: float = 1.0  # learning-rate factor of the vehicle inputs (CoroutePolicy.VEHICLE_PARAMETERS)
+    ugv_aware: bool = False  # grow (or keep) the UAV bias's UGV inputs (CoroutePolicy ugv_aware)
     val_per_config: int = 16
     val_samples: int = 16  # also report best-of-K sampled validation (0/1: greedy only)
     val_configs: tuple = VAL_CONFIGS
@@ -194,6 +195,8 @@ class Trainer:
             model_cfg = torch.load(cfg.init, map_location="cpu", weights_only=False).get("config", model_cfg)
         if cfg.vehicles == "random":
             model_cfg["vehicle_aware"] = True  # a warm start from a model without vehicle inputs grows them
+        if cfg.ugv_aware:
+            model_cfg["ugv_aware"] = True
         self.policy = CoroutePolicy(**model_cfg).to(self.device)
         self.baseline = None
         if cfg.baseline == "rollout":
