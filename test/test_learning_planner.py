@@ -175,3 +175,34 @@ def test_polish_after_sampling_never_worse(untrained):
     assert gains  # an untrained policy leaves plenty to polish
     with pytest.raises(InputError, match="polish"):
         drl.plan_drl(inst, samples=4, model=untrained, polish=-1.0)
+
+
+def test_default_polish_iterates_on_small_missions_the_split_search_does_not_serve(untrained, monkeypatch):
+    """By default the polish iterates for POLISH_ITERATE_S on small missions of teams other than one
+    UAV with one UGV (those get the order-and-split search), and is one descent elsewhere; an
+    explicit --polish S always iterates for S; a time limit caps the budget."""
+    import time
+
+    import coroute_ros.heuristics.polish as polish_module
+    from coroute_ros.planners.defaults import POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S
+
+    calls = []
+
+    def spy(inst, plan, deadline, seed=0, rounds=None):
+        calls.append((deadline - time.perf_counter(), rounds))
+        return None
+
+    monkeypatch.setattr(polish_module, "polish", spy)
+    small_two = generate(10, 4, 2, 1, seed=3)
+    drl.plan_drl(small_two, samples=8, model=untrained, resplit=0)
+    assert calls[-1][1] is None and calls[-1][0] > 0.9 * POLISH_ITERATE_S
+    drl.plan_drl(generate(10, 4, 1, 1, seed=3), samples=8, model=untrained, resplit=0)
+    assert calls[-1][1] == 0  # 1-1: one descent, then the split search
+    big = generate(POLISH_ITERATE_MAX_TASKS, 5, 2, 1, seed=3)
+    assert len(big.tasks) > POLISH_ITERATE_MAX_TASKS
+    drl.plan_drl(big, samples=8, model=untrained)
+    assert calls[-1][1] == 0
+    drl.plan_drl(generate(10, 4, 1, 1, seed=3), samples=8, model=untrained, polish=0.3, resplit=0)
+    assert calls[-1][1] is None and 0.2 < calls[-1][0] <= 0.3
+    drl.plan_drl(small_two, samples=8, model=untrained, time_limit=0.2)
+    assert calls[-1][0] <= 0.2

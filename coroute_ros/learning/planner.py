@@ -15,7 +15,8 @@ from pathlib import Path
 
 import torch
 
-from ..planners.defaults import POLISH_CAP_SHARE, RESPLIT_MAX_TASKS, RESPLIT_MIN_S, RESPLIT_SHARE, SAMPLES
+from ..planners.defaults import (POLISH_CAP_SHARE, POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S, RESPLIT_MAX_TASKS,
+                                 RESPLIT_MIN_S, RESPLIT_SHARE, SAMPLES)
 from ..problem.errors import InputError
 from ..simulation.plan import Plan
 
@@ -124,7 +125,9 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
 
     `polish`: seconds of local search (heuristics/polish.py, iterated) on the best sample; None:
     one descent (measured: nearly all of the gain, in 1-10 % of the sampling time), capped at
-    POLISH_CAP_SHARE of the sampling time; 0: off.
+    POLISH_CAP_SHARE of the sampling time, except on missions of at most POLISH_ITERATE_MAX_TASKS
+    open tasks whose team the order-and-split search does not serve: iterated for POLISH_ITERATE_S
+    (or that share, if longer); 0: off.
 
     `resplit`: seconds of the order-and-split search (heuristics/split.py) after the polish, for
     teams of one UAV and one UGV; None: RESPLIT_SHARE of the sampling time, at least RESPLIT_MIN_S,
@@ -195,8 +198,10 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         from ..heuristics.polish import polish as local_search
 
         now = time.perf_counter()
-        budget = _search_budget(polish, 0.02, POLISH_CAP_SHARE, t0, now, time_limit)
-        rounds = 0 if polish is None else None
+        iterate = polish is not None or _iterates_polish(inst)
+        floor = POLISH_ITERATE_S if polish is None and iterate else 0.02
+        budget = _search_budget(polish, floor, POLISH_CAP_SHARE, t0, now, time_limit)
+        rounds = None if iterate else 0
         better = local_search(inst, plan, now + budget, seed, rounds=rounds) if budget > 0 else None
         if better is not None:
             planner["polished_from_s"] = round(plan.mission_time_s, 1)
@@ -218,6 +223,18 @@ def default_chunk(nodes: int, restricted: bool = False) -> int:
     return max(128, min(1024, (1 << 20) // max(1, nodes)))
 
 
+def _open_tasks(inst) -> int:
+    return len(inst.tasks) - len(inst.start_visited())
+
+
+def _iterates_polish(inst) -> bool:
+    """drl's default polish iterates (for POLISH_ITERATE_S) on small missions of teams that the
+    order-and-split search does not serve; elsewhere it is one descent."""
+    from ..heuristics.split import applies
+
+    return not applies(inst) and _open_tasks(inst) <= POLISH_ITERATE_MAX_TASKS
+
+
 def _search_budget(option, floor_s: float, share: float, t0: float, now: float, time_limit) -> float:
     """Seconds a search after sampling may run: `option` if given, else `share` of the time spent so
     far (at least `floor_s`); never past the time limit."""
@@ -233,7 +250,7 @@ def _resplit(inst, plan, t0, time_limit, option, seed, planner):
 
     if not applies(inst):
         return plan
-    if option is None and len(inst.tasks) - len(inst.start_visited()) > RESPLIT_MAX_TASKS:
+    if option is None and _open_tasks(inst) > RESPLIT_MAX_TASKS:
         return plan
     now = time.perf_counter()
     budget = _search_budget(option, RESPLIT_MIN_S, RESPLIT_SHARE, t0, now, time_limit)

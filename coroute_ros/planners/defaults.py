@@ -13,12 +13,17 @@ SAMPLES = 1024  # sampled rollouts of the drl methods
 REPLAN_TIME_BUDGET_S = 2.0  # wall seconds a replan may take (the planner node's time_limit)
 BILEVEL_TIME_LIMIT_S = 10.0  # the bilevel heuristic's default time limit
 POLISH_CAP_SHARE = 0.12  # drl's default polish (one descent) stops at this share of the sampling time
+# ... except on missions of at most POLISH_ITERATE_MAX_TASKS open tasks for teams the order-and-split
+# search does not serve: there it iterates (perturb, descend) for POLISH_ITERATE_S (measured, U45G15 2-1
+# under the seven other vehicle sets: DRL / bilevel-ts 0.946 -> 0.938; U45G15 2-2: 0.3 % shorter)
+POLISH_ITERATE_S = 0.5
+POLISH_ITERATE_MAX_TASKS = 60
 # drl's order-and-split search for 1-UAV-1-UGV teams (heuristics/split.py): by default it runs for this
 # share of the sampling time, at least RESPLIT_MIN_S, on missions of at most RESPLIT_MAX_TASKS open tasks
-# (measured on the 10-task optimum suite: 0.1 s takes DRL(1024)'s mean gap from 2.95 % to 0.46 %;
-# at U45G15 1-1 it bought 0.06 % for 40 % more time)
+# (measured on the 10-task optimum suite: 0.1 s takes DRL(1024)'s mean gap from 2.95 % to 0.46 %; on
+# U15G5 1-1, 20 instances: 1.0 s takes it from 1.02 % to 0.46 % above the best known, 0.1 s -> 1.0 s)
 RESPLIT_SHARE = 0.25
-RESPLIT_MIN_S = 0.1
+RESPLIT_MIN_S = 1.0
 RESPLIT_MAX_TASKS = 40
 
 
