@@ -184,18 +184,19 @@ def test_default_polish_iterates_on_small_missions_the_split_search_does_not_ser
     import time
 
     import coroute_ros.heuristics.polish as polish_module
-    from coroute_ros.planners.defaults import POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S
+    from coroute_ros.planners.defaults import POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S, POLISH_PATIENCE_MIN
 
     calls = []
 
-    def spy(inst, plan, deadline, seed=0, rounds=None):
-        calls.append((deadline - time.perf_counter(), rounds))
+    def spy(inst, plan, deadline, seed=0, rounds=None, patience=None):
+        calls.append((deadline - time.perf_counter(), rounds, patience))
         return None
 
     monkeypatch.setattr(polish_module, "polish", spy)
     small_two = generate(10, 4, 2, 1, seed=3)
     drl.plan_drl(small_two, samples=8, model=untrained, resplit=0)
     assert calls[-1][1] is None and calls[-1][0] > 0.9 * POLISH_ITERATE_S
+    assert calls[-1][2] == max(POLISH_PATIENCE_MIN, len(small_two.tasks))  # and it stops once converged
     drl.plan_drl(generate(10, 4, 1, 1, seed=3), samples=8, model=untrained, resplit=0)
     assert calls[-1][1] == 0  # 1-1: one descent, then the split search
     big = generate(POLISH_ITERATE_MAX_TASKS, 5, 2, 1, seed=3)
@@ -203,6 +204,6 @@ def test_default_polish_iterates_on_small_missions_the_split_search_does_not_ser
     drl.plan_drl(big, samples=8, model=untrained)
     assert calls[-1][1] == 0
     drl.plan_drl(generate(10, 4, 1, 1, seed=3), samples=8, model=untrained, polish=0.3, resplit=0)
-    assert calls[-1][1] is None and 0.2 < calls[-1][0] <= 0.3
+    assert calls[-1][1] is None and 0.2 < calls[-1][0] <= 0.3 and calls[-1][2] is None  # S seconds, all of them
     drl.plan_drl(small_two, samples=8, model=untrained, time_limit=0.2)
     assert calls[-1][0] <= 0.2

@@ -152,3 +152,17 @@ def test_two_opt_uncrosses_a_sortie():
             assert fly[path[a], path[b]] + fly[path[a + 1], path[b + 1]] >= fly[path[a], path[a + 1]] + fly[path[b], path[b + 1]] - 1e-6
     r = simulate(inst, write_plan(inst, SearchPlan(search.sorties, search.orders), {}))
     assert r.feasible and r.mission_time_s == pytest.approx(search.cur[0], abs=0.1)
+
+
+@pytest.mark.parametrize("team", [(2, 1), (2, 2)])
+def test_patience_ends_a_converged_search_long_before_its_deadline(team):
+    """With `patience`, the iterated search (group stage for one UGV, sortie stage always) stops
+    after that many perturbations in a row without a better plan, not at the deadline; the result
+    is still never worse than the start."""
+    inst = generate(8, 4, *team, seed=21)
+    start = plan_greedy_construct(inst)
+    t0 = time.perf_counter()
+    out = polish(inst, start, t0 + 60.0, seed=0, patience=3)
+    assert time.perf_counter() - t0 < 20.0
+    base = simulate(inst, start).mission_time_s
+    assert out is None or simulate(inst, out).mission_time_s <= base + 1e-6

@@ -90,7 +90,8 @@ class GroupTimer:
 
 
 def improve_groups(inst, form: SearchPlan, groups: dict, deadline: float, rng: np.random.Generator,
-                   rounds: int | None = None, critical_first: bool = False) -> SearchPlan:
+                   rounds: int | None = None, critical_first: bool = False,
+                   patience: int | None = None) -> SearchPlan:
     """improve_group on every UGV group {ugv: [uavs]} of `form` (every UAV recharging on its group's
     UGV only), each with an equal share of the time left, or (`critical_first`, the bilevel
     heuristic's choice) the group that finishes last first, with half as much again. Returns a new
@@ -112,7 +113,7 @@ def improve_groups(inst, form: SearchPlan, groups: dict, deadline: float, rng: n
             slot = min(now + share * (1.5 if i == 0 and len(order) > 1 else 1.0), deadline)
         else:
             slot = now + share
-        improve_group(timers[g], parts[g], slot, rng, rounds=rounds)
+        improve_group(timers[g], parts[g], slot, rng, rounds=rounds, patience=patience)
     out = form.copy()
     for g, uavs in groups.items():
         _write_group(out, g, uavs, timers[g], parts[g])
@@ -196,20 +197,22 @@ def _copy(routes):
 
 
 def improve_group(timer: GroupTimer, sol_g: dict, deadline: float, rng: np.random.Generator,
-                  max_targets: int = 6, rounds: int | None = None) -> tuple:
+                  max_targets: int = 6, rounds: int | None = None, patience: int | None = None) -> tuple:
     """Iterated local search on one group's {"seqs", "routes", "required"} in place: descend, then
     until the deadline perturb the best (a few random task moves) and descend again, keeping the
     better (`rounds`: at most that many perturbations; then the result does not depend on the
-    machine's speed unless the deadline cuts it). Returns (finish before, finish after)."""
+    machine's speed unless the deadline cuts it; `patience`: stop after that many in a row without a
+    better result). Returns (finish before, finish after)."""
     seqs, required = sol_g["seqs"], sol_g["required"]
     first = timer.evaluate(seqs, sol_g["routes"], required)
     if first is None:
         return None, None
     best = _descend(timer, seqs, sol_g["routes"], required, deadline, rng, max_targets)
     best_routes, best_seqs, best_required = _copy(sol_g["routes"]), list(seqs), list(required)
-    done = 0
-    while time.perf_counter() < deadline and (rounds is None or done < rounds):
+    done = idle = 0
+    while time.perf_counter() < deadline and (rounds is None or done < rounds) and (patience is None or idle < patience):
         done += 1
+        idle += 1
         routes = _copy(best_routes)
         seqs[:], required[:] = best_seqs, best_required  # the stop moves change both in place
         if not _perturb(timer, seqs, routes, required, rng, moves=int(rng.integers(2, 5))):
@@ -217,6 +220,7 @@ def improve_group(timer: GroupTimer, sol_g: dict, deadline: float, rng: np.rando
         res = _descend(timer, seqs, routes, required, deadline, rng, max_targets)
         if improves(res, best):
             best, best_routes, best_seqs, best_required = res, routes, list(seqs), list(required)
+            idle = 0
     sol_g["routes"][:] = best_routes
     seqs[:], required[:] = best_seqs, best_required
     return first, best

@@ -389,22 +389,25 @@ class _Search:
         return done > 0
 
 
-def polish(inst: Instance, plan: Plan, deadline: float, seed: int = 0, rounds: int | None = None) -> Plan | None:
+def polish(inst: Instance, plan: Plan, deadline: float, seed: int = 0, rounds: int | None = None,
+           patience: int | None = None) -> Plan | None:
     """A strictly faster feasible plan found by `deadline` (perf_counter), or None (also when `plan`
     itself is infeasible: the simulator times the starting point). Each stage descends, then
     perturbs and descends again until its deadline, or `rounds` times: first improve.py's group
-    search where it applies (half the time), then the search over sorties."""
+    search where it applies (half the time), then the search over sorties. With `patience`, a stage
+    also stops after that many perturbations in a row without a better plan (a converged search
+    need not use all of its time)."""
     start = simulate(inst, plan)
     if not start.feasible:
         return None
     plan = dataclasses.replace(plan, mission_time_s=start.mission_time_s)
     now = time.perf_counter()
-    grouped = _polish_by_groups(inst, plan, now + 0.5 * max(0.0, deadline - now), seed, rounds)
-    last = _polish_sorties(inst, grouped or plan, deadline, seed, rounds)
+    grouped = _polish_by_groups(inst, plan, now + 0.5 * max(0.0, deadline - now), seed, rounds, patience)
+    last = _polish_sorties(inst, grouped or plan, deadline, seed, rounds, patience)
     return last or grouped
 
 
-def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, rounds) -> Plan | None:
+def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, rounds, patience=None) -> Plan | None:
     form = read_plan(inst, plan)
     if form is None:
         return None
@@ -413,9 +416,10 @@ def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, roun
         return None
     search.descend(deadline)
     best = (search.cur, search._copy())
-    done = 0
-    while time.perf_counter() < deadline and (rounds is None or done < rounds):
+    done = idle = 0
+    while time.perf_counter() < deadline and (rounds is None or done < rounds) and (patience is None or idle < patience):
         done += 1
+        idle += 1
         search.sorties, search.orders = search._copy(*best[1])  # the perturbation must not touch the best
         search.cur = best[0]
         if not search.perturb(int(search.rng.integers(2, 5))):
@@ -423,6 +427,7 @@ def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, roun
         search.descend(deadline)
         if improves(search.cur, best[0]):
             best = (search.cur, search._copy())
+            idle = 0
     sorties, orders = best[1]
     new = write_plan(inst, SearchPlan(sorties, orders), plan.planner)
     r = simulate(inst, new)
@@ -433,7 +438,7 @@ def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, roun
 
 
 
-def _polish_by_groups(inst: Instance, plan: Plan, deadline: float, seed: int, rounds) -> Plan | None:
+def _polish_by_groups(inst: Instance, plan: Plan, deadline: float, seed: int, rounds, patience=None) -> Plan | None:
     """improve.py's search (the bilevel heuristic's) when every UAV recharges on one UGV: it also
     re-times each stop's recharges first come, first served and shifts sorties between stops."""
     if inst.state is not None:
@@ -442,7 +447,7 @@ def _polish_by_groups(inst: Instance, plan: Plan, deadline: float, seed: int, ro
     groups = None if form is None else groups_of(form.sorties)
     if not groups:
         return None
-    form = improve_groups(inst, form, groups, deadline, np.random.default_rng(seed), rounds=rounds)
+    form = improve_groups(inst, form, groups, deadline, np.random.default_rng(seed), rounds=rounds, patience=patience)
     new = write_plan(inst, form, plan.planner)
     r = simulate(inst, new)
     if r.feasible and r.mission_time_s < plan.mission_time_s - 1e-6:

@@ -15,8 +15,9 @@ from pathlib import Path
 
 import torch
 
-from ..planners.defaults import (POLISH_CAP_SHARE, POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S, RESPLIT_MAX_TASKS,
-                                 RESPLIT_MIN_S, RESPLIT_SHARE, SAMPLES)
+from ..planners.defaults import (POLISH_CAP_SHARE, POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S, POLISH_PATIENCE_MIN,
+                                 RESPLIT_MAX_TASKS, RESPLIT_MIN_S, RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK,
+                                 RESPLIT_SHARE, SAMPLES)
 from ..problem.errors import InputError
 from ..simulation.plan import Plan
 
@@ -202,7 +203,9 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         floor = POLISH_ITERATE_S if polish is None and iterate else 0.02
         budget = _search_budget(polish, floor, POLISH_CAP_SHARE, t0, now, time_limit)
         rounds = None if iterate else 0
-        better = local_search(inst, plan, now + budget, seed, rounds=rounds) if budget > 0 else None
+        # the default iterated polish stops once converged (tiny missions need a fraction of the time)
+        patience = max(POLISH_PATIENCE_MIN, _open_tasks(inst)) if polish is None and iterate else None
+        better = local_search(inst, plan, now + budget, seed, rounds=rounds, patience=patience) if budget > 0 else None
         if better is not None:
             planner["polished_from_s"] = round(plan.mission_time_s, 1)
             plan = better
@@ -254,7 +257,9 @@ def _resplit(inst, plan, t0, time_limit, option, seed, planner):
         return plan
     now = time.perf_counter()
     budget = _search_budget(option, RESPLIT_MIN_S, RESPLIT_SHARE, t0, now, time_limit)
-    better = resplit(inst, plan, now + budget, seed) if budget > 0 else None
+    # the default search stops once converged: RESPLIT_PATIENCE_PER_TASK kicks per open task without a new best
+    patience = max(RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK * _open_tasks(inst)) if option is None else 100
+    better = resplit(inst, plan, now + budget, seed, patience=patience) if budget > 0 else None
     if better is None:
         return plan
     planner["resplit_from_s"] = round(plan.mission_time_s, 1)

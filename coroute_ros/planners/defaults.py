@@ -18,6 +18,7 @@ POLISH_CAP_SHARE = 0.12  # drl's default polish (one descent) stops at this shar
 # under the seven other vehicle sets: DRL / bilevel-ts 0.946 -> 0.938; U45G15 2-2: 0.3 % shorter)
 POLISH_ITERATE_S = 0.5
 POLISH_ITERATE_MAX_TASKS = 60
+POLISH_PATIENCE_MIN = 20  # ... and stops after max(this, open tasks) perturbations in a row without a better plan
 # drl's order-and-split search for 1-UAV-1-UGV teams (heuristics/split.py): by default it runs for this
 # share of the sampling time, at least RESPLIT_MIN_S, on missions of at most RESPLIT_MAX_TASKS open tasks
 # (measured on the 10-task optimum suite: 0.1 s takes DRL(1024)'s mean gap from 2.95 % to 0.46 %; on
@@ -25,6 +26,10 @@ POLISH_ITERATE_MAX_TASKS = 60
 RESPLIT_SHARE = 0.25
 RESPLIT_MIN_S = 1.0
 RESPLIT_MAX_TASKS = 40
+# ... and stops after max(RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK x open tasks) kicks in a row without
+# a new best (100 at U15G5's 20 tasks, as before; a 6-task mission stops after 30)
+RESPLIT_PATIENCE_MIN = 20
+RESPLIT_PATIENCE_PER_TASK = 5
 
 
 def vehicle_defaults() -> dict:
