@@ -211,7 +211,7 @@ def test_group_timer_after_fixed_landings_agrees_with_the_simulator():
     rng = np.random.default_rng(2)
     checked = with_fixed = 0
     for inst in [i for i in instances() if i.state is not None]:
-        plan = plan_bilevel(inst, "gls", time_limit=1.0, improve=False)
+        plan = plan_bilevel(inst, "gls", time_limit=0.2, improve=False)  # any bilevel plan: its shape, not its quality
         assert "fallback" not in plan.planner, plan.planner
         airborne = {u for u, track in PlanBuilder(inst).uavs.items() if track.needs_landing}
         fixed = {}
@@ -243,7 +243,7 @@ def test_plan_to_form_and_back_is_identity():
     n = 0
     for inst in instances():
         plans = [construct(inst, rng, 0.5).to_plan({}) for _ in range(4)]
-        plans.append(plan_bilevel(inst, "gls", time_limit=0.5))
+        plans.append(plan_bilevel(inst, "gls", time_limit=0.1))  # any bilevel plan: its shape, not its quality
         for plan in plans:
             form = read_plan(inst, plan)
             assert form is not None
