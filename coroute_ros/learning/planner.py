@@ -199,12 +199,12 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         from ..heuristics.polish import polish as local_search
 
         now = time.perf_counter()
-        iterate = polish is not None or _iterates_polish(inst)
-        floor = POLISH_ITERATE_S if polish is None and iterate else 0.02
+        default_iterated = polish is None and _iterates_polish(inst)
+        floor = POLISH_ITERATE_S if default_iterated else 0.02
         budget = _search_budget(polish, floor, POLISH_CAP_SHARE, t0, now, time_limit)
-        rounds = None if iterate else 0
+        rounds = None if polish is not None or default_iterated else 0
         # the default iterated polish stops once converged (tiny missions need a fraction of the time)
-        patience = max(POLISH_PATIENCE_MIN, _open_tasks(inst)) if polish is None and iterate else None
+        patience = max(POLISH_PATIENCE_MIN, _open_tasks(inst)) if default_iterated else None
         better = local_search(inst, plan, now + budget, seed, rounds=rounds, patience=patience) if budget > 0 else None
         if better is not None:
             planner["polished_from_s"] = round(plan.mission_time_s, 1)
@@ -257,9 +257,11 @@ def _resplit(inst, plan, t0, time_limit, option, seed, planner):
         return plan
     now = time.perf_counter()
     budget = _search_budget(option, RESPLIT_MIN_S, RESPLIT_SHARE, t0, now, time_limit)
-    # the default search stops once converged: RESPLIT_PATIENCE_PER_TASK kicks per open task without a new best
-    patience = max(RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK * _open_tasks(inst)) if option is None else 100
-    better = resplit(inst, plan, now + budget, seed, patience=patience) if budget > 0 else None
+    # the default search stops once converged (RESPLIT_PATIENCE_PER_TASK kicks per open task without a
+    # new best); an explicit budget keeps resplit's own patience
+    patience = {} if option is not None else \
+        {"patience": max(RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK * _open_tasks(inst))}
+    better = resplit(inst, plan, now + budget, seed, **patience) if budget > 0 else None
     if better is None:
         return plan
     planner["resplit_from_s"] = round(plan.mission_time_s, 1)
