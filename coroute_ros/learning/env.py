@@ -484,7 +484,7 @@ class CorouteEnv:
             "ugv_valid": s.ugv_valid, "battery_full_j": s.row_battery,
             # when and where each UGV is free after the recharges given to it this round (sortie mode;
             # mf: its clock and position; road rows N.. are the UGV starts)
-            "ugv_free_h": ((s.plan_free if self.agent_selection == "sortie" else s.ugv_clock) / HOUR).to(f32),
+            "ugv_free_s": s.plan_free if self.agent_selection == "sortie" else s.ugv_clock,
             "ugv_free_node": s.plan_pos if self.agent_selection == "sortie" else s.ugv_pos,
         }
 

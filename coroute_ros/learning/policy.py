@@ -403,10 +403,10 @@ class CoroutePolicy(nn.Module):
         return model
 
     def load_compatible(self, state: dict) -> None:
-        """load_state_dict, allowing only the zero-initialised extras to be missing: the dynamic heads
-        and the vehicle inputs (`vehicle_aware`)."""
+        """load_state_dict, allowing only the zero-initialised extras to be missing: the dynamic heads,
+        the vehicle inputs (`vehicle_aware`) and the UGV inputs (`ugv_aware`)."""
         missing, unexpected = self.load_state_dict(state, strict=False)
-        bad = [k for k in missing if not k.startswith(("node_bias", "ugv_bias", "vehicle_embed."))]  # incl. node_bias_ugv
+        bad = [k for k in missing if not k.startswith(("node_bias", "ugv_bias", "vehicle_embed."))]
         if bad or unexpected:
             raise RuntimeError(f"incompatible weights: missing {bad[:5]}, unexpected {unexpected[:5]}")
 
@@ -430,13 +430,13 @@ def uav_bias_features(fly_h, fuel_after, home_f) -> torch.Tensor:
 
 def ugv_ready_h(cache: PolicyCache, obs: dict, ridx: torch.Tensor) -> torch.Tensor:
     """[s, N] hours: the earliest any UGV of the row could be at node i, after the recharges it was
-    already given this round (obs ugv_free_h / ugv_free_node: the env's plan_free / plan_pos);
+    already given this round (obs ugv_free_s / ugv_free_node: the env's plan_free / plan_pos);
     FAR_H where no UGV can drive (aerial nodes)."""
     b, rows, n = cache.road_from_h.shape
     free_node = obs["ugv_free_node"].long()  # [s, V] road rows 0 .. N+V-1
     s, v = free_node.shape
     road = cache.road_from_h.reshape(b * rows, n).index_select(0, (ridx[:, None] * rows + free_node).view(-1))
-    ready = road.view(s, v, n) + obs["ugv_free_h"].to(road.dtype)[:, :, None]
+    ready = road.view(s, v, n) + (obs["ugv_free_s"] / HOUR_S).to(road.dtype)[:, :, None]
     return ready.masked_fill(~obs["ugv_valid"][:, :, None], FAR_H).amin(1).clamp(max=FAR_H)
 
 
