@@ -161,6 +161,14 @@ def _write_group(form: SearchPlan, g, uavs, timer: GroupTimer, part: dict) -> No
     form.orders[g] = order
 
 
+def searches_on(deadline: float, rounds: int | None, done: int, patience: int | None, idle: int) -> bool:
+    """The iterated searches' stopping rule (here and polish.py): go on before the deadline, while
+    fewer than `rounds` perturbations are done and fewer than `patience` in a row found nothing
+    better (each None: no such bound)."""
+    return (time.perf_counter() < deadline and (rounds is None or done < rounds)
+            and (patience is None or idle < patience))
+
+
 def improves(res, cur) -> bool:
     """`res` (finish, flown) beats `cur`: sooner, or as soon and fewer metres flown."""
     return res is not None and (res[0] < cur[0] - EPS_T or (res[0] <= cur[0] + EPS_T and res[1] < cur[1] - 1e-6))
@@ -210,7 +218,7 @@ def improve_group(timer: GroupTimer, sol_g: dict, deadline: float, rng: np.rando
     best = _descend(timer, seqs, sol_g["routes"], required, deadline, rng, max_targets)
     best_routes, best_seqs, best_required = _copy(sol_g["routes"]), list(seqs), list(required)
     done = idle = 0
-    while time.perf_counter() < deadline and (rounds is None or done < rounds) and (patience is None or idle < patience):
+    while searches_on(deadline, rounds, done, patience, idle):
         done += 1
         idle += 1
         routes = _copy(best_routes)

@@ -29,7 +29,7 @@ from ..problem.instance import Instance
 from ..simulation.plan import Plan
 from ..simulation.rules import BATTERY_SLACK_J, rules_of
 from ..simulation.simulator import simulate
-from .improve import _cheapest_insert, improve_groups, improves
+from .improve import _cheapest_insert, improve_groups, improves, searches_on
 from .plan_forms import SearchPlan, groups_of, read_plan, write_plan
 
 __all__ = ["PlanTimer", "polish", "read_plan", "write_plan", "SearchPlan"]
@@ -417,7 +417,7 @@ def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, roun
     search.descend(deadline)
     best = (search.cur, search._copy())
     done = idle = 0
-    while time.perf_counter() < deadline and (rounds is None or done < rounds) and (patience is None or idle < patience):
+    while searches_on(deadline, rounds, done, patience, idle):
         done += 1
         idle += 1
         search.sorties, search.orders = search._copy(*best[1])  # the perturbation must not touch the best
