@@ -95,7 +95,23 @@ class Mission:
 
     def wait(self, pred, timeout: float, what: str):
         assert self.client.wait_for(pred, timeout), f"timed out ({timeout:.0f} s) waiting for {what}; " \
-            f"status {json.dumps(self.status)[:600]}"
+            f"status {json.dumps(self.status)[:600]}\n{self.log_tails()}"
+
+    def log_tails(self, lines: int = 12) -> str:
+        """The last lines each process wrote: what a rare failure needs to be understood."""
+        out = []
+        for role, n in self.starts.items():
+            for i in range(1, n + 1):
+                path = self.tmp / f"{role}{i}.log"
+                if path.exists():
+                    tail = path.read_text(errors="replace").splitlines()[-lines:]
+                    out.append(f"--- {path.name}\n" + "\n".join(t[:300] for t in tail))
+        return "\n".join(out)
+
+    @property
+    def executed_revision(self) -> int:
+        """The revision of the fleet's executed mission (0 until the fleet has finished)."""
+        return int((self.client.last.get(self.C.EXECUTED) or {}).get("revision") or 0)
 
     def add_task(self, task: dict):
         for _ in range(10):  # a killed planner may still look subscribed for a while; a repeated id is harmless

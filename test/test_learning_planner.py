@@ -116,6 +116,19 @@ def test_registry_methods(model_file):
         assert simulate(inst, p).feasible and p.planner["method"] == method
 
 
+def test_warm_up_loads_the_policy_a_first_plan_then_finds(model_file):
+    """registry.warm_up (what a restarted planner node does at once): the model is in the cache
+    before any plan, and the plan uses that same policy object."""
+    from coroute_ros.planners import registry
+
+    key = str(model_file.resolve())
+    drl._MODELS.pop(key, None)
+    registry.warm_up("drl", model=str(model_file))
+    warmed = drl._MODELS[key][0]
+    assert drl.load_model(str(model_file))[0] is warmed
+    registry.warm_up("greedy-construct")  # nothing to load: no error
+
+
 def test_shipped_model_if_present():
     if not drl.DEFAULT_MODEL or not (drl.PACKAGE_ROOT / drl.DEFAULT_MODEL).exists():
         pytest.skip("no shipped model yet")

@@ -67,7 +67,11 @@ def test_planner_killed_while_planning_after_answering_a_hold(tmp_path):
         held, after_restart = time.monotonic() - killed, time.monotonic() - restarted
         record("planner_restart_hold", held_s=round(held, 2), after_restart_s=round(after_restart, 2))
         assert held < 35.0, f"the fleet held {held:.1f} s"
-        m.wait(lambda: m.fleet_state.get("revision", 0) >= 2, 45.0, "revision 2 at the fleet")
+        # the fleet's state is a stream and the fleet exits once it has finished: a revision loaded near the
+        # end can finish the mission before the client hears a state that shows it; the executed mission,
+        # latched, shows it then
+        m.wait(lambda: m.fleet_state.get("revision", 0) >= 2 or m.executed_revision >= 2, 45.0,
+               "revision 2 at the fleet")
         ex = m.executed()
     finally:
         m.close()

@@ -11,6 +11,7 @@ import random
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -118,7 +119,6 @@ def test_hostile_input_dead_ugv_and_restarts(tmp_path):
 def test_last_ugv_lost_is_an_error_in_status_and_diagnostics():
     """In-process: a fleet state that stops listing the only UGV. The planner marks it lost, cannot
     remove it (no UGV would be left), keeps its plan and says so: status error, diagnostics ERROR."""
-    import time
 
     from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import String
@@ -146,3 +146,43 @@ def test_last_ugv_lost_is_an_error_in_status_and_diagnostics():
         assert st["error"] and "no UGV left" in st["error"] and "best partial plan" in st["error"], st
         assert st["lost"] == ["ugv0"] and st["team"]["ugvs"] == ["ugv0"] and st["revision"] == 1
         assert client.wait_for(lambda: any(d.level == b"\x02" and "no UGV left" in d.message for d in diags), 5.0)
+
+
+def test_a_change_queued_after_every_route_ended_is_still_planned():
+    """In-process: the fleet has run every route of revision 1 (its state says stalled) and a task
+    is queued, but no event will come to fold it in (found as a rare failure of the planner-restart
+    fault test: every route ended while a replan ran, that replan was dropped because the fleet had
+    not waited, and the mission sat with the task queued for ever). The planner replans on its own:
+    revision 2 has the task, nothing stays queued."""
+    from std_msgs.msg import String
+
+    from coroute_ros.ros import common as C
+    from ros_in_process import planner_in_process
+
+    params = {"method": "greedy-construct", "scenario": "U15G5-uniform-s1", "uavs": 2, "ugvs": 1,
+              "lost_timeout": 0.0, "status_period": 0.1}
+    with planner_in_process(98, params, "coroute_test_stalled", follow=(C.STATUS, C.PLAN)) as (node, client):
+        state = client.create_publisher(String, C.FLEET_STATE, C.STREAM)
+        assert client.wait_for(lambda: (client.status or {}).get("revision") == 1, 30.0)
+        t = float(client.status["predicted_mission_s"]) + 10.0
+        agents = {"uav0": {"kind": "uav", "step": 0}, "uav1": {"kind": "uav", "step": 0},
+                  "ugv0": {"kind": "ugv", "step": 0}}
+
+        def fleet_states(seconds):  # the fleet, done with revision 1: its clock runs, nothing moves
+            nonlocal t
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                t += 10.0
+                state.publish(String(data=json.dumps({"t": t, "revision": 1, "stalled": True, "agents": agents})))
+                client.spin_for(0.1)
+
+        fleet_states(1.0)
+        v = client.send("tasks", json.dumps({"op": "add", "tasks": [{"id": "late0", "kind": "aerial",
+                                                                      "x": 7200.0, "y": 9400.0}]}), 5.0)
+        assert v["accepted"], v
+        end = time.monotonic() + 20.0
+        while time.monotonic() < end and (client.status or {}).get("revision") != 2:
+            fleet_states(0.2)
+        st = client.status
+        assert st["revision"] == 2 and st["pending_changes"] == 0 and st["tasks"] == 21, st
+        assert client.wait_for(lambda: "late0" in json.dumps(client.last.get(C.PLAN, {}).get("plan", {})), 5.0)

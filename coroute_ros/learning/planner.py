@@ -50,6 +50,11 @@ def _model_path(model) -> Path:
     return p
 
 
+def warm_up(model=None, **_options) -> None:
+    """Load (and cache) the policy before the first plan needs it (registry.warm_up)."""
+    load_model(model)
+
+
 def load_model(model=None):
     """(policy, path string); a CoroutePolicy passes through. Loaded files are cached per process."""
     from .policy import CoroutePolicy

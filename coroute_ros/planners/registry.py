@@ -39,6 +39,16 @@ def _load(method: str):
     return fn, fixed
 
 
+def warm_up(method: str, **options) -> None:
+    """Import the method and load what its first plan would (the policy, for drl): a restarted
+    planner node does this at once, so its first replan is not slowed by seconds of loading."""
+    if method not in METHODS:
+        return  # the first plan says why
+    mod = importlib.import_module(METHODS[method][0])
+    if hasattr(mod, "warm_up"):
+        mod.warm_up(**options)
+
+
 def get_proposer(method: str):
     """The bare proposer: its plan may be infeasible, and it may raise (contract.NoPlan or any error)."""
     fn, fixed = _load(method)

@@ -480,6 +480,7 @@ class PlannerNode(Node):
 
     # ---- planning (worker thread) ----------------------------------------------------------------
     def _work(self):
+        self._warm_up()
         while True:
             item = self._jobs.get()
             if item is None:
@@ -496,6 +497,16 @@ class PlannerNode(Node):
             finally:
                 self.planning = False
                 self._publish_status()
+
+    def _warm_up(self):
+        """Load the method's policy before any event needs a replan: a restarted planner that loaded
+        it only on its first replan took seconds more, and a fleet that could not wait that long
+        passed the horizon (the replan was dropped)."""
+        model = self.get_parameter("model").value
+        try:
+            registry.warm_up(self.get_parameter("method").value, **({"model": model} if model else {}))
+        except Exception as e:  # the first replan reports it (and falls back)
+            self.get_logger().debug(f"warm-up: {type(e).__name__}: {e}")
 
     def _plan_once(self, kind, horizon, reason):
         t_start = time.perf_counter()  # latency of the whole replan: fold in, plan, check, persist
@@ -682,11 +693,16 @@ class PlannerNode(Node):
         self._show_team()
         fs = self.fleet_state or {}
         if (self.verdict is None and fs.get("stalled") and fs.get("revision") == self._current_number()
-                and not self.planning and not self.model.has_pending()):
-            self._decide_end()  # nothing moves any more (e.g. the rest waits for the last UAV, which failed)
-            if self.verdict is not None:
-                self._save()
-                self._send_sync()
+                and not self.planning):
+            if self.model.has_pending():
+                # nothing moves any more and no event will come to fold the queued changes in (e.g. every
+                # route ended while a replan ran, and that replan was dropped): replan now
+                self._replan_now("the fleet has run its routes with changes queued")
+            else:
+                self._decide_end()  # nothing moves any more (e.g. the rest waits for the last UAV, which failed)
+                if self.verdict is not None:
+                    self._save()
+                    self._send_sync()
         self._publish_status()
         cur = self.model.current
         n = len(self.model.reported_visited)
