@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import torch
 
 from ..planners.defaults import SAMPLES
+from .bool_ops import count_rows
 from .policy import PolicyCache
 from .sparse_decoder import candidate_scores
 
@@ -39,12 +40,13 @@ def sample_categorical(scores: torch.Tensor, generator: torch.Generator | None =
     By the inverse CDF: the first action whose cumulative probability reaches a uniform draw. One
     random number per row instead of Gumbel-max's one per action (measured 3x faster at 1024 x 400
     on this machine). A chosen action always has probability > 0: the draw is > 0, and the
-    cumulative sum only rises at actions with positive probability."""
+    cumulative sum only rises at actions with positive probability. The first such action is found
+    by binary search (the count of cumulative sums below the draw, as the sum is non-decreasing)."""
     cum = torch.softmax(scores, 1).cumsum(1)
     total = cum[:, -1:]
     u = torch.rand(total.shape, generator=generator, device=scores.device, dtype=cum.dtype)
     draw = u.clamp(min=1e-7) * total
-    return (cum < draw).sum(1).clamp(max=scores.shape[1] - 1)
+    return torch.searchsorted(cum, draw).squeeze(1).clamp(max=scores.shape[1] - 1)
 
 
 def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: str = "sample",
@@ -74,7 +76,7 @@ def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: st
             return None
         obs = env.observe(state)
         mask = obs["mask"]
-        if bool((mask.sum(1) <= 1).all()):
+        if bool((count_rows(mask) <= 1).all()):
             # every row has one allowed action (or is done): forced, log-probability 0, skip the policy
             state = env.step(state, mask.to(torch.uint8).argmax(1))
             continue

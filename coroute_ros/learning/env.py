@@ -66,6 +66,7 @@ from dataclasses import dataclass, fields
 import torch
 
 from ..simulation.plan import Plan, recharge, visit
+from .bool_ops import any_rows
 from .instance_batch import InstanceBatch
 
 HOUR = 3600.0
@@ -424,7 +425,7 @@ class CorouteEnv:
         reach = torch.where(uav_phase, battery + MASK_SLACK_J, -1.0)[:, None]
         visit_ok = (energy + s.row_home <= reach) & s.unvisited
         land_ok = (energy <= reach) & s.row_ground
-        can_visit = visit_ok.any(1)
+        can_visit = any_rows(visit_ok)
         # a UAV full on the ground (not airborne) must visit if it can, else relocate elsewhere
         fresh = ~_take(s.uav_airborne, a)
         land_ok &= ~(fresh & can_visit)[:, None]

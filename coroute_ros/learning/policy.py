@@ -41,6 +41,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from .bool_ops import additive_mask, any_rows
 from .vehicles import VEHICLE_FEATURES
 
 # UGV time features are in hours; missions run up to ~15 h, so scale them down a little.
@@ -251,9 +252,9 @@ class CoroutePolicy(nn.Module):
             score, cand = self._ugv_logits(cache, obs, idx, rows)
             # a UGV's actions are "recharge at landing point i" (N + i); its other entries are masked
             out = out.index_put((rows[:, None].expand_as(cand), cand + n), score)
-        out = out.masked_fill(~mask, float("-inf"))
+        out = out + additive_mask(mask, out.dtype)  # -inf where not allowed (out is finite: tanh-clipped)
         # rows with nothing to do (finished): a harmless finite score on action 0
-        empty = ~mask.any(1)
+        empty = ~any_rows(mask)
         if bool(empty.any()):
             out = out.masked_fill(empty[:, None] & (torch.arange(two_n, device=out.device) == 0), 0.0)
         return out
@@ -275,13 +276,13 @@ class CoroutePolicy(nn.Module):
             vis_valid = visited
             count = torch.full((s, 1), float(n), dtype=visited.dtype, device=visited.device)
             open_ = 1.0 - visited
-            node_ok = node_ok | ~node_ok.any(1, keepdim=True)
+            node_ok = node_ok | ~any_rows(node_ok, keepdim=True)
         else:
             valid = cache.node_valid[ridx]  # [s, N] bool (small)
             vis_valid = visited * valid
             count = valid.sum(1, keepdim=True).clamp(min=1).to(visited.dtype)
             open_ = valid.to(visited.dtype) - vis_valid
-            node_ok = torch.where(node_ok.any(1, keepdim=True), node_ok, valid)
+            node_ok = torch.where(any_rows(node_ok, keepdim=True), node_ok, valid)
         open_count = open_.sum(1, keepdim=True).clamp(min=1)
         if grouped:
             b = cache.batch
@@ -297,14 +298,15 @@ class CoroutePolicy(nn.Module):
         if grouped:
             b = cache.batch
             qh = q.view(b, samples, hds, dk).transpose(1, 2)  # [B, H, samples, dk]
-            am = node_ok.view(b, samples, n).unsqueeze(1)  # [B, 1, samples, N]
+            # an additive mask (0 / -inf): the kernel would build it from a bool one at every call
+            am = additive_mask(node_ok, q.dtype).view(b, samples, n).unsqueeze(1)  # [B, 1, samples, N]
             g = F.scaled_dot_product_attention(qh, cache.glimpse_k, cache.glimpse_v, attn_mask=am)
             g = g.transpose(1, 2).reshape(b, samples, d)
             logits = torch.bmm(g, cache.logit_k.transpose(1, 2)).view(s, 2 * n)
         else:
             qh = q.view(s, hds, 1, dk)
             g = F.scaled_dot_product_attention(qh, cache.glimpse_k[ridx], cache.glimpse_v[ridx],
-                                               attn_mask=node_ok[:, None, None, :])
+                                               attn_mask=additive_mask(node_ok, q.dtype)[:, None, None, :])
             logits = torch.einsum("sd,snd->sn", g.reshape(s, d), cache.logit_k[ridx])
         logits = logits / math.sqrt(d)
         if self.dynamic and cache.fly_h is not None:
