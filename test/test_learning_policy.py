@@ -276,7 +276,7 @@ def test_uav_bias_equals_its_formula_entry_by_entry(ugv_aware):
         n = batch.num_nodes
         ridx, cur = obs["instance_index"].long(), obs["cur_node"].long()
         fuel = obs["fuel"].unsqueeze(-1)
-        bias = policy._uav_bias(cache, obs, ridx, cur, fuel, n)
+        bias = policy._add_uav_bias(torch.zeros(obs["mask"].shape), cache, obs, ridx, cur, fuel, n)
         w0, b0 = policy.node_bias[0].weight, policy.node_bias[0].bias
         w2, b2 = policy.node_bias[2].weight, policy.node_bias[2].bias
         veh = policy.node_bias_vehicle.weight @ cache.vehicle.T  # [hidden, B]

@@ -310,43 +310,46 @@ class CoroutePolicy(nn.Module):
             logits = torch.einsum("sd,snd->sn", g.reshape(s, d), cache.logit_k[ridx])
         logits = logits / math.sqrt(d)
         if self.dynamic and cache.fly_h is not None:
-            logits = logits + self._uav_bias(cache, obs, ridx, cur, fuel, n)
+            logits = self._add_uav_bias(logits, cache, obs, ridx, cur, fuel, n)
         return self.clip * torch.tanh(logits)
 
-    def _uav_bias(self, cache, obs, ridx, cur, fuel, n):
-        """[s, 2N] additive scores from dynamic per-node features (see __init__).
+    def _add_uav_bias(self, logits, cache, obs, ridx, cur, fuel, n):
+        """`logits` [s, 2N] plus the additive scores from dynamic per-node features (see __init__),
+        in place.
 
-        Computed only where a UAV action on node i is allowed (elsewhere the score is masked, so
-        the bias is left 0): the work follows the number of allowed actions, not S x N. The
-        per-row tables are whole rows of the instance's tables (index_select), and the K allowed
-        entries are taken from and put back into them by one flat index: much cheaper than
-        gathering K scattered (row, node) pairs from the [B, N, N] tables."""
+        Computed and added only where a UAV action on node i is allowed (elsewhere the score is
+        masked): the work follows the number K of allowed actions, not S x N. The flight times are
+        whole rows of the instance's table (index_select), and the K allowed entries are taken from
+        them by one flat index: much cheaper than gathering K scattered (row, node) pairs from the
+        [B, N, N] tables. Adding at the K entries (index_add_) rather than a dense bias tensor saves
+        a zero fill, a transposed copy and an add over [s, 2N] at every step; the sums are the same."""
         mask = obs["mask"]
-        s = mask.shape[0]
         allowed = (mask[:, :n] | mask[:, n:]) & (obs["phase"] == 0).unsqueeze(1)
         at = allowed.view(-1).nonzero().squeeze(1)  # [K] flat (row, node) entries
-        bias = torch.zeros(s * n, 2, dtype=cache.h.dtype, device=mask.device)
         if at.numel() == 0:
-            return bias.view(s, 2 * n)
-        fly_rows = cache.fly_h.reshape(-1, n).index_select(0, ridx * n + cur)  # [s, N] hours
-        fuel_rows = fuel - fly_rows / cache.endurance_h.index_select(0, ridx)[:, None]
-        home_rows = cache.home_f.index_select(0, ridx)
-        fly = fly_rows.view(-1).index_select(0, at)
-        f = uav_bias_features(fly, fuel_rows.view(-1).index_select(0, at), home_rows.view(-1).index_select(0, at))
+            return logits
         row = at // n
+        fly = cache.fly_h.reshape(-1, n).index_select(0, ridx * n + cur).view(-1).index_select(0, at)  # hours
+        inst = ridx.index_select(0, row)
+        fuel_after = fuel.view(-1).index_select(0, row) - fly / cache.endurance_h.index_select(0, inst)
+        home = cache.home_f.view(-1).index_select(0, inst * n + (at - row * n))
+        f = uav_bias_features(fly, fuel_after, home)
         extra = None  # [K or 1, hidden]: the other inputs' share of the hidden layer
         if self.vehicle_aware:
             hidden = self.node_bias_vehicle(cache.vehicle)  # [B, hidden]
             # one instance: the same for every entry; else each entry's instance
-            extra = hidden if hidden.shape[0] == 1 else hidden.index_select(0, ridx.index_select(0, row))
+            extra = hidden if hidden.shape[0] == 1 else hidden.index_select(0, inst)
         if self.ugv_aware:
             ready = ugv_ready_h(cache, obs, ridx).view(-1).index_select(0, at)
             clock = obs["clock"].to(fly.dtype).index_select(0, row)
             ugv = self.node_bias_ugv(ugv_bias_features(clock, fly, ready))
             extra = ugv if extra is None else ugv + extra
         out = self._bias(self.node_bias, f, extra)  # [K, 2]: visit i, recharge at i
-        bias.index_copy_(0, at, out)
-        return bias.view(s, n, 2).transpose(1, 2).reshape(s, 2 * n)
+        flat = logits.view(-1)
+        visit_at = at + row * n  # (row, node) -> row * 2N + node
+        flat.index_add_(0, visit_at, out[:, 0])
+        flat.index_add_(0, visit_at + n, out[:, 1])
+        return logits
 
     @staticmethod
     def _bias(mlp, f, vehicle_hidden):

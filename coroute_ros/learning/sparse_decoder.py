@@ -140,7 +140,7 @@ def _uav_scores(policy, cache, obs, idx, cur, nodes, is_visit, seen, fly_h):
 
 
 def _bias(policy, cache, obs, idx, fuel, nodes, is_visit, fly):
-    """policy._uav_bias's features and MLP, at the candidates ([S, C])."""
+    """policy._add_uav_bias's features and MLP, at the candidates ([S, C])."""
     fuel_after = fuel - fly / cache.endurance_h[idx][:, None]
     f = uav_bias_features(fly, fuel_after, cache.home_f[idx[:, None], nodes])
     extra = policy.node_bias_vehicle(cache.vehicle)[idx][:, None, :] if policy.vehicle_aware else None
