@@ -220,3 +220,51 @@ def test_default_polish_iterates_on_small_missions_the_split_search_does_not_ser
     assert calls[-1][1] is None and 0.2 < calls[-1][0] <= 0.3 and calls[-1][2] is None  # S seconds, all of them
     drl.plan_drl(small_two, samples=8, model=untrained, time_limit=0.2)
     assert calls[-1][0] <= 0.2
+
+
+def test_resampling_by_default_on_missions_up_to_its_size_and_its_option(untrained, monkeypatch):
+    """Prefix re-sampling runs RESAMPLE_ROUNDS rounds of 4 prefixes x max(16, samples / 8) rows on
+    missions of at most RESAMPLE_MAX_TASKS open tasks, `resample` rounds when given, none with 0;
+    the option must be a whole number >= 0."""
+    from coroute_ros.learning import planner as planner_module
+    from coroute_ros.learning.prefix_search import FRACTIONS
+    from coroute_ros.planners.defaults import RESAMPLE_MIN_ROWS, RESAMPLE_ROUNDS
+
+    inst = generate(8, 4, 2, 1, seed=5)
+    p = drl.plan_drl(inst, samples=32, model=untrained, polish=0)
+    assert p.planner["resampled_rows"] == RESAMPLE_ROUNDS * len(FRACTIONS) * RESAMPLE_MIN_ROWS
+    assert simulate(inst, p).feasible
+    p = drl.plan_drl(inst, samples=256, model=untrained, polish=0, resample=1)
+    assert p.planner["resampled_rows"] == len(FRACTIONS) * 256 // 8
+    assert "resampled_rows" not in drl.plan_drl(inst, samples=32, model=untrained, resample=0).planner
+    monkeypatch.setattr(planner_module, "RESAMPLE_MAX_TASKS", len(inst.tasks) - 2)
+    assert "resampled_rows" not in drl.plan_drl(inst, samples=32, model=untrained).planner
+    for bad in (-1, 1.5, True, "2"):
+        with pytest.raises(InputError, match="resample"):
+            drl.plan_drl(inst, samples=4, model=untrained, resample=bad)
+
+
+def test_the_better_of_two_polished_starts_is_kept():
+    """_polish_starts polishes each start and keeps the best; planner["polished_from_s"] is the
+    winner's time before its polish (a poor greedy-construct plan and a DRL one, either order)."""
+    import time
+
+    from coroute_ros.heuristics.polish import polish
+    from coroute_ros.planners.greedy_construct import plan_greedy_construct
+
+    inst = generate(10, 4, 2, 1, seed=6)
+    poor = plan_greedy_construct(inst)
+    good = drl.plan_drl(inst, samples=64, polish=0, resample=0,
+                        model=CoroutePolicy(d=32, heads=4, layers=2, ff=64).eval())
+    for starts in ([poor, good], [good, poor]):
+        for s in starts:
+            s.mission_time_s = simulate(inst, s).mission_time_s
+        times = [s.mission_time_s for s in starts]
+        planner = {}
+        out = drl._polish_starts(inst, list(starts), 5.0, None, 0, 0, None, planner)
+        r = simulate(inst, out)
+        polished = [(polish(inst, s, time.perf_counter() + 5.0, 0, rounds=0) or s).mission_time_s for s in starts]
+        assert r.feasible and r.mission_time_s == pytest.approx(min(polished), abs=1e-6)
+        assert min(polished) <= min(times) + 1e-6
+        if "polished_from_s" in planner:
+            assert any(planner["polished_from_s"] == pytest.approx(t, abs=0.1) for t in times)

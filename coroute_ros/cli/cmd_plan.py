@@ -3,6 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..planners.defaults import (POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S, RESAMPLE_MAX_TASKS, RESAMPLE_ROUNDS,
+                                 RESPLIT_MAX_TASKS, RESPLIT_MIN_S, RESPLIT_SHARE)
 from ..planners.registry import METHODS, plan as run_planner
 from ..problem.errors import InputError
 from ..problem.instance import Instance
@@ -18,10 +20,17 @@ def register(sub):
     p.add_argument("--model", default=None, help="DRL: model weights (default: the shipped model)")
     p.add_argument("--time-limit", type=float, default=None, help="seconds (anytime DRL, heuristics)")
     p.add_argument("--polish", type=float, default=None,
-                   help="DRL: seconds of local search on the best sample (default: one quick descent; 0: off)")
+                   help="DRL: seconds of local search on the best sample (default: one quick descent, or "
+                        f"{POLISH_ITERATE_S:g} s iterated on missions of up to {POLISH_ITERATE_MAX_TASKS} open tasks "
+                        "that the order-and-split search does not serve; 0: off)")
     p.add_argument("--resplit", type=float, default=None,
                    help="DRL, one UAV with one UGV: seconds of the order-and-split search after the polish "
-                        "(default: a quarter of the sampling time, at least 0.1 s, up to 40 open tasks; 0: off)")
+                        f"(default: {RESPLIT_SHARE:g} of the sampling time, at least {RESPLIT_MIN_S:g} s, up to "
+                        f"{RESPLIT_MAX_TASKS} open tasks; 0: off)")
+    p.add_argument("--resample", type=int, default=None,
+                   help="DRL: rounds of re-sampling from prefixes of the best sample, whose best fresh sample is "
+                        f"polished too (default: {RESAMPLE_ROUNDS} on missions of up to {RESAMPLE_MAX_TASKS} open "
+                        "tasks; 0: off)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-o", "--output", default=None, help="plan file (coroute.plan/1)")
     p.add_argument("--png", default=None, help="also draw the routes")
@@ -31,7 +40,7 @@ def register(sub):
 def run(args) -> int:
     inst = Instance.load(args.instance)
     options = {"seed": args.seed}
-    for key in ("samples", "model", "time_limit", "polish", "resplit"):
+    for key in ("samples", "model", "time_limit", "polish", "resplit", "resample"):
         value = getattr(args, key)
         if value is not None:
             options[key] = value
@@ -43,6 +52,8 @@ def run(args) -> int:
         raise InputError("--polish", f"must be >= 0 seconds, got {args.polish}")
     if args.resplit is not None and not args.resplit >= 0:
         raise InputError("--resplit", f"must be >= 0 seconds, got {args.resplit}")
+    if args.resample is not None and args.resample < 0:
+        raise InputError("--resample", f"must be >= 0 rounds, got {args.resample}")
     if args.augment:
         options["augment"] = True
     plan = run_planner(inst, args.method, **options)

@@ -16,6 +16,7 @@ import torch
 from ..planners.defaults import SAMPLES
 from .bool_ops import count_rows
 from .policy import PolicyCache
+from .prefix_search import resample_prefixes
 from .sparse_decoder import candidate_scores
 
 # The 8 isometries of the plane about the centre of the area (coords are m/20000, area ~1 x 1).
@@ -51,7 +52,8 @@ def sample_categorical(scores: torch.Tensor, generator: torch.Generator | None =
 
 def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: str = "sample",
             generator: torch.Generator | None = None, state=None, temperature: float = 1.0,
-            greedy_first: bool = False, abort_at: float | None = None, candidates: tuple | None = None):
+            greedy_first: bool = False, abort_at: float | None = None, candidates: tuple | None = None,
+            prefix: tuple | None = None):
     """Decode `samples` rollouts per instance of `batch` with one shared cache.
 
     Sampling divides the scores by `temperature`; with `greedy_first` the first sample of each
@@ -62,18 +64,27 @@ def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: st
 
     `candidates` = (visits, landings): score only that many nearest allowed actions of each kind
     per step (sparse_decoder.py; inference only, log-probabilities are then 0).
+
+    `prefix` = (actions [S, T], lengths [S]): row r first takes actions[r, :lengths[r]] (the steps of
+    an earlier rollout of its instance), then decodes as above (prefix_search.py; inference only).
     """
-    if candidates is not None and torch.is_grad_enabled():
-        raise ValueError("candidate-restricted decoding is for inference only")
+    if (candidates is not None or prefix is not None) and torch.is_grad_enabled():
+        raise ValueError("candidate-restricted and prefix decoding are for inference only")
     if state is None:
         state = env.reset(batch, samples)
     logp = None
     steps = env.max_steps(batch)
-    for _ in range(steps):
+    for t in range(steps):
         if env.all_done(state):
             break
         if abort_at is not None and time.perf_counter() > abort_at:
             return None
+        replay = None  # rows still taking their prefix
+        if prefix is not None and t < prefix[0].shape[1]:
+            replay = t < prefix[1]
+            if bool(replay.all()):
+                state = env.step(state, prefix[0][:, t])
+                continue
         obs = env.observe(state)
         mask = obs["mask"]
         if bool((count_rows(mask) <= 1).all()):
@@ -94,6 +105,8 @@ def rollout(policy, env, batch, cache: PolicyCache, samples: int = 1, decode: st
                 action[::samples] = sc[::samples].argmax(1)
         if choices is not None:
             action = choices.gather(1, action[:, None]).squeeze(1)
+        if replay is not None:
+            action = torch.where(replay, prefix[0][:, t], action)
         if torch.is_grad_enabled():
             # the environment updates its state in place: copy what autograd keeps
             finished = state.done.clone()
@@ -139,7 +152,7 @@ def _repeat_batch(batch, times: int):
 def decode(policy, env, batch, mode: str = "sample", samples: int = SAMPLES, augment: bool = False,
            chunk: int = 512, generator: torch.Generator | None = None, deadline: float | None = None,
            want_plans: bool = True, temperature: float = 1.0, greedy_first: bool = True,
-           candidates: tuple | None = None):
+           candidates: tuple | None = None, resample: tuple | None = None):
     """Best-of-`samples` (or greedy) decoding for every instance of `batch`.
 
     `env` may be a list of environments (e.g. the two UAV-to-UGV assignment rules): the samples
@@ -148,6 +161,9 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = SAMPLES, aug
     With `deadline` (a time.perf_counter() value) sampling is anytime: a small first chunk always
     runs to the end, every later chunk stops unfinished (and is dropped) once the clock passes the
     deadline, and the best found so far is returned.
+
+    `resample` = (rows, rounds): then re-sample from prefixes of each instance's best sample
+    (prefix_search.py), `rows` rows per prefix; with one environment, without augmentation.
     """
     t0 = time.perf_counter()
     envs = list(env) if isinstance(env, (list, tuple)) else [env]
@@ -201,12 +217,22 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = SAMPLES, aug
                 if deadline is not None and time.perf_counter() >= deadline and n_job + 1 < len(jobs):
                     timed_out = True
                     break
+            resampled = 0
+            fresh = (list(best_state), list(best_row))
+            if resample and mode == "sample" and len(envs) == 1 and views == 1 and not timed_out:
+                resampled = resample_prefixes(policy, envs[0], env_batch, cache, best, best_state, best_row,
+                                              int(resample[0]), int(resample[1]), generator, deadline)
             plans = [None] * nb
+            # the best fresh sample, where re-sampling replaced it: the planner polishes it too
+            replaced = [None] * nb
             if want_plans:
                 for i in range(nb):
                     if best_state[i] is not None and torch.isfinite(best[i]):
                         plans[i] = best_env[i].to_plans(env_batch, best_state[i], [best_row[i]])[0]
+                    if fresh[0][i] is not None and (fresh[0][i] is not best_state[i] or fresh[1][i] != best_row[i]):
+                        replaced[i] = best_env[i].to_plans(env_batch, fresh[0][i], [fresh[1][i]])[0]
     finally:
         policy.train(was_training)
-    info = {"samples": done, "seconds": time.perf_counter() - t0, "timed_out": timed_out}
+    info = {"samples": done, "resampled": resampled, "replaced": replaced, "seconds": time.perf_counter() - t0,
+            "timed_out": timed_out}
     return best, plans, info

@@ -16,6 +16,7 @@ from pathlib import Path
 import torch
 
 from ..planners.defaults import (POLISH_CAP_SHARE, POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S, POLISH_PATIENCE_MIN,
+                                 RESAMPLE_MAX_TASKS, RESAMPLE_MIN_ROWS, RESAMPLE_ROUNDS, RESAMPLE_ROWS_DIVISOR,
                                  RESPLIT_MAX_TASKS, RESPLIT_MIN_S, RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK,
                                  RESPLIT_SHARE, SAMPLES)
 from ..problem.errors import InputError
@@ -116,7 +117,8 @@ def plan_drl(inst, **options) -> Plan:
 def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: bool = False, model=None,
                 time_limit: float | None = None, agent_selection: str = "sortie", seed: int = 0,
                 chunk: int | None = None, assignment: str = "auto", polish: float | None = None,
-                candidates: int = 0, resplit: float | None = None, planner: dict | None = None, **_) -> Plan:
+                candidates: int = 0, resplit: float | None = None, resample: int | None = None,
+                planner: dict | None = None, **_) -> Plan:
     """The learned policy's proposal for `inst`: the best sample (or the greedy decoding), then
     the local search; raises NoPlan when no sample is feasible. `planner` (a dict) receives the
     plan's planner info as it is known (kept by the contract on a fallback).
@@ -138,6 +140,10 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     `resplit`: seconds of the order-and-split search (heuristics/split.py) after the polish, for
     teams of one UAV and one UGV; None: RESPLIT_SHARE of the sampling time, at least RESPLIT_MIN_S,
     on missions of at most RESPLIT_MAX_TASKS open tasks; 0: off.
+
+    `resample`: rounds of re-sampling from prefixes of the best sample (learning/prefix_search.py),
+    each of len(FRACTIONS) x samples / RESAMPLE_ROWS_DIVISOR rows; None: RESAMPLE_ROUNDS on missions
+    of at most RESAMPLE_MAX_TASKS open tasks (with one assignment rule, no augmentation); 0: off.
 
     `candidates` K > 0: each step scores only the K nearest allowed visits (and LANDING_CANDIDATES
     landings) instead of every action (learning/sparse_decoder.py). Off by default: measured on
@@ -161,6 +167,8 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         raise InputError("polish", f"must be >= 0 seconds, got {polish}")
     if resplit is not None and not (isinstance(resplit, (int, float)) and resplit >= 0):
         raise InputError("resplit", f"must be >= 0 seconds, got {resplit}")
+    if resample is not None and not (isinstance(resample, int) and not isinstance(resample, bool) and resample >= 0):
+        raise InputError("resample", f"must be a whole number of rounds >= 0, got {resample!r}")
     _set_threads()
     policy, shown = load_model(model)
     if assignment == "auto":
@@ -185,13 +193,17 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     planner.update({"method": {"sample": "drl", "greedy": "drl-greedy"}[decode] if agent_selection == "sortie"
                     else "drl-mf", "samples": 1 if decode == "greedy" else int(samples), "model": shown})
     try:
+        rounds = (RESAMPLE_ROUNDS if _open_tasks(inst) <= RESAMPLE_MAX_TASKS else 0) if resample is None else resample
+        rows = max(RESAMPLE_MIN_ROWS, int(samples) // RESAMPLE_ROWS_DIVISOR)
         costs, plans, info = run_decode(policy, env, batch, decode, int(samples), augment, chunk, g, deadline,
-                                        candidates=restrict)
+                                        candidates=restrict, resample=(rows, rounds) if rounds else None)
     except InputError:
         raise
     except Exception as e:  # the contract falls back, with this reason
         raise NoPlan(f"decoding failed: {type(e).__name__}: {e}") from e
     planner["samples"] = int(info["samples"]) if decode == "sample" else 1
+    if info.get("resampled"):
+        planner["resampled_rows"] = int(info["resampled"])
     planner["assignment"] = "+".join(rules)
     if restrict is not None:
         planner["candidates"] = list(restrict)
@@ -201,8 +213,6 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     if plan is None:
         raise NoPlan("no feasible sample")
     if decode == "sample" and (polish is None or polish > 0):
-        from ..heuristics.polish import polish as local_search
-
         now = time.perf_counter()
         default_iterated = polish is None and _iterates_polish(inst)
         floor = POLISH_ITERATE_S if default_iterated else 0.02
@@ -210,15 +220,41 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         rounds = None if polish is not None or default_iterated else 0
         # the default iterated polish stops once converged (tiny missions need a fraction of the time)
         patience = max(POLISH_PATIENCE_MIN, _open_tasks(inst)) if default_iterated else None
-        better = local_search(inst, plan, now + budget, seed, rounds=rounds, patience=patience) if budget > 0 else None
-        if better is not None:
-            planner["polished_from_s"] = round(plan.mission_time_s, 1)
-            plan = better
+        # the best fresh sample too, where the re-sampling replaced it: a better start is not always
+        # the better plan once polished (measured: U45G15 2-2, docs/RESULTS.md)
+        starts = [p for p in (plan, (info.get("replaced") or [None])[0]) if p is not None]
+        if budget > 0:
+            limit_at = None if time_limit is None else t0 + float(time_limit)
+            plan = _polish_starts(inst, starts, budget, limit_at, seed, rounds, patience, planner)
     if decode == "sample" and (resplit is None or resplit > 0):
         plan = _resplit(inst, plan, t0, time_limit, resplit, seed, planner)
     plan.planner = planner
     plan.instance = inst.name
     return plan
+
+
+def _polish_starts(inst, starts: list, budget: float, limit_at, seed: int, rounds, patience, planner: dict):
+    """The best of the polished `starts` (each given `budget` seconds, none past `limit_at`); the
+    first start unpolished if nothing improves it. planner["polished_from_s"]: the winner's mission
+    time before its polish."""
+    from ..heuristics.polish import polish as local_search
+    from ..simulation.simulator import simulate
+
+    best = starts[0]
+    for k, start in enumerate(starts):
+        if k > 0:  # the first one's time is known (the decoder's plan is checked before it is polished)
+            start.mission_time_s = simulate(inst, start).mission_time_s
+        end = time.perf_counter() + budget if limit_at is None else min(time.perf_counter() + budget, limit_at)
+        if k > 0 and end <= time.perf_counter():
+            break  # the time limit is spent: the first start's polish stands
+        better = local_search(inst, start, end, seed, rounds=rounds, patience=patience)
+        out = better or start
+        if k == 0 or out.mission_time_s < best.mission_time_s - 1e-6:
+            best = out
+            planner.pop("polished_from_s", None)
+            if better is not None:
+                planner["polished_from_s"] = round(start.mission_time_s, 1)
+    return best
 
 
 def default_chunk(nodes: int, restricted: bool = False) -> int:

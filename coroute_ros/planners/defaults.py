@@ -30,6 +30,12 @@ RESPLIT_MAX_TASKS = 40
 # a new best (100 at U15G5's 20 tasks, as before; a 6-task mission stops after 30)
 RESPLIT_PATIENCE_MIN = 20
 RESPLIT_PATIENCE_PER_TASK = 5
+# drl's re-sampling from prefixes of the best sample (learning/prefix_search.py): rounds, and rows per
+# prefix (samples / divisor, at least the minimum), on missions of at most RESAMPLE_MAX_TASKS open tasks
+RESAMPLE_ROUNDS = 2
+RESAMPLE_ROWS_DIVISOR = 8
+RESAMPLE_MIN_ROWS = 16
+RESAMPLE_MAX_TASKS = 100
 
 
 def vehicle_defaults() -> dict:
