@@ -72,3 +72,20 @@ def test_full_length_prefixes_change_nothing():
         resample_prefixes(policy, env, batch, cache, best, states, rows, rows=4, rounds=1, generator=g,
                           fractions=(1.0,))
     assert torch.equal(best, before) and states == [st, st]
+
+
+def test_a_passed_deadline_stops_the_resampling_and_keeps_the_incumbent():
+    import time
+
+    policy, env, batch, _ = _setup()
+    g = torch.Generator().manual_seed(4)
+    with torch.inference_mode():
+        cache = policy.encode(batch)
+        cost, _, st = rollout(policy, env, batch, cache, 4, "sample", g)
+        best = cost.view(2, 4).min(1).values.clone()
+        j = cost.view(2, 4).argmin(1)
+        states, rows = [st, st], [int(j[0]), 4 + int(j[1])]
+        before = best.clone()
+        done = resample_prefixes(policy, env, batch, cache, best, states, rows, rows=8, rounds=2, generator=g,
+                                 deadline=time.perf_counter() - 1.0)
+    assert done == 0 and torch.equal(best, before) and rows == [int(j[0]), 4 + int(j[1])]
