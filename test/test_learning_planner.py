@@ -224,8 +224,8 @@ def test_default_polish_iterates_on_small_missions_the_split_search_does_not_ser
 
 def test_resampling_by_default_on_missions_up_to_its_size_and_its_option(untrained, monkeypatch):
     """Prefix re-sampling runs RESAMPLE_ROUNDS rounds of 4 prefixes x max(16, samples / 8) rows on
-    missions of at most RESAMPLE_MAX_TASKS open tasks, `resample` rounds when given, none with 0;
-    the option must be a whole number >= 0."""
+    missions of at most RESAMPLE_MAX_TASKS open tasks planned from their start (not on mid-mission
+    replans), `resample` rounds when given, none with 0; the option must be a whole number >= 0."""
     from coroute_ros.learning import planner as planner_module
     from coroute_ros.learning.prefix_search import FRACTIONS
     from coroute_ros.planners.defaults import RESAMPLE_MIN_ROWS, RESAMPLE_ROUNDS
@@ -237,6 +237,13 @@ def test_resampling_by_default_on_missions_up_to_its_size_and_its_option(untrain
     p = drl.plan_drl(inst, samples=256, model=untrained, polish=0, resample=1)
     assert p.planner["resampled_rows"] == len(FRACTIONS) * 256 // 8
     assert "resampled_rows" not in drl.plan_drl(inst, samples=32, model=untrained, resample=0).planner
+    # a mid-mission replan (the fleet holds for it): not by default, when asked yes
+    from builders import frozen_mid_mission
+
+    mid, _ = frozen_mid_mission(inst, 0.3)
+    assert mid.state is not None
+    assert "resampled_rows" not in drl.plan_drl(mid, samples=32, model=untrained, polish=0).planner
+    assert drl.plan_drl(mid, samples=32, model=untrained, polish=0, resample=1).planner["resampled_rows"] > 0
     monkeypatch.setattr(planner_module, "RESAMPLE_MAX_TASKS", len(inst.tasks) - 2)
     assert "resampled_rows" not in drl.plan_drl(inst, samples=32, model=untrained).planner
     for bad in (-1, 1.5, True, "2"):

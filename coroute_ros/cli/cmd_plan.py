@@ -30,7 +30,7 @@ def register(sub):
     p.add_argument("--resample", type=int, default=None,
                    help="DRL: rounds of re-sampling from prefixes of the best sample, whose best fresh sample is "
                         f"polished too (default: {RESAMPLE_ROUNDS} on missions of up to {RESAMPLE_MAX_TASKS} open "
-                        "tasks; 0: off)")
+                        "tasks planned from their start, none on mid-mission replans; 0: off)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-o", "--output", default=None, help="plan file (coroute.plan/1)")
     p.add_argument("--png", default=None, help="also draw the routes")

@@ -143,7 +143,8 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
 
     `resample`: rounds of re-sampling from prefixes of the best sample (learning/prefix_search.py),
     each of len(FRACTIONS) x samples / RESAMPLE_ROWS_DIVISOR rows; None: RESAMPLE_ROUNDS on missions
-    of at most RESAMPLE_MAX_TASKS open tasks (with one assignment rule, no augmentation); 0: off.
+    of at most RESAMPLE_MAX_TASKS open tasks planned from their start, not on mid-mission replans
+    (`_default_resample`); with one assignment rule, no augmentation; 0: off.
 
     `candidates` K > 0: each step scores only the K nearest allowed visits (and LANDING_CANDIDATES
     landings) instead of every action (learning/sparse_decoder.py). Off by default: measured on
@@ -193,7 +194,7 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     planner.update({"method": {"sample": "drl", "greedy": "drl-greedy"}[decode] if agent_selection == "sortie"
                     else "drl-mf", "samples": 1 if decode == "greedy" else int(samples), "model": shown})
     try:
-        rounds = (RESAMPLE_ROUNDS if _open_tasks(inst) <= RESAMPLE_MAX_TASKS else 0) if resample is None else resample
+        rounds = _default_resample(inst) if resample is None else resample
         rows = max(RESAMPLE_MIN_ROWS, int(samples) // RESAMPLE_ROWS_DIVISOR)
         costs, plans, info = run_decode(policy, env, batch, decode, int(samples), augment, chunk, g, deadline,
                                         candidates=restrict, resample=(rows, rounds) if rounds else None)
@@ -269,6 +270,14 @@ def default_chunk(nodes: int, restricted: bool = False) -> int:
 
 def _open_tasks(inst) -> int:
     return len(inst.tasks) - len(inst.start_visited())
+
+
+def _default_resample(inst) -> int:
+    """Rounds of prefix re-sampling by default: RESAMPLE_ROUNDS when planning a mission from its start
+    with at most RESAMPLE_MAX_TASKS open tasks, else 0. Not for mid-mission replans: the fleet holds
+    for them, and with it a U45G15 2-1 replan took 1.05 s median, 1.78 s p95 against 0.53 / 0.96 s
+    (bench/replan_latency.py; issue 5's target is p95 <= 1 s)."""
+    return RESAMPLE_ROUNDS if inst.state is None and _open_tasks(inst) <= RESAMPLE_MAX_TASKS else 0
 
 
 def _iterates_polish(inst) -> bool:

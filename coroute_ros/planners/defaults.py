@@ -32,6 +32,7 @@ RESPLIT_PATIENCE_MIN = 20
 RESPLIT_PATIENCE_PER_TASK = 5
 # drl's re-sampling from prefixes of the best sample (learning/prefix_search.py): rounds, and rows per
 # prefix (samples / divisor, at least the minimum), on missions of at most RESAMPLE_MAX_TASKS open tasks
+# planned from their start (not on mid-mission replans, which the fleet holds for: learning/planner.py)
 RESAMPLE_ROUNDS = 2
 RESAMPLE_ROWS_DIVISOR = 8
 RESAMPLE_MIN_ROWS = 16
