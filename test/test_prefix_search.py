@@ -58,34 +58,27 @@ def test_resampling_keeps_or_improves_the_incumbent_and_its_plan_is_feasible():
         assert res.feasible and res.mission_time_s == pytest.approx(float(c), abs=0.1)
 
 
-def test_full_length_prefixes_change_nothing():
-    policy, env, batch, _ = _setup()
-    g = torch.Generator().manual_seed(3)
-    with torch.inference_mode():
-        cache = policy.encode(batch)
-        cost, _, st = rollout(policy, env, batch, cache, 4, "sample", g)
-        c = cost.view(2, 4)
-        j = c.argmin(1)
-        best = c.min(1).values.clone()
-        states, rows = [st, st], [int(j[0]), 4 + int(j[1])]
-        before = best.clone()
-        resample_prefixes(policy, env, batch, cache, best, states, rows, rows=4, rounds=1, generator=g,
-                          fractions=(1.0,))
-    assert torch.equal(best, before) and states == [st, st]
+def _incumbents(policy, env, batch, cache, g):
+    """A first rollout of 4 rows per instance and each instance's best row in it: (best, states, rows)."""
+    cost, _, st = rollout(policy, env, batch, cache, 4, "sample", g)
+    j = cost.view(2, 4).argmin(1)
+    return cost.view(2, 4).min(1).values.clone(), [st, st], [int(j[0]), 4 + int(j[1])]
 
 
-def test_a_passed_deadline_stops_the_resampling_and_keeps_the_incumbent():
+@pytest.mark.parametrize("how", ["full-length prefixes", "a passed deadline"])
+def test_the_incumbent_stays_with_full_length_prefixes_or_a_passed_deadline(how):
+    """Replaying the whole incumbent re-times it (a hair apart at most) but is no better plan; past
+    its deadline the search rolls out nothing."""
     import time
 
     policy, env, batch, _ = _setup()
-    g = torch.Generator().manual_seed(4)
+    g = torch.Generator().manual_seed(3)
+    options = {"rows": 4, "rounds": 1, "fractions": (1.0,)} if how == "full-length prefixes" else \
+        {"rows": 8, "rounds": 2, "deadline": time.perf_counter() - 1.0}
     with torch.inference_mode():
         cache = policy.encode(batch)
-        cost, _, st = rollout(policy, env, batch, cache, 4, "sample", g)
-        best = cost.view(2, 4).min(1).values.clone()
-        j = cost.view(2, 4).argmin(1)
-        states, rows = [st, st], [int(j[0]), 4 + int(j[1])]
-        before = best.clone()
-        done = resample_prefixes(policy, env, batch, cache, best, states, rows, rows=8, rounds=2, generator=g,
-                                 deadline=time.perf_counter() - 1.0)
-    assert done == 0 and torch.equal(best, before) and rows == [int(j[0]), 4 + int(j[1])]
+        best, states, rows = _incumbents(policy, env, batch, cache, g)
+        before, first_states, first_rows = best.clone(), list(states), list(rows)
+        done = resample_prefixes(policy, env, batch, cache, best, states, rows, generator=g, **options)
+    assert torch.equal(best, before) and rows == first_rows and all(a is b for a, b in zip(states, first_states))
+    assert done == (0 if how == "a passed deadline" else 2 * 4)
