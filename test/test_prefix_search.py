@@ -53,9 +53,14 @@ def test_resampling_keeps_or_improves_the_incumbent_and_its_plan_is_feasible():
     assert info["resampled"] == 2 * 2 * 4 * 16  # rounds x instances x fractions x rows
     assert (best <= base + 1e-6).all()
     assert bool((best < base - 1e-6).any()), "an untrained policy's best of 8 is easy to beat"
-    for inst, plan, c in zip(insts, plans, best):
+    for inst, plan, c, earlier, c0 in zip(insts, plans, best, info["replaced"], base):
         res = simulate(inst, plan)
         assert res.feasible and res.mission_time_s == pytest.approx(float(c), abs=0.1)
+        # the incumbents it replaced, oldest first: the best fresh sample, then worse than each successor
+        times = [simulate(inst, p).mission_time_s for p in earlier] + [res.mission_time_s]
+        if earlier:
+            assert times[0] == pytest.approx(float(c0), abs=0.1)
+        assert all(a > b for a, b in zip(times, times[1:]))
 
 
 def _incumbents(policy, env, batch, cache, g):

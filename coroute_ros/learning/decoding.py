@@ -218,19 +218,19 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = SAMPLES, aug
                     timed_out = True
                     break
             resampled = 0
-            fresh = (list(best_state), list(best_row))
+            earlier = []  # (instance, state, row) of the incumbents the re-sampling replaced, oldest first
             if resample and mode == "sample" and len(envs) == 1 and views == 1 and not timed_out:
                 resampled = resample_prefixes(policy, envs[0], env_batch, cache, best, best_state, best_row,
-                                              int(resample[0]), int(resample[1]), generator, deadline)
+                                              int(resample[0]), int(resample[1]), generator, deadline,
+                                              earlier=earlier)
             plans = [None] * nb
-            # the best fresh sample, where re-sampling replaced it: the planner polishes it too
-            replaced = [None] * nb
+            replaced = [[] for _ in range(nb)]  # their plans, oldest (the best fresh sample) first
             if want_plans:
                 for i in range(nb):
                     if best_state[i] is not None and torch.isfinite(best[i]):
                         plans[i] = best_env[i].to_plans(env_batch, best_state[i], [best_row[i]])[0]
-                    if fresh[0][i] is not None and (fresh[0][i] is not best_state[i] or fresh[1][i] != best_row[i]):
-                        replaced[i] = best_env[i].to_plans(env_batch, fresh[0][i], [fresh[1][i]])[0]
+                for i, state, row in earlier:
+                    replaced[i].append(best_env[i].to_plans(env_batch, state, [row])[0])
     finally:
         policy.train(was_training)
     info = {"samples": done, "resampled": resampled, "replaced": replaced, "seconds": time.perf_counter() - t0,

@@ -16,7 +16,8 @@ from pathlib import Path
 import torch
 
 from ..planners.defaults import (POLISH_CAP_SHARE, POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S, POLISH_PATIENCE_MIN,
-                                 RESAMPLE_MAX_TASKS, RESAMPLE_MIN_ROWS, RESAMPLE_ROUNDS, RESAMPLE_ROWS_DIVISOR,
+                                 RESAMPLE_EXTRA_STARTS, RESAMPLE_MAX_TASKS, RESAMPLE_MIN_ROWS, RESAMPLE_ROUNDS,
+                                 RESAMPLE_ROWS_DIVISOR,
                                  RESPLIT_MAX_TASKS, RESPLIT_MIN_S, RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK,
                                  RESPLIT_SHARE, SAMPLES)
 from ..problem.errors import InputError
@@ -223,7 +224,8 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         patience = max(POLISH_PATIENCE_MIN, _open_tasks(inst)) if default_iterated else None
         # the best fresh sample too, where the re-sampling replaced it: a better start is not always
         # the better plan once polished (measured: U45G15 2-2, docs/RESULTS.md)
-        starts = [p for p in (plan, (info.get("replaced") or [None])[0]) if p is not None]
+        earlier = (info.get("replaced") or [[]])[0]
+        starts = [plan] + earlier[:RESAMPLE_EXTRA_STARTS]
         if budget > 0:
             limit_at = None if time_limit is None else t0 + float(time_limit)
             plan = _polish_starts(inst, starts, budget, limit_at, seed, rounds, patience, planner)

@@ -26,11 +26,11 @@ def incumbent_actions(state, row: int) -> torch.Tensor:
 
 def resample_prefixes(policy, env, batch, cache, best: torch.Tensor, best_state: list, best_row: list,
                       rows: int, rounds: int, generator: torch.Generator | None = None,
-                      deadline: float | None = None, fractions=FRACTIONS):
+                      deadline: float | None = None, fractions=FRACTIONS, earlier: list | None = None):
     """Improve each instance's incumbent (cost best[i], row best_row[i] of rollout state best_state[i])
     in place of the three lists; returns the number of rows rolled out. Instances without an
     incumbent are re-sampled from scratch (prefix 0). Stops unfinished (keeping what it has) once
-    the clock passes `deadline`."""
+    the clock passes `deadline`. `earlier`: receives (instance, state, row) of every replaced incumbent."""
     from .decoding import rollout
 
     nb, per = len(best_state), len(fractions) * rows
@@ -53,5 +53,7 @@ def resample_prefixes(policy, env, batch, cache, best: torch.Tensor, best_state:
         c, j = cost.detach().float().cpu().view(nb, per).min(1)
         for i in range(nb):
             if c[i] < best[i] - IMPROVES_S:
+                if earlier is not None and best_state[i] is not None:
+                    earlier.append((i, best_state[i], best_row[i]))
                 best[i], best_state[i], best_row[i] = c[i], state, i * per + int(j[i])
     return done

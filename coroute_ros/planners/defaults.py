@@ -37,6 +37,7 @@ RESAMPLE_ROUNDS = 2
 RESAMPLE_ROWS_DIVISOR = 8
 RESAMPLE_MIN_ROWS = 16
 RESAMPLE_MAX_TASKS = 100
+RESAMPLE_EXTRA_STARTS = 1  # the incumbents it replaced (oldest first: the best fresh sample) polished too
 
 
 def vehicle_defaults() -> dict:
