@@ -277,6 +277,11 @@ def test_uav_bias_equals_its_formula_entry_by_entry(ugv_aware):
         ridx, cur = obs["instance_index"].long(), obs["cur_node"].long()
         fuel = obs["fuel"].unsqueeze(-1)
         bias = policy._add_uav_bias(torch.zeros(obs["mask"].shape), cache, obs, ridx, cur, fuel, n)
+        # inference builds the static table (not for ugv-aware models); the features' path agrees with it
+        assert (cache.bias_static is None) == ugv_aware
+        cache.bias_static = None
+        direct = policy._add_uav_bias(torch.zeros(obs["mask"].shape), cache, obs, ridx, cur, fuel, n)
+        assert torch.allclose(bias, direct, atol=1e-5)
         w0, b0 = policy.node_bias[0].weight, policy.node_bias[0].bias
         w2, b2 = policy.node_bias[2].weight, policy.node_bias[2].bias
         veh = policy.node_bias_vehicle.weight @ cache.vehicle.T  # [hidden, B]

@@ -119,6 +119,9 @@ class PolicyCache:
     endurance_h: torch.Tensor | None = None  # [B] hours of flight on a full battery
     vehicle: torch.Tensor | None = None  # [B, K] vehicle features (vehicle-aware models only)
     road_from_h: torch.Tensor | None = None  # [B, N+V, N] road time from any UGV position (ugv-aware models)
+    # [B, N, N, hidden] the UAV bias's hidden layer before its battery input, per (current node, node):
+    # inference only (see CoroutePolicy._bias_static_table)
+    bias_static: torch.Tensor | None = None
 
     @property
     def batch(self) -> int:
@@ -211,7 +214,26 @@ class CoroutePolicy(nn.Module):
             leg = (batch.fly_time > 0) & (batch.energy < 1e17) & valid[:, :, None] & valid[:, None, :]
             power = (batch.energy * leg).sum((1, 2)) / (batch.fly_time * leg).sum((1, 2)).clamp(min=1e-9)
             cache.endurance_h = (batch.battery_j / power.clamp(min=1e-9) / HOUR_S).to(h.dtype).clamp(1e-3, FAR_H)
+            if not torch.is_grad_enabled() and not self.ugv_aware and b_n_n_fits(cache.fly_h, self.node_bias[0].out_features):
+                cache.bias_static = self._bias_static_table(cache)
         return cache
+
+    def _bias_static_table(self, cache) -> torch.Tensor:
+        """[B, N, N, hidden]: the UAV bias MLP's first layer on every input but the battery, for a UAV
+        at node c flying to node i, plus its bias and the vehicle features' share. The battery after
+        the leg is fuel - fly / endurance, linear in the UAV's fuel, so a step only adds fuel x W_fuel
+        to the K allowed entries of this table (the clamp of that input never acts there: the mask
+        only allows legs the battery can fly, so it lies in [0, 1]). Inference only: a step then skips
+        building the features and the first matmul (measured at U150G50 4-3, one thread: the bias 1.08 -> 0.87 s)."""
+        w, b0 = self.node_bias[0].weight, self.node_bias[0].bias  # [hidden, 5]: features of uav_bias_features
+        fly = cache.fly_h[..., None]  # [B, N, N, 1] hours
+        home = cache.home_f.clamp(0.0, 2.0)[:, None, :, None]  # [B, 1, N, 1]
+        per_hour = (1.0 / cache.endurance_h)[:, None, None, None]
+        table = (2.0 * fly) * w[:, 0] + home * w[:, 2] + (0.5 * fly.clamp(0.0, 10.0)) * w[:, 4] \
+            - (fly * per_hour) * w[:, 1] + b0
+        if self.vehicle_aware:
+            table = table + self.node_bias_vehicle(cache.vehicle)[:, None, None, :].to(table.dtype)
+        return table.contiguous()
 
     def precompute(self, h, valid) -> PolicyCache:
         b, n, d = h.shape
@@ -329,6 +351,12 @@ class CoroutePolicy(nn.Module):
         if at.numel() == 0:
             return logits
         row = at // n
+        if cache.bias_static is not None:  # inference: the table's entries plus the battery's share
+            entry = ((ridx * n + cur) * n).index_select(0, row) + (at - row * n)
+            hidden = cache.bias_static.view(-1, cache.bias_static.shape[-1]).index_select(0, entry)
+            hidden.addcmul_(fuel.view(-1).index_select(0, row)[:, None], self.node_bias[0].weight[:, 1])
+            out = self.node_bias[2](hidden.relu_())
+            return self._put_uav_bias(logits, at, row, n, out)
         fly = cache.fly_h.reshape(-1, n).index_select(0, ridx * n + cur).view(-1).index_select(0, at)  # hours
         inst = ridx.index_select(0, row)
         fuel_after = fuel.view(-1).index_select(0, row) - fly / cache.endurance_h.index_select(0, inst)
@@ -345,6 +373,12 @@ class CoroutePolicy(nn.Module):
             ugv = self.node_bias_ugv(ugv_bias_features(clock, fly, ready))
             extra = ugv if extra is None else ugv + extra
         out = self._bias(self.node_bias, f, extra)  # [K, 2]: visit i, recharge at i
+        return self._put_uav_bias(logits, at, row, n, out)
+
+    @staticmethod
+    def _put_uav_bias(logits, at, row, n, out):
+        """logits[row, node] += out[:, 0] and logits[row, N + node] += out[:, 1] at the K flat
+        (row, node) entries `at`, in place."""
         flat = logits.view(-1)
         visit_at = at + row * n  # (row, node) -> row * 2N + node
         flat.index_add_(0, visit_at, out[:, 0])
@@ -417,6 +451,11 @@ class CoroutePolicy(nn.Module):
 
     # the inputs added to a trained model, zero-initialised (their own learning rate in training)
     VEHICLE_PARAMETERS = ("vehicle_embed.", "node_bias_vehicle.", "ugv_bias_vehicle.", "node_bias_ugv.")
+
+
+def b_n_n_fits(fly_h: torch.Tensor, hidden: int, most: int = 1 << 24) -> bool:
+    """Whether a [B, N, N, hidden] table stays within `most` elements (64 MB of float32)."""
+    return fly_h.numel() * hidden <= most
 
 
 def uav_bias_features(fly_h, fuel_after, home_f) -> torch.Tensor:
