@@ -174,10 +174,11 @@ def test_polish_after_sampling_never_worse(untrained):
     gains = 0
     for seed in range(3):
         inst = generate(10, 4, 1, 1, seed=40 + seed)
-        # the polish alone (the 1-1 order-and-split search after it is off: test_split_search.py)
-        raw = drl.plan_drl(inst, samples=32, model=untrained, seed=seed, polish=0, resplit=0)
-        pol = drl.plan_drl(inst, samples=32, model=untrained, seed=seed, resplit=0)
-        again = drl.plan_drl(inst, samples=32, model=untrained, seed=seed, resplit=0)
+        # the polish alone (the 1-1 order-and-split search after it is off: test_split_search.py; the prefix
+        # re-sampling too, whose second polished start has its own test below)
+        raw = drl.plan_drl(inst, samples=32, model=untrained, seed=seed, polish=0, resplit=0, resample=0)
+        pol = drl.plan_drl(inst, samples=32, model=untrained, seed=seed, resplit=0, resample=0)
+        again = drl.plan_drl(inst, samples=32, model=untrained, seed=seed, resplit=0, resample=0)
         assert "polished_from_s" not in raw.planner
         r = simulate(inst, pol)
         assert r.feasible and abs(r.mission_time_s - pol.mission_time_s) < 0.1
@@ -223,16 +224,16 @@ def test_default_polish_iterates_on_small_missions_the_split_search_does_not_ser
 
 
 def test_resampling_by_default_on_missions_up_to_its_size_and_its_option(untrained, monkeypatch):
-    """Prefix re-sampling runs RESAMPLE_ROUNDS rounds of 4 prefixes x max(16, samples / 8) rows on
+    """Prefix re-sampling runs RESAMPLE_ROUNDS rounds of 4 prefixes x max(RESAMPLE_MIN_ROWS, samples / 8) rows on
     missions of at most RESAMPLE_MAX_TASKS open tasks planned from their start (not on mid-mission
     replans), `resample` rounds when given, none with 0; the option must be a whole number >= 0."""
     from coroute_ros.learning import planner as planner_module
     from coroute_ros.learning.prefix_search import FRACTIONS
-    from coroute_ros.planners.defaults import RESAMPLE_MIN_ROWS, RESAMPLE_ROUNDS
+    from coroute_ros.planners.defaults import RESAMPLE_MIN_ROWS, RESAMPLE_ROUNDS, RESAMPLE_ROWS_DIVISOR
 
     inst = generate(8, 4, 2, 1, seed=5)
-    p = drl.plan_drl(inst, samples=32, model=untrained, polish=0)
-    assert p.planner["resampled_rows"] == RESAMPLE_ROUNDS * len(FRACTIONS) * RESAMPLE_MIN_ROWS
+    p = drl.plan_drl(inst, samples=8, model=untrained, polish=0)  # 8 / 8 rows: the floor
+    assert p.planner["resampled_rows"] == RESAMPLE_ROUNDS * len(FRACTIONS) * max(RESAMPLE_MIN_ROWS, 8 // RESAMPLE_ROWS_DIVISOR)
     assert simulate(inst, p).feasible
     p = drl.plan_drl(inst, samples=256, model=untrained, polish=0, resample=1)
     assert p.planner["resampled_rows"] == len(FRACTIONS) * 256 // 8
