@@ -48,6 +48,7 @@ from .vehicles import VEHICLE_FEATURES
 TIME_SCALE = 0.1
 HOUR_S = 3600.0
 FAR_H = 1000.0  # "unreachable" road / flight times, hours
+BIAS_TABLE_MOST = 1 << 24  # elements of the inference-time UAV bias table (64 MB of float32), else none
 
 
 def _bias_mlp(k: int, out: int, hidden: int = 16) -> nn.Sequential:
@@ -214,23 +215,23 @@ class CoroutePolicy(nn.Module):
             leg = (batch.fly_time > 0) & (batch.energy < 1e17) & valid[:, :, None] & valid[:, None, :]
             power = (batch.energy * leg).sum((1, 2)) / (batch.fly_time * leg).sum((1, 2)).clamp(min=1e-9)
             cache.endurance_h = (batch.battery_j / power.clamp(min=1e-9) / HOUR_S).to(h.dtype).clamp(1e-3, FAR_H)
-            if not torch.is_grad_enabled() and not self.ugv_aware and b_n_n_fits(cache.fly_h, self.node_bias[0].out_features):
+            if (not torch.is_grad_enabled() and not self.ugv_aware
+                    and cache.fly_h.numel() * self.node_bias[0].out_features <= BIAS_TABLE_MOST):
                 cache.bias_static = self._bias_static_table(cache)
         return cache
 
     def _bias_static_table(self, cache) -> torch.Tensor:
-        """[B, N, N, hidden]: the UAV bias MLP's first layer on every input but the battery, for a UAV
-        at node c flying to node i, plus its bias and the vehicle features' share. The battery after
-        the leg is fuel - fly / endurance, linear in the UAV's fuel, so a step only adds fuel x W_fuel
-        to the K allowed entries of this table (the clamp of that input never acts there: the mask
-        only allows legs the battery can fly, so it lies in [0, 1]). Inference only: a step then skips
-        building the features and the first matmul (measured at U150G50 4-3, one thread: the bias 1.08 -> 0.87 s)."""
-        w, b0 = self.node_bias[0].weight, self.node_bias[0].bias  # [hidden, 5]: features of uav_bias_features
-        fly = cache.fly_h[..., None]  # [B, N, N, 1] hours
-        home = cache.home_f.clamp(0.0, 2.0)[:, None, :, None]  # [B, 1, N, 1]
-        per_hour = (1.0 / cache.endurance_h)[:, None, None, None]
-        table = (2.0 * fly) * w[:, 0] + home * w[:, 2] + (0.5 * fly.clamp(0.0, 10.0)) * w[:, 4] \
-            - (fly * per_hour) * w[:, 1] + b0
+        """[B, N, N, hidden]: the UAV bias MLP's first layer (plus the vehicle features' share) for a
+        UAV at node c flying to node i with an empty battery. The battery after the leg is
+        fuel - fly / endurance, linear in the UAV's fuel, so a step only adds fuel x W_fuel to the K
+        allowed entries of this table. Its clamp never acts there: the mask only allows legs the
+        battery can fly, so -fly / endurance lies in [-1, 0] and the battery after in [0, 1].
+        Inference only: a step then skips building the features and the first matmul (measured at
+        U150G50 4-3, one thread: the bias 1.08 -> 0.87 s)."""
+        fly = cache.fly_h  # [B, N, N] hours
+        home = cache.home_f[:, None, :].expand_as(fly)
+        f = uav_bias_features(fly, -fly / cache.endurance_h[:, None, None], home)  # the same features, fuel 0
+        table = self.node_bias[0](f)
         if self.vehicle_aware:
             table = table + self.node_bias_vehicle(cache.vehicle)[:, None, None, :].to(table.dtype)
         return table.contiguous()
@@ -451,11 +452,6 @@ class CoroutePolicy(nn.Module):
 
     # the inputs added to a trained model, zero-initialised (their own learning rate in training)
     VEHICLE_PARAMETERS = ("vehicle_embed.", "node_bias_vehicle.", "ugv_bias_vehicle.", "node_bias_ugv.")
-
-
-def b_n_n_fits(fly_h: torch.Tensor, hidden: int, most: int = 1 << 24) -> bool:
-    """Whether a [B, N, N, hidden] table stays within `most` elements (64 MB of float32)."""
-    return fly_h.numel() * hidden <= most
 
 
 def uav_bias_features(fly_h, fuel_after, home_f) -> torch.Tensor:
