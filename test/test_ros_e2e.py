@@ -133,7 +133,9 @@ def mission(tmp_path_factory):
         # the command line, against the same (still running) planner: three commands at once (the two
         # changes are refused, so none of them changes what another one sees)
         cli = [sys.executable, "-m", "coroute_ros.cli.main"]
-        runs = [subprocess.Popen(cli + args + ["--domain-id", str(DOMAIN), "--timeout", "15"], cwd=ROOT, env=env,
+        # each ends by its own deadline (cli/_watchdog.py); a stack dump says where if that is what ended it
+        cli_env = dict(env, PYTHONFAULTHANDLER="1")
+        runs = [subprocess.Popen(cli + args + ["--domain-id", str(DOMAIN), "--timeout", "15"], cwd=ROOT, env=cli_env,
                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
                 for args in (["status", "--json"], ["tasks", "add", "--aerial", "far", "90000", "90000"],
                              ["team", "set", "--uavs", "uav0", "--ugvs", ""])]

@@ -29,9 +29,22 @@ def setup_env(args):
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
 
 
+STARTUP_GRACE_S = 15.0  # rclpy import, init and discovery, on top of a command's own --timeout waits
+TEARDOWN_S = 5.0  # the node's shutdown, once the command has printed its answer
+TEARDOWN_HARD_AFTER_S = 1.0  # rclpy holds the GIL while it destroys a node: then only the hard stop can act
+
+
 @contextlib.contextmanager
-def client_session(args, name="coroute_cli", follow=None):
+def client_session(args, name="coroute_cli", follow=None, waits=1):
+    """A client node for one command. The command ends by its --timeout even if the middleware
+    blocks: `waits` --timeout waits plus STARTUP_GRACE_S (none with --follow), then TEARDOWN_S for
+    the shutdown, which exits with `node.exit_code` (what the command printed) if it blocks (with 1
+    and the stack, TEARDOWN_HARD_AFTER_S later, if it blocks holding the GIL)."""
+    from ._watchdog import Watchdog
     setup_env(args)
+    watchdog = Watchdog(f"coroute {args.command}")
+    if not getattr(args, "follow", False):
+        watchdog.arm(waits * args.timeout + STARTUP_GRACE_S)
     import rclpy
     from ..ros import common as C
     from ..ros.client import Client
@@ -39,12 +52,18 @@ def client_session(args, name="coroute_cli", follow=None):
     node = None
     try:
         node = Client(name, follow=follow or (C.STATUS,), namespace=namespace(args))
+        node.exit_code = 2
+        watchdog.doing = "waiting for an answer"
         yield node
     finally:
+        code = getattr(node, "exit_code", 2)
+        watchdog.doing = "shutting the node down"
+        watchdog.arm(TEARDOWN_S, code=code, answered=True, hard_after=TEARDOWN_HARD_AFTER_S)
         if node is not None:
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+        watchdog.disarm()
 
 
 def ros_args(params: dict, params_file=None, extra=()) -> list:

@@ -39,38 +39,39 @@ def _value(text: str, current):
 
 
 def run(args) -> int:
+    with _ros.client_session(args, name="coroute_param", waits=3) as node:
+        # the answer is printed before the node shuts down: a shutdown that blocks cannot lose it
+        node.exit_code, answer = _answer(args, node)
+        print(answer, flush=True)
+    return node.exit_code
+
+
+def _answer(args, node) -> tuple[int, str]:
     import rclpy
     from rcl_interfaces.msg import Parameter as ParameterMsg
     from rcl_interfaces.msg import ParameterType
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
 
-    with _ros.client_session(args, name="coroute_param") as node:
-        pc = AsyncParameterClient(node, args.node)
-        if not pc.wait_for_services(args.timeout):
-            print(f"coroute param: no node {args.node} answered within {args.timeout:.0f} s")
-            return 2
-        fut = pc.get_parameters([args.name])
-        rclpy.spin_until_future_complete(node, fut, timeout_sec=args.timeout)
-        values = fut.result().values if fut.result() is not None else []
-        known = bool(values) and values[0].type != ParameterType.PARAMETER_NOT_SET
-        current = Parameter.from_parameter_msg(ParameterMsg(name=args.name, value=values[0])) if known else None
-        if args.op == "get":
-            if not known:
-                print(f"coroute param: {args.node} has no parameter {args.name!r}")
-                return 2
-            print(f"{args.name}: {current.value}")
-            return 0
-        value = _value(args.value, None if current is None else current.value)
-        kind = current.type_ if current is not None and isinstance(value, list) else None  # [] has no type of its own
-        fut = pc.set_parameters([Parameter(args.name, kind, value) if kind else Parameter(args.name, value=value)])
-        rclpy.spin_until_future_complete(node, fut, timeout_sec=args.timeout)
-        if fut.result() is None:
-            print(f"coroute param: {args.node} did not answer")
-            return 2
-        res = fut.result().results[0]
-        if not res.successful:
-            print(f"refused: {args.name}: {res.reason}")
-            return 2
-        print(f"set {args.name}")
-        return 0
+    pc = AsyncParameterClient(node, args.node)
+    if not pc.wait_for_services(args.timeout):
+        return 2, f"coroute param: no node {args.node} answered within {args.timeout:.0f} s"
+    fut = pc.get_parameters([args.name])
+    rclpy.spin_until_future_complete(node, fut, timeout_sec=args.timeout)
+    values = fut.result().values if fut.result() is not None else []
+    known = bool(values) and values[0].type != ParameterType.PARAMETER_NOT_SET
+    current = Parameter.from_parameter_msg(ParameterMsg(name=args.name, value=values[0])) if known else None
+    if args.op == "get":
+        if not known:
+            return 2, f"coroute param: {args.node} has no parameter {args.name!r}"
+        return 0, f"{args.name}: {current.value}"
+    value = _value(args.value, None if current is None else current.value)
+    kind = current.type_ if current is not None and isinstance(value, list) else None  # [] has no type of its own
+    fut = pc.set_parameters([Parameter(args.name, kind, value) if kind else Parameter(args.name, value=value)])
+    rclpy.spin_until_future_complete(node, fut, timeout_sec=args.timeout)
+    if fut.result() is None:
+        return 2, f"coroute param: {args.node} did not answer"
+    res = fut.result().results[0]
+    if not res.successful:
+        return 2, f"refused: {args.name}: {res.reason}"
+    return 0, f"set {args.name}"

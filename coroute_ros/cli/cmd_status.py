@@ -36,7 +36,7 @@ def line(st: dict) -> str:
 def run(args) -> int:
     with _ros.client_session(args) as node:
         if not node.wait_for(lambda: node.status is not None, args.timeout):
-            print(f"coroute status: no status within {args.timeout:.0f} s")
+            print(f"coroute status: no status within {args.timeout:.0f} s", flush=True)
             return 2
         seen = 0
         while True:
@@ -44,6 +44,7 @@ def run(args) -> int:
                 seen = node.status_count
                 print(json.dumps(node.status) if args.json else line(node.status), flush=True)
             if not args.follow:
+                node.exit_code = 0
                 return 0
             node.spin_for(0.2)
             time.sleep(0)

@@ -51,19 +51,22 @@ def run(args) -> int:
 
 
 def send(args, topic: str, text: str) -> int:
-    with _ros.client_session(args) as node:
-        if not node.wait_planner(args.timeout):
-            print(f"coroute {topic}: no planner answered within {args.timeout:.0f} s "
-                  f"(ROS_DOMAIN_ID={__import__('os').environ.get('ROS_DOMAIN_ID', '0')})")
-            return 2
-        out = node.send(topic, text, args.timeout)
+    with _ros.client_session(args, waits=2) as node:
+        # the answer is printed before the node shuts down: a shutdown that blocks cannot lose it
+        node.exit_code, answer = _answer(args, node, topic, text)
+        print(answer, flush=True)
+    return node.exit_code
+
+
+def _answer(args, node, topic: str, text: str) -> tuple[int, str]:
+    if not node.wait_planner(args.timeout):
+        return 2, (f"coroute {topic}: no planner answered within {args.timeout:.0f} s "
+                   f"(ROS_DOMAIN_ID={__import__('os').environ.get('ROS_DOMAIN_ID', '0')})")
+    out = node.send(topic, text, args.timeout)
     if out["accepted"] is None:
-        print(f"coroute {topic}: sent, but no result came from the planner within {args.timeout:.0f} s")
-        return 2
+        return 2, f"coroute {topic}: sent, but no result came from the planner within {args.timeout:.0f} s"
     d = out["detail"]
     if out["accepted"]:
-        print(f"{d['status']} (request {d['request_id']}): {d['queued']} queued, {d['unchanged']} unchanged; "
-              "folded in at the next recharge event")
-        return 0
-    print(f"refused (request {d['request_id']}): {d['field']}: {d['reason']}")
-    return 2
+        return 0, (f"{d['status']} (request {d['request_id']}): {d['queued']} queued, {d['unchanged']} unchanged; "
+                   "folded in at the next recharge event")
+    return 2, f"refused (request {d['request_id']}): {d['field']}: {d['reason']}"
