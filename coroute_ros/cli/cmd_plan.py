@@ -3,8 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..planners.defaults import (POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S, RESAMPLE_MAX_TASKS, RESAMPLE_ROUNDS,
-                                 RESPLIT_MAX_TASKS, RESPLIT_MIN_S, RESPLIT_SHARE)
+from ..planners.defaults import (PAIR_SEARCH_MAX_TASKS, PAIR_SEARCH_S, POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S,
+                                 RESAMPLE_MAX_TASKS, RESAMPLE_ROUNDS, RESPLIT_MAX_TASKS, RESPLIT_MIN_S, RESPLIT_SHARE)
 from ..planners.registry import METHODS, plan as run_planner
 from ..problem.errors import InputError
 from ..problem.instance import Instance
@@ -31,6 +31,10 @@ def register(sub):
                    help="DRL: rounds of re-sampling from prefixes of the best sample, whose best fresh sample is "
                         f"polished too (default: {RESAMPLE_ROUNDS} on missions of up to {RESAMPLE_MAX_TASKS} open "
                         "tasks planned from their start, none on mid-mission replans; 0: off)")
+    p.add_argument("--pairs", type=float, default=None,
+                   help="DRL, as many UAVs as UGVs (two or more): seconds of the pair search (each UAV with one UGV) "
+                        f"after the polish, its plan polished too (default: {PAIR_SEARCH_S:g} s on missions of up to "
+                        f"{PAIR_SEARCH_MAX_TASKS} open tasks planned from their start; 0: off)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-o", "--output", default=None, help="plan file (coroute.plan/1)")
     p.add_argument("--png", default=None, help="also draw the routes")
@@ -40,7 +44,7 @@ def register(sub):
 def run(args) -> int:
     inst = Instance.load(args.instance)
     options = {"seed": args.seed}
-    for key in ("samples", "model", "time_limit", "polish", "resplit", "resample"):
+    for key in ("samples", "model", "time_limit", "polish", "resplit", "resample", "pairs"):
         value = getattr(args, key)
         if value is not None:
             options[key] = value
@@ -52,6 +56,8 @@ def run(args) -> int:
         raise InputError("--polish", f"must be >= 0 seconds, got {args.polish}")
     if args.resplit is not None and not args.resplit >= 0:
         raise InputError("--resplit", f"must be >= 0 seconds, got {args.resplit}")
+    if args.pairs is not None and not args.pairs >= 0:
+        raise InputError("--pairs", f"must be >= 0 seconds, got {args.pairs}")
     if args.resample is not None and args.resample < 0:
         raise InputError("--resample", f"must be >= 0 rounds, got {args.resample}")
     if args.augment:

@@ -15,11 +15,11 @@ from pathlib import Path
 
 import torch
 
-from ..planners.defaults import (POLISH_CAP_SHARE, POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S, POLISH_PATIENCE_MIN,
-                                 RESAMPLE_EXTRA_STARTS, RESAMPLE_MAX_TASKS, RESAMPLE_MIN_ROWS, RESAMPLE_ROUNDS,
-                                 RESAMPLE_ROWS_DIVISOR,
-                                 RESPLIT_MAX_TASKS, RESPLIT_MIN_S, RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK,
-                                 RESPLIT_SHARE, SAMPLES)
+from ..planners.defaults import (PAIR_SEARCH_MAX_TASKS, PAIR_SEARCH_S, POLISH_CAP_SHARE, POLISH_ITERATE_MAX_TASKS,
+                                 POLISH_ITERATE_S, POLISH_PATIENCE_MIN, RESAMPLE_EXTRA_STARTS, RESAMPLE_MAX_TASKS,
+                                 RESAMPLE_MIN_ROWS, RESAMPLE_ROUNDS, RESAMPLE_ROWS_DIVISOR, RESPLIT_MAX_TASKS,
+                                 RESPLIT_MIN_S, RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK, RESPLIT_SHARE,
+                                 SAMPLES)
 from ..problem.errors import InputError
 from ..simulation.plan import Plan
 
@@ -119,7 +119,7 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
                 time_limit: float | None = None, agent_selection: str = "sortie", seed: int = 0,
                 chunk: int | None = None, assignment: str = "auto", polish: float | None = None,
                 candidates: int = 0, resplit: float | None = None, resample: int | None = None,
-                planner: dict | None = None, **_) -> Plan:
+                pairs: float | None = None, planner: dict | None = None, **_) -> Plan:
     """The learned policy's proposal for `inst`: the best sample (or the greedy decoding), then
     the local search; raises NoPlan when no sample is feasible. `planner` (a dict) receives the
     plan's planner info as it is known (kept by the contract on a fallback).
@@ -141,6 +141,11 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     `resplit`: seconds of the order-and-split search (heuristics/split.py) after the polish, for
     teams of one UAV and one UGV; None: RESPLIT_SHARE of the sampling time, at least RESPLIT_MIN_S,
     on missions of at most RESPLIT_MAX_TASKS open tasks; 0: off.
+
+    `pairs`: seconds of the pair search (heuristics/pair_split.py: each UAV with one UGV) after the
+    polish, for teams of as many UAVs as UGVs (at least two) planned from the mission's start; its
+    plan is polished as the sample was and kept if shorter; None: PAIR_SEARCH_S on missions of at most
+    PAIR_SEARCH_MAX_TASKS open tasks; 0: off.
 
     `resample`: rounds of re-sampling from prefixes of the best sample (learning/prefix_search.py),
     each of len(FRACTIONS) x samples / RESAMPLE_ROWS_DIVISOR rows; None: RESAMPLE_ROUNDS on missions
@@ -169,6 +174,8 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         raise InputError("polish", f"must be >= 0 seconds, got {polish}")
     if resplit is not None and not (isinstance(resplit, (int, float)) and resplit >= 0):
         raise InputError("resplit", f"must be >= 0 seconds, got {resplit}")
+    if pairs is not None and not (isinstance(pairs, (int, float)) and not isinstance(pairs, bool) and pairs >= 0):
+        raise InputError("pairs", f"must be >= 0 seconds, got {pairs!r}")
     if resample is not None and not (isinstance(resample, int) and not isinstance(resample, bool) and resample >= 0):
         raise InputError("resample", f"must be a whole number of rounds >= 0, got {resample!r}")
     _set_threads()
@@ -214,6 +221,8 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     plan = plans[0]
     if plan is None:
         raise NoPlan("no feasible sample")
+    limit_at = None if time_limit is None else t0 + float(time_limit)
+    polish_with = (0.0, limit_at, None, None)  # (budget, limit, rounds, patience): the pair search's plan's too
     if decode == "sample" and (polish is None or polish > 0):
         now = time.perf_counter()
         default_iterated = polish is None and _iterates_polish(inst)
@@ -222,18 +231,45 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         rounds = None if polish is not None or default_iterated else 0
         # the default iterated polish stops once converged (tiny missions need a fraction of the time)
         patience = max(POLISH_PATIENCE_MIN, _open_tasks(inst)) if default_iterated else None
+        polish_with = (budget, limit_at, rounds, patience)
         # the best fresh sample too, where the re-sampling replaced it: a better start is not always
         # the better plan once polished (measured: U45G15 2-2, docs/RESULTS.md)
         earlier = (info.get("replaced") or [[]])[0]
         starts = [plan] + earlier[:RESAMPLE_EXTRA_STARTS]
         if budget > 0:
-            limit_at = None if time_limit is None else t0 + float(time_limit)
             plan = _polish_starts(inst, starts, budget, limit_at, seed, rounds, patience, planner)
+    if decode == "sample":
+        plan = _pair_search(inst, plan, t0, time_limit, pairs, seed, planner, polish_with)
     if decode == "sample" and (resplit is None or resplit > 0):
         plan = _resplit(inst, plan, t0, time_limit, resplit, seed, planner)
     plan.planner = planner
     plan.instance = inst.name
     return plan
+
+
+def _pair_search(inst, plan, t0, time_limit, option, seed, planner, polish):
+    """The pair search's plan (heuristics/pair_split.py), polished with the sample's `polish`
+    settings (budget, limit, rounds, patience), where it applies and is shorter; else `plan`."""
+    from ..heuristics.pair_split import applies, pair_plan
+
+    if option == 0 or not applies(inst) or (option is None and _open_tasks(inst) > PAIR_SEARCH_MAX_TASKS):
+        return plan
+    now = time.perf_counter()
+    budget = PAIR_SEARCH_S if option is None else float(option)
+    if time_limit is not None:
+        budget = min(budget, max(0.0, t0 + float(time_limit) - now))
+    if budget <= 0:
+        return plan
+    found = pair_plan(inst, plan, now + budget, seed)
+    if found is None:
+        return plan
+    polish_s, limit_at, rounds, patience = polish
+    if polish_s > 0:
+        found = _polish_starts(inst, [found], polish_s, limit_at, seed, rounds, patience, {})
+    if found.mission_time_s >= plan.mission_time_s - 1e-6:
+        return plan
+    planner["pairs_from_s"] = round(plan.mission_time_s, 1)
+    return found
 
 
 def _polish_starts(inst, starts: list, budget: float, limit_at, seed: int, rounds, patience, planner: dict):
