@@ -116,9 +116,12 @@ def _cross_moves(splitters: dict, orders: dict, fly: np.ndarray, deadline: float
     return end
 
 
-def pair_plan(inst: Instance, plan: Plan, deadline: float, seed: int = 0) -> Plan | None:
+def pair_plan(inst: Instance, plan: Plan, deadline: float, seed: int = 0,
+              patience: tuple | None = None) -> Plan | None:
     """The pair search's plan from `plan` (feasible, checked by the simulator), or None where it
-    does not apply or builds nothing feasible. Not always shorter than `plan`."""
+    does not apply or builds nothing feasible. Not always shorter than `plan`. `patience` =
+    (least, per task): each pair's order-and-split search stops after max(least, per task x its
+    tasks) kicks in a row without a new best (None: resplit's own)."""
     if not applies(inst):
         return None
     splitters = {(u, g): OneTeamSplitter(inst.with_state(None, team=Team((u,), (g,)))) for u, g in pairs_of(inst)}
@@ -140,8 +143,9 @@ def pair_plan(inst: Instance, plan: Plan, deadline: float, seed: int = 0) -> Pla
             break
         own = {inst.tasks[i].id for i in orders[u]}
         sub = pair_instance(inst, u, g, own)
+        stop = {} if patience is None else {"patience": max(patience[0], patience[1] * len(own))}
         better = resplit(sub, Plan(out.instance, {u: out.uavs[u]}, {g: out.ugvs[g]}),
-                         time.perf_counter() + left / (len(ranked) - k), seed)
+                         time.perf_counter() + left / (len(ranked) - k), seed, **stop)
         if better is not None:
             out.uavs[u], out.ugvs[g] = better.uavs[u], better.ugvs[g]
     res = simulate(inst, out)

@@ -260,7 +260,8 @@ def _pair_search(inst, plan, t0, time_limit, option, seed, planner, polish):
         budget = min(budget, max(0.0, t0 + float(time_limit) - now))
     if budget <= 0:
         return plan
-    found = pair_plan(inst, plan, now + budget, seed)
+    # each pair's order-and-split search stops once converged, as drl's own does on one-pair teams
+    found = pair_plan(inst, plan, now + budget, seed, patience=(RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK))
     if found is None:
         return plan
     polish_s, limit_at, rounds, patience = polish
