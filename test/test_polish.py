@@ -166,3 +166,31 @@ def test_patience_ends_a_converged_search_long_before_its_deadline(team):
     assert time.perf_counter() - t0 < 20.0
     base = simulate(inst, start).mission_time_s
     assert out is None or simulate(inst, out).mission_time_s <= base + 1e-6
+
+
+def test_two_recharges_trade_ugvs_back():
+    """A plan whose UAVs each keep one UGV (the pair search's), and the same plan crossed: the last
+    recharges of uav0 and uav1 trade UGVs, each taking the other's place. From the slower of the
+    two, trading back to the other is among the move's candidates: it finds a trade, ends no later
+    than the other, and the plan stays feasible."""
+    from coroute_ros.heuristics.pair_split import pair_plan
+    from coroute_ros.heuristics.plan_forms import write_plan
+
+    for seed in (2, 3):
+        inst = generate(15, 5, 2, 2, seed=seed)
+        # converged by patience, not cut by the clock: the same plan on any machine
+        paired = read_plan(inst, pair_plan(inst, plan_greedy_construct(inst), time.perf_counter() + 60.0,
+                                           patience=(5, 1)))
+        crossed = paired.copy()
+        (u, j), (u2, j2) = crossed.orders["ugv0"][-1], crossed.orders["ugv1"][-1]
+        crossed.orders["ugv0"][-1], crossed.orders["ugv1"][-1] = (u2, j2), (u, j)
+        crossed.sorties[u][j][2], crossed.sorties[u2][j2][2] = "ugv1", "ugv0"
+        timer = _Search(inst, paired, np.random.default_rng(0)).timer
+        slow, fast = sorted((paired, crossed), key=lambda f: timer.evaluate(f.sorties, f.orders), reverse=True)
+        target = timer.evaluate(fast.sorties, fast.orders)
+        assert timer.evaluate(slow.sorties, slow.orders)[0] > target[0] + 1.0  # the trade matters here
+        search = _Search(inst, slow, np.random.default_rng(0))
+        assert search.swap_ugvs(time.perf_counter() + 1.0)
+        assert search.cur <= target
+        res = simulate(inst, write_plan(inst, SearchPlan(search.sorties, search.orders), {}))
+        assert res.feasible and res.mission_time_s == pytest.approx(search.cur[0], abs=0.1)

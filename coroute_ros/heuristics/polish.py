@@ -9,7 +9,8 @@ moves keep the pairing of recharges and change what is flown:
   visits is flown over instead);
 - relocate a task to its cheapest place in another sortie (any UAV, any UGV);
 - land at another ground point (the UGV drives there instead);
-- swap two consecutive recharges of a UGV, or hand a recharge to another UGV;
+- swap two consecutive recharges of a UGV, hand a recharge to another UGV, or let two recharges
+  on two UGVs trade UGVs;
 - swap two nearby tasks of different sorties, move two consecutive tasks together, and reverse
   stretches of a sortie (2-opt: a shorter flight never lands later, so that needs no timing).
 First-improvement descent on (mission time, metres flown); optional perturbation rounds. Before
@@ -282,6 +283,28 @@ class _Search:
                         return True
         return False
 
+    def swap_ugvs(self, deadline) -> bool:
+        """Two recharges on two UGVs trade UGVs, each taking the other's place in its order (a UAV pair
+        that swaps partners for a sortie; handing one over alone would make one UGV serve both)."""
+        ugvs = list(self.orders)
+        for a, g in enumerate(ugvs):
+            for g2 in ugvs[a + 1:]:
+                best = None
+                for i, (u, j) in enumerate(self.orders[g]):
+                    if time.perf_counter() > deadline:
+                        return False
+                    for k, (u2, j2) in enumerate(self.orders[g2]):
+                        sorties, orders = self._copy()
+                        orders[g][i], orders[g2][k] = (u2, j2), (u, j)
+                        sorties[u][j][2], sorties[u2][j2][2] = g2, g
+                        res = self.timer.evaluate(sorties, orders)
+                        if improves(res, self.cur) and (best is None or res < best[0]):
+                            best = (res, sorties, orders)
+                if best is not None:
+                    self.cur, self.sorties, self.orders = best
+                    return True
+        return False
+
     def two_opt(self) -> bool:
         """Shorten sorties by reversing a stretch of their tasks (a shorter flight lands no later, so
         it can only help: no timing needed)."""
@@ -362,7 +385,8 @@ class _Search:
         self.two_opt()
         while time.perf_counter() < deadline:
             if not (self.merge() or self.relocate(deadline) or self.move_landing(deadline) or self.reorder()
-                    or self.reassign(deadline) or self.exchange(deadline) or self.move_pair(deadline)):
+                    or self.reassign(deadline) or self.swap_ugvs(deadline) or self.exchange(deadline)
+                    or self.move_pair(deadline)):
                 break
             self.two_opt()
 
