@@ -66,6 +66,15 @@ def client_session(args, name="coroute_cli", follow=None, waits=1):
         watchdog.disarm()
 
 
+def answer(args, ask, name="coroute_cli", waits=1) -> int:
+    """Run `ask(node) -> (exit code, line)` in a client session; the line is printed before the
+    node shuts down, so a shutdown that blocks cannot lose it. Returns the exit code."""
+    with client_session(args, name=name, waits=waits) as node:
+        node.exit_code, line = ask(node)
+        print(line, flush=True)
+    return node.exit_code
+
+
 def ros_args(params: dict, params_file=None, extra=()) -> list:
     """rclpy arguments: the params file, then our options as -p, then the user's own --ros-args
     (which come last, so they win, as on a `ros2 run` command line)."""

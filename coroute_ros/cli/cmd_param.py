@@ -39,11 +39,7 @@ def _value(text: str, current):
 
 
 def run(args) -> int:
-    with _ros.client_session(args, name="coroute_param", waits=3) as node:
-        # the answer is printed before the node shuts down: a shutdown that blocks cannot lose it
-        node.exit_code, answer = _answer(args, node)
-        print(answer, flush=True)
-    return node.exit_code
+    return _ros.answer(args, lambda node: _answer(args, node), name="coroute_param", waits=3)
 
 
 def _answer(args, node) -> tuple[int, str]:

@@ -51,11 +51,7 @@ def run(args) -> int:
 
 
 def send(args, topic: str, text: str) -> int:
-    with _ros.client_session(args, waits=2) as node:
-        # the answer is printed before the node shuts down: a shutdown that blocks cannot lose it
-        node.exit_code, answer = _answer(args, node, topic, text)
-        print(answer, flush=True)
-    return node.exit_code
+    return _ros.answer(args, lambda node: _answer(args, node, topic, text), waits=2)
 
 
 def _answer(args, node, topic: str, text: str) -> tuple[int, str]:

@@ -258,30 +258,43 @@ class _Search:
                     return True
         return False
 
+    def _best_of(self, candidates, best=None):
+        """(timing, sorties, orders) of the best improving candidate (sorties, orders), or `best` if
+        none beats it (None: nothing improving yet)."""
+        for sorties, orders in candidates:
+            res = self.timer.evaluate(sorties, orders)
+            if improves(res, self.cur) and (best is None or res < best[0]):
+                best = (res, sorties, orders)
+        return best
+
+    def _take(self, best) -> bool:
+        """Make `_best_of`'s result the current plan; False if there is none."""
+        if best is None:
+            return False
+        self.cur, self.sorties, self.orders = best
+        return True
+
     def reassign(self, deadline) -> bool:
         """Hand one recharge to another UGV, at the best place in its order."""
         if len(self.orders) < 2:
             return False
         for g, order in self.orders.items():
-            for i, (u, j) in enumerate(order):
+            for i in range(len(order)):
                 if time.perf_counter() > deadline:
                     return False
                 for g2, order2 in self.orders.items():
-                    if g2 == g:
-                        continue
-                    best = None
-                    for k in range(len(order2) + 1):
-                        sorties, orders = self._copy()
-                        del orders[g][i]
-                        orders[g2].insert(k, (u, j))
-                        sorties[u][j][2] = g2
-                        res = self.timer.evaluate(sorties, orders)
-                        if improves(res, self.cur) and (best is None or res < best[0]):
-                            best = (res, sorties, orders)
-                    if best is not None:
-                        self.cur, self.sorties, self.orders = best
+                    if g2 != g and self._take(self._best_of(self._handed_over(g, i, g2, k)
+                                                            for k in range(len(order2) + 1))):
                         return True
         return False
+
+    def _handed_over(self, g, i, g2, k):
+        """Copies with the i-th recharge of UGV g moved to place k of UGV g2."""
+        sorties, orders = self._copy()
+        u, j = orders[g].pop(i)
+        orders[g2].insert(k, (u, j))
+        sorties[u][j][2] = g2
+        return sorties, orders
 
     def swap_ugvs(self, deadline) -> bool:
         """Two recharges on two UGVs trade UGVs, each taking the other's place in its order (a UAV pair
@@ -290,20 +303,21 @@ class _Search:
         for a, g in enumerate(ugvs):
             for g2 in ugvs[a + 1:]:
                 best = None
-                for i, (u, j) in enumerate(self.orders[g]):
+                for i in range(len(self.orders[g])):
                     if time.perf_counter() > deadline:
                         return False
-                    for k, (u2, j2) in enumerate(self.orders[g2]):
-                        sorties, orders = self._copy()
-                        orders[g][i], orders[g2][k] = (u2, j2), (u, j)
-                        sorties[u][j][2], sorties[u2][j2][2] = g2, g
-                        res = self.timer.evaluate(sorties, orders)
-                        if improves(res, self.cur) and (best is None or res < best[0]):
-                            best = (res, sorties, orders)
-                if best is not None:
-                    self.cur, self.sorties, self.orders = best
+                    best = self._best_of((self._traded(g, i, g2, k) for k in range(len(self.orders[g2]))), best)
+                if self._take(best):
                     return True
         return False
+
+    def _traded(self, g, i, g2, k):
+        """Copies with the i-th recharge of UGV g and the k-th of UGV g2 trading UGVs and places."""
+        sorties, orders = self._copy()
+        (u, j), (u2, j2) = orders[g][i], orders[g2][k]
+        orders[g][i], orders[g2][k] = (u2, j2), (u, j)
+        sorties[u][j][2], sorties[u2][j2][2] = g2, g
+        return sorties, orders
 
     def two_opt(self) -> bool:
         """Shorten sorties by reversing a stretch of their tasks (a shorter flight lands no later, so

@@ -255,9 +255,7 @@ def _pair_search(inst, plan, t0, time_limit, option, seed, planner, polish):
     if option == 0 or not applies(inst) or (option is None and _open_tasks(inst) > PAIR_SEARCH_MAX_TASKS):
         return plan
     now = time.perf_counter()
-    budget = PAIR_SEARCH_S if option is None else float(option)
-    if time_limit is not None:
-        budget = min(budget, max(0.0, t0 + float(time_limit) - now))
+    budget = _search_budget(option, PAIR_SEARCH_S, 0.0, t0, now, time_limit)  # a fixed default, not a share
     if budget <= 0:
         return plan
     # each pair's order-and-split search stops once converged, as drl's own does on one-pair teams
