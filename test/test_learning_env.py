@@ -467,3 +467,21 @@ def test_paper_vehicles_have_zero_features_and_other_sets_do_not():
     a = InstanceBatch.random(4, 15, 5, 1, 1, torch.Generator().manual_seed(3))
     b = InstanceBatch.random(4, 15, 5, 1, 1, torch.Generator().manual_seed(3), vehicles="paper")
     assert torch.equal(a.coords, b.coords) and not a.vehicle.any()
+
+
+@pytest.mark.parametrize("selection,assignment,seed", [("sortie", "proximity", 7), ("mf", "earliest", 8)])
+def test_random_rollouts_keep_the_battery_reserve_as_the_simulator_does(selection, assignment, seed):
+    """The env's twin of the reserve rule: instances flown with reserves of 0 to 30 % padded into one
+    batch, random rollouts: every plan keeps the reserve (the simulator's check) at the env's time."""
+    insts = []
+    for k, (a, gr) in enumerate(SIZES[1:]):
+        for j, (u, v) in enumerate(TEAMS[:4]):
+            reserve = (0.0, 0.1, 0.2, 0.3)[(k + j) % 4]
+            insts.append(generate(a, gr, u, v, seed=1000 * seed + 10 * k + j,
+                                  params=VehicleParams(battery_reserve=reserve)))
+    assert len({i.params.battery_reserve for i in insts}) == 4
+    batch = InstanceBatch.from_instances(insts)
+    env = CorouteEnv(selection, assignment)
+    g = torch.Generator().manual_seed(seed)
+    s = run_policy(env, batch, 24, lambda o: random_policy(o, g))
+    check_agreement(env, batch, s)

@@ -89,7 +89,7 @@ def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve=T
     if len(open_tasks) == 0 and not any(u.needs_landing for u in b0.uavs.values()):
         return b0.to_plan(dict(info))
     dist = inst.flight_distances
-    radius = inst.params.range_m / 2.0 - COVER_MARGIN_M
+    radius = rules_of(inst).task_radius_m - COVER_MARGIN_M
     ground = inst.ground_indices
     forced = [inst.index(inst.depot)] if inst.state is None else []
     cover_tasks = np.array(sorted(set(open_tasks.tolist())), dtype=int)
@@ -160,7 +160,7 @@ def _work_estimate(inst, stop, tasks) -> float:
         return 0.0
     rules = rules_of(inst)
     star = 2.0 * inst.flight_distances[stop, tasks].sum()
-    sorties = max(1.0, math.ceil(star / inst.params.range_m))
+    sorties = max(1.0, math.ceil(star / rules.usable_range_m))
     return rules.flight_s(star) * 0.6 + sorties * rules.longest_recharge_s
 
 
@@ -203,7 +203,7 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
                                      b.uavs[u].needs_landing) for u in uavs]
             # the VRP plans with the longest recharge (exact under the fixed model, an upper bound
             # under the linear one); PlanBuilder then times the sorties by the rules
-            routes_v = solve_evrptw(dist, tasks, s, t_r, vehicles, p.range_m, rules.uav_speed,
+            routes_v = solve_evrptw(dist, tasks, s, t_r, vehicles, rules.usable_range_m, rules.uav_speed,
                                     rules.longest_recharge_s, metaheuristic, tl, require_dest=require_dest)
             if routes_v is None or not _energy_ok(b, uavs, routes_v, s):
                 fallbacks += 1
@@ -267,7 +267,7 @@ def _star_sorties(b: PlanBuilder, uavs, tasks, dest):
         k += 1
         pos, battery, sortie = dest, full, []
         while True:
-            ok = [j for j in left if battery - b.energy(pos, j) - b.energy(j, dest) >= 0]
+            ok = [j for j in left if b.rules.battery_ok(battery - b.energy(pos, j) - b.energy(j, dest))]
             if not ok:
                 break
             j = min(ok, key=lambda j: b.fly[pos, j])

@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from ..simulation.rules import BATTERY_SLACK_J, rules_of
+from ..simulation.rules import rules_of
 from .plan_forms import SearchPlan, start_builder
 
 EPS_T = 1e-6
@@ -38,7 +38,7 @@ class GroupTimer:
         # nested lists for the scalar lookups of `evaluate` (3x cheaper than numpy scalar indexing, same floats)
         self._fly, self._road, self._node_of = self.fly.tolist(), self.road.tolist(), self.node_of.tolist()
         self.v, self.vg, self.epm = rules.uav_speed, rules.ugv_speed, rules.energy_per_m
-        self.full = rules.full_j
+        self.full, self.reserve, self.floor = rules.full_j, rules.reserve_j, rules.floor_j
         self.uavs = list(uavs)
         self.start_uav = {u: (b0.uavs[u].pos, b0.uavs[u].t, b0.uavs[u].battery) for u in uavs}
         self.start_ugv = (b0.ugvs[ugv].node, b0.ugvs[ugv].t)
@@ -75,7 +75,7 @@ class GroupTimer:
                     d = fly[pos][j]
                     bat -= d * epm
                     flown += d
-                    if bat < -BATTERY_SLACK_J:
+                    if bat < self.floor:
                         return None
                     pos = j
                 if not pending[u]:
@@ -196,7 +196,7 @@ def _spare(timer, seqs, routes, starts, sorties) -> dict:
         path = [starts[k, ui, si]] + routes[k][ui][si] + [seqs[k]]
         used = float(timer.fly[path[:-1], path[1:]].sum())
         battery = timer.start_uav[timer.uavs[ui]][2] if first[ui] == (k, ui, si) else timer.full
-        out[k, ui, si] = battery / timer.epm - used + 1e-6
+        out[k, ui, si] = (battery - timer.reserve) / timer.epm - used + 1e-6
     return out
 
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
-from ..simulation.rules import BATTERY_SLACK_J, rules_of
+from ..simulation.rules import rules_of
 from ..simulation.simulator import simulate
 from .improve import _cheapest_insert, improve_groups, improves, searches_on
 from .plan_forms import SearchPlan, groups_of, read_plan, write_plan
@@ -51,6 +51,7 @@ class PlanTimer:
         # nested lists for the scalar lookups of `evaluate` (3x cheaper than numpy scalar indexing, same floats)
         self._fly, self._road, self._node_of = self.fly.tolist(), self.road.tolist(), self.node_of.tolist()
         self.v, self.vg, self.epm, self.full = rules.uav_speed, rules.ugv_speed, rules.energy_per_m, rules.full_j
+        self.reserve, self.floor = rules.reserve_j, rules.floor_j
         self.uav0 = {u: (inst.index(inst.uav_start(u).at), inst.uav_start(u).ready_s, inst.uav_start(u).battery_j)
                      for u in inst.team.uavs}
         self.ugv0 = {g: (inst.ugv_start(g).at_node, inst.ugv_start(g).ready_s) for g in inst.team.ugvs}
@@ -58,7 +59,7 @@ class PlanTimer:
 
     def evaluate(self, sorties: dict, orders: dict):
         fly, road, node_of = self._fly, self._road, self._node_of
-        v, vg, epm, full = self.v, self.vg, self.epm, self.full
+        v, vg, epm, full, floor = self.v, self.vg, self.epm, self.full, self.floor
         recharge = self.rules.recharge
         pos = {u: s[0] for u, s in self.uav0.items()}
         t = {u: s[1] for u, s in self.uav0.items()}
@@ -83,7 +84,7 @@ class PlanTimer:
                         p = k
                     d += fly[p][land]
                     landed = bat[u] - d * epm
-                    if landed < -BATTERY_SLACK_J:
+                    if landed < floor:
                         return None
                     flown += d
                     node = node_of[land]
@@ -140,7 +141,7 @@ class _Search:
                 path = [self._start(self.sorties, u, j)] + tasks + [land]
                 used = float(fly[path[:-1], path[1:]].sum())
                 battery = tm.uav0[u][2] if j == 0 else tm.full
-                out[u].append(battery / tm.epm - used + 1e-6)
+                out[u].append((battery - tm.reserve) / tm.epm - used + 1e-6)
         return out
 
     def _insert_costs(self, sorties, u, j, task):

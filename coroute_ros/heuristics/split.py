@@ -49,7 +49,7 @@ class OneTeamSplitter:
         self.start_at, self.start_t, self.start_battery = inst.index(u0.at), u0.ready_s, u0.battery_j
         self.ugv_t0 = g0.ready_s
         self.ugv_drive0 = rules.drive_s(road[g0.at_node, rn[self.ground]])  # [G] s from the UGV's start
-        self.max_m = rules.range_left_m(rules.full_j)  # metres a full battery flies
+        self.max_m = rules.usable_range_m  # metres a full battery flies keeping the reserve
         # relocation sorties (ground point to ground point, nothing new flown): the same for every row
         hop_m = inst.flight_distances[np.ix_(self.ground, self.ground)]
         self.hop_s, self.hop_left = rules.flight_s(hop_m), rules.full_j - rules.energy_j(hop_m)

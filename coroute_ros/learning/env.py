@@ -52,8 +52,8 @@ instead gives every UAV to one UGV). "earliest": the UGV that can start that rec
 the recharges already given to it this round (ties: the less busy UGV), which balances the load.
 In "mf" the same rules pick the UGV that serves the landing at once.
 
-Masks (True = allowed): a visit needs the point unvisited and enough battery to reach it and then
-the ground point nearest to it; a landing needs a ground point within the battery. A UAV that is
+Masks (True = allowed): a visit needs the point unvisited and enough battery above the reserve to
+reach it and then the ground point nearest to it; a landing needs a ground point within it. A UAV that is
 full on the ground (it has not flown since its last recharge) must visit if it can; only when it
 cannot visit anything may it relocate, to another ground point from which a full battery reaches an
 unvisited point (any reachable ground point if none). A row whose active agent has no allowed action,
@@ -111,6 +111,8 @@ class EnvState:
     row_home: torch.Tensor = None  # [S, N] J to the nearest ground point (per-row copy of a [B, N] table)
     row_ground: torch.Tensor = None  # [S, N] is_ground
     row_battery: torch.Tensor = None  # [S] J, full battery
+    row_reserve: torch.Tensor = None  # [S] J every landing keeps
+    row_usable: torch.Tensor = None  # [S] J above the reserve in a full battery
     row_recharge: torch.Tensor = None  # [S] s
     row_recharge_min: torch.Tensor = None  # [S] s (linear model)
     row_linear: torch.Tensor = None  # [S] bool: the row's instance uses the linear recharge model
@@ -219,7 +221,8 @@ class CorouteEnv:
             unvisited=~rep(batch.visited0),
             # per-row copies of small per-instance vectors used at every step (S*N, not S*N*N)
             row_home=batch.home_energy[inst], row_ground=batch.is_ground[inst],
-            row_battery=batch.battery_j[inst], row_recharge=batch.recharge_s[inst],
+            row_battery=batch.battery_j[inst], row_reserve=batch.reserve_j[inst], row_usable=batch.usable_j[inst],
+            row_recharge=batch.recharge_s[inst],
             row_recharge_min=batch.recharge_min_s[inst], row_linear=batch.recharge_linear[inst],
             any_linear=bool(batch.recharge_linear.any()),
             open_count=(~batch.visited0).sum(1)[inst],
@@ -422,7 +425,7 @@ class CorouteEnv:
         energy = b.energy.reshape(-1, N).index_select(0, s.inst * N + pos)  # [S, N]: the instance's row
         uav_phase = ~s.done & (s.phase == 0)
         # rows not in the UAV phase get a negative reach, so one comparison masks them too
-        reach = torch.where(uav_phase, battery + MASK_SLACK_J, -1.0)[:, None]
+        reach = torch.where(uav_phase, battery - s.row_reserve + MASK_SLACK_J, -1.0)[:, None]
         visit_ok = (energy + s.row_home <= reach) & s.unvisited
         land_ok = (energy <= reach) & s.row_ground
         can_visit = any_rows(visit_ok)
@@ -472,7 +475,8 @@ class CorouteEnv:
         uav_phase = s.phase == 0
         a, v = s.active_uav.clamp(min=0), s.active_ugv.clamp(min=0)
         cur = torch.where(uav_phase, _take(s.uav_pos, a), _take(s.ugv_node, v))
-        fuel = torch.where(uav_phase, _take(s.uav_battery, a) / s.row_battery, 1.0)
+        # the policy sees the battery above the reserve as its whole battery (learning/vehicles.py)
+        fuel = torch.where(uav_phase, (_take(s.uav_battery, a) - s.row_reserve) / s.row_usable, 1.0)
         clock = torch.where(uav_phase, _take(s.uav_clock, a), _take(s.ugv_clock, v)) / HOUR
         return {
             "mask": s.mask, "instance_index": s.inst, "visited": s.visited, "phase": s.phase,

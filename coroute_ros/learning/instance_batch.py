@@ -51,7 +51,9 @@ class InstanceBatch:
     nearest_ground: torch.Tensor  # [B, N] long: the ground point nearest to each node (home_energy's)
     serves: torch.Tensor  # [B, N, N] float32 1/0: from ground g a full battery reaches j and a ground point after
     road_time: torch.Tensor  # [B, N+V, N] s from a ground point / UGV start to a ground point (FAR otherwise)
-    battery_j: torch.Tensor  # [B]
+    battery_j: torch.Tensor  # [B] J, full battery
+    reserve_j: torch.Tensor  # [B] J every landing keeps (params.battery_reserve of battery_j)
+    usable_j: torch.Tensor  # [B] J above the reserve in a full battery: what the policy is shown as its battery
     recharge_s: torch.Tensor  # [B]
     recharge_min_s: torch.Tensor  # [B] (the linear model's shortest recharge)
     recharge_linear: torch.Tensor  # [B] bool: recharge_model == "linear" (simulation/rules.py)
@@ -121,7 +123,7 @@ class InstanceBatch:
             "node_valid": np.zeros((B, N), bool), "uav_valid": np.zeros((B, U), bool),
             "ugv_valid": np.zeros((B, V), bool), "fly_time": np.zeros((B, N, N), f64),
             "energy": np.full((B, N, N), FAR, f64), "home_energy": np.full((B, N), FAR, f64),
-            "road_time": np.full((B, N + V, N), FAR, f64), "battery_j": np.zeros(B, f64),
+            "road_time": np.full((B, N + V, N), FAR, f64), "battery_j": np.zeros(B, f64), "reserve_j": np.zeros(B, f64),
             "recharge_s": np.zeros(B, f64), "recharge_min_s": np.zeros(B, f64),
             "recharge_linear": np.zeros(B, bool), "start_time": np.zeros(B, f64),
             "visited0": np.ones((B, N), bool), "uav_pos0": np.zeros((B, U), np.int64),
@@ -145,6 +147,7 @@ class InstanceBatch:
             rn = inst.road_nodes
             t["road_time"][b][np.ix_(ground, ground)] = road[np.ix_(rn[ground], rn[ground])] / p.ugv_speed
             t["battery_j"][b], t["recharge_s"][b] = p.uav_battery_j, p.recharge_s
+            t["reserve_j"][b] = rules_of(inst).reserve_j
             t["recharge_min_s"][b], t["recharge_linear"][b] = p.recharge_min_s, p.recharge_model == LINEAR
             t["start_time"][b] = inst.start_time()
             t["visited0"][b, :n] = False
@@ -165,9 +168,10 @@ class InstanceBatch:
                 t["road_time"][b, N + v, ground] = np.where(np.isfinite(from_start), from_start, FAR)
                 t["ugv_near_node0"][b, v] = ground[int(np.argmin(from_start))]
         tensors = {k: torch.as_tensor(v, device=device) for k, v in t.items()}
+        tensors["usable_j"] = tensors["battery_j"] - tensors["reserve_j"]
         tensors["nearest_ground"] = _nearest_ground(tensors["energy"], tensors["is_ground"])
         tensors["serves"] = _serves(tensors["energy"], tensors["home_energy"], tensors["is_ground"],
-                                    tensors["node_valid"], tensors["battery_j"])
+                                    tensors["node_valid"], tensors["usable_j"])
         return cls(instances, tensors)
 
     # ---- random instances, all tensor ops (training) --------------------------------------
@@ -243,7 +247,8 @@ class InstanceBatch:
             "node_valid": full((B, N), True, torch.bool), "uav_valid": full((B, uavs), True, torch.bool),
             "ugv_valid": full((B, ugvs), True, torch.bool), "fly_time": dist_m / veh["uav_speed"][:, None, None],
             "energy": energy, "home_energy": energy[:, :, :G].min(-1).values, "road_time": road_time,
-            "battery_j": veh["battery_j"].clone(), "recharge_s": veh["recharge_s"].clone(),
+            "battery_j": veh["battery_j"].clone(), "reserve_j": full((B,), 0.0, torch.float64),
+            "usable_j": veh["battery_j"].clone(), "recharge_s": veh["recharge_s"].clone(),
             "recharge_min_s": veh["recharge_min_s"].clone(), "recharge_linear": veh["linear"].clone(),
             "start_time": full((B,), 0.0, torch.float64), "visited0": visited0,
             "uav_pos0": depot[:, None].expand(B, uavs).clone(), "uav_clock0": full((B, uavs), 0.0, torch.float64),
@@ -259,7 +264,7 @@ class InstanceBatch:
         }
         tensors["nearest_ground"] = _nearest_ground(energy, is_ground)
         tensors["serves"] = _serves(energy, tensors["home_energy"], is_ground, tensors["node_valid"],
-                                    tensors["battery_j"])
+                                    tensors["usable_j"])
         out = cls([None] * B, tensors)
         out._random_spec = (aerial, ground, uavs, ugvs, dist)
         return out
@@ -293,9 +298,10 @@ def _nearest_ground(energy, is_ground) -> torch.Tensor:
     return torch.where(is_ground[:, None, :], energy, float("inf")).argmin(-1)
 
 
-def _serves(energy, home, is_ground, valid, battery) -> torch.Tensor:
-    """[B, N, N] float32: 1 where g is a ground point and a full battery flies g -> j -> nearest ground."""
-    ok = energy + home[:, None, :] <= battery[:, None, None] + 0.9e-6
+def _serves(energy, home, is_ground, valid, usable) -> torch.Tensor:
+    """[B, N, N] float32: 1 where g is a ground point and a full battery flies g -> j -> nearest ground
+    keeping the reserve (`usable`: the J above it)."""
+    ok = energy + home[:, None, :] <= usable[:, None, None] + 0.9e-6
     ok &= is_ground[:, :, None] & valid[:, None, :]
     return ok.to(torch.float32)
 

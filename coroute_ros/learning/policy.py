@@ -210,11 +210,11 @@ class CoroutePolicy(nn.Module):
             cache.road_h = (batch.road_time[:, :n, :].to(h.dtype) / HOUR_S).clamp(max=FAR_H)
             if self.ugv_aware:  # with the UGVs' start rows N.. N+V-1
                 cache.road_from_h = (batch.road_time.to(h.dtype) / HOUR_S).clamp(max=FAR_H)
-            cache.home_f = (batch.home_energy / batch.battery_j[:, None]).to(h.dtype).clamp(max=FAR_H)
+            cache.home_f = (batch.home_energy / batch.usable_j[:, None]).to(h.dtype).clamp(max=FAR_H)
             # power = energy / flight time over real legs; endurance = battery / power
             leg = (batch.fly_time > 0) & (batch.energy < 1e17) & valid[:, :, None] & valid[:, None, :]
             power = (batch.energy * leg).sum((1, 2)) / (batch.fly_time * leg).sum((1, 2)).clamp(min=1e-9)
-            cache.endurance_h = (batch.battery_j / power.clamp(min=1e-9) / HOUR_S).to(h.dtype).clamp(1e-3, FAR_H)
+            cache.endurance_h = (batch.usable_j / power.clamp(min=1e-9) / HOUR_S).to(h.dtype).clamp(1e-3, FAR_H)
             if (not torch.is_grad_enabled() and not self.ugv_aware
                     and cache.fly_h.numel() * self.node_bias[0].out_features <= BIAS_TABLE_MOST):
                 cache.bias_static = self._bias_static_table(cache)

@@ -178,7 +178,7 @@ class MissionModel:
         ground = [t for t in tasks.values() if t.kind == GROUND] + [t for t in new if t.kind == GROUND]
         for i, t in enumerate(new):
             if t.kind == AERIAL and not self._reachable(t.x, t.y, ground):
-                half = self.base.params.range_m / 2
+                half = rules_of(self.base).task_radius_m
                 raise MessageError(f"tasks[{msg.tasks.index(next(s for s in msg.tasks if s.id == t.id))}]",
                                    f"aerial task {t.id!r} at ({t.x:.0f}, {t.y:.0f}) is out of every UAV's reach: "
                                    f"farther than {half:.0f} m from every ground point")
@@ -215,7 +215,7 @@ class MissionModel:
         return Task(spec.id, GROUND, float(x), float(y), int(node))
 
     def _reachable(self, x, y, ground) -> bool:
-        half = self.base.params.range_m / 2 + 1e-6
+        half = rules_of(self.base).task_radius_m + 1e-6
         return any(math.hypot(x - g.x, y - g.y) <= half for g in ground)
 
     def submit_team(self, text, request_id: str | None = None) -> dict:

@@ -46,8 +46,10 @@ PAIR_SEARCH_MAX_TASKS = 60
 
 
 def vehicle_defaults() -> dict:
-    """name -> default of every vehicle parameter (the recharge model included)."""
-    return asdict(VehicleParams())
+    """name -> default of every vehicle parameter (the recharge model included; not the reserve, which
+    is how they are flown: the planner node has its own default)."""
+    defaults = asdict(VehicleParams())
+    return {k: defaults[k] for k in VehicleParams.ALL_FIELDS}
 
 
 def node_defaults() -> dict:

@@ -40,7 +40,7 @@ def relocation_point(b: PlanBuilder, uav: str) -> int:
     open_ = np.flatnonzero(~b.visited)
     target = open_[np.argmin(b.fly[u.pos, open_])]
     ground = b.inst.ground_indices
-    reachable = ground[b.fly[u.pos, ground] * b.energy_per_m <= u.battery]
+    reachable = ground[b.rules.battery_ok_array(u.battery - b.fly[u.pos, ground] * b.energy_per_m)]
     reachable = reachable[reachable != u.pos] if len(reachable) > 1 else reachable
     return int(reachable[np.argmin(b.fly[reachable, target])])
 

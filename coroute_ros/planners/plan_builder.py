@@ -66,7 +66,7 @@ class PlanBuilder:
     def can_visit(self, uav: str, j: int) -> bool:
         """Reach j and still reach some ground point afterwards."""
         u = self.uavs[uav]
-        return u.battery - self.energy(u.pos, j) - self.energy_home[j] >= 0.0
+        return self.rules.battery_ok(u.battery - self.energy(u.pos, j) - self.energy_home[j])
 
     def ugv_arrival(self, ugv: str, point: int) -> float:
         g = self.ugvs[ugv]

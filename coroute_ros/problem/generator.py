@@ -93,6 +93,8 @@ def generate(aerial: int, ground: int, uavs: int = 1, ugvs: int = 1, dist: str =
     extra = rng.choice(others, size=ground - len(ends), replace=False).tolist() if ground > len(ends) else []
     ground_nodes = ends + sorted(int(n) for n in extra)
     depot = int(rng.integers(len(ground_nodes)))
-    tasks = scenario_tasks(rng, roads, ground_nodes, aerial, dist, aerial_radius_factor(params.range_m))
+    # a UAV flown with a battery reserve reaches less: the scenario shrinks to what it can serve
+    tasks = scenario_tasks(rng, roads, ground_nodes, aerial, dist, aerial_radius_factor(
+        params.range_m * (1.0 - params.battery_reserve)))
     name = f"U{aerial}G{ground}-{tag + '-' if tag else ''}{dist}-s{seed}"
     return Instance(name, params, roads, tasks, f"g{depot}", team_names(uavs, ugvs))

@@ -9,6 +9,7 @@ import math
 from dataclasses import asdict, dataclass
 
 RECHARGE_MODELS = ("fixed", "linear")  # the timing of each is in simulation/rules.py
+MAX_BATTERY_RESERVE = 0.5  # a reserve of half the battery or more leaves no mission worth planning
 
 
 def uav_power_at(speed_mps: float) -> float:
@@ -28,6 +29,12 @@ PARAM_HELP = {
                            "of the battery to refill, at least recharge_min_s"),
     "recharge_min_s": ("s", "shortest recharge under the linear model"),
 }
+# name -> (unit, what it is): how the vehicles are flown rather than what they are; in the instance
+# file's params object too, but not a scenario's vehicle parameter (the planner node sets it live)
+OPERATING_HELP = {
+    "battery_reserve": ("", f"fraction of uav_battery_j every landing must leave in the battery, in "
+                            f"[0, {MAX_BATTERY_RESERVE})"),
+}
 
 
 @dataclass(frozen=True)
@@ -39,10 +46,13 @@ class VehicleParams:
     recharge_s: float = 900.0
     recharge_model: str = "fixed"
     recharge_min_s: float = 0.0
+    battery_reserve: float = 0.0
 
-    ALL_FIELDS = tuple(PARAM_HELP)
-    # written to files only when they differ from the default (files of the fixed model stay as before)
-    OPTIONAL = {"recharge_model": "fixed", "recharge_min_s": 0.0}
+    ALL_FIELDS = tuple(PARAM_HELP)  # the vehicle's own parameters
+    FILE_FIELDS = ALL_FIELDS + tuple(OPERATING_HELP)  # what the params object may hold
+    # written to files only when they differ from the default (files of the fixed model without a
+    # reserve read as they always did)
+    OPTIONAL = {"recharge_model": "fixed", "recharge_min_s": 0.0, "battery_reserve": 0.0}
 
     @property
     def endurance_s(self) -> float:
@@ -56,6 +66,10 @@ class VehicleParams:
     @property
     def energy_per_m(self) -> float:
         return self.uav_power_w / self.uav_speed
+
+    def with_reserve(self, battery_reserve: float) -> "VehicleParams":
+        """The same vehicles flown with another reserve (checked as the file's field is)."""
+        return VehicleParams.from_dict({**self.to_dict(), "battery_reserve": battery_reserve})
 
     def to_dict(self) -> dict:
         out = {}
@@ -73,11 +87,11 @@ class VehicleParams:
             return cls()
         if not isinstance(data, dict):
             raise InstanceError(field, "must be an object")
-        unknown = sorted(set(data) - set(cls.ALL_FIELDS))
+        unknown = sorted(set(data) - set(cls.FILE_FIELDS))
         if unknown:
             raise InstanceError(f"{field}.{unknown[0]}", "unknown parameter")
         values = {}
-        for name in cls.ALL_FIELDS:
+        for name in cls.FILE_FIELDS:
             if name not in data:
                 continue
             value = data[name]
@@ -88,6 +102,11 @@ class VehicleParams:
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise InstanceError(f"{field}.{name}", "must be a number")
+            if name == "battery_reserve":
+                if not (math.isfinite(value) and 0.0 <= value < MAX_BATTERY_RESERVE):
+                    raise InstanceError(f"{field}.{name}", f"must be in [0, {MAX_BATTERY_RESERVE}), got {value}")
+                values[name] = float(value)
+                continue
             allow_zero = name in ("recharge_s", "recharge_min_s")
             if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
                 raise InstanceError(f"{field}.{name}", f"must be finite and positive, got {value}")

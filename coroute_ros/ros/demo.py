@@ -18,6 +18,7 @@ import numpy as np
 
 from ..problem.generator import generate
 from ..simulation.plan import Plan
+from ..simulation.rules import rules_of
 from ..simulation.simulator import simulate
 from . import common as C
 from .demo_recording import DemoRecording
@@ -37,7 +38,7 @@ def new_task_points(inst, count: int, seed: int) -> list:
     """Aerial points near the middle of the ground points, all within reach."""
     rng = np.random.default_rng(seed + 1000)
     ground = inst.positions[inst.is_ground]
-    half = inst.params.range_m / 2
+    half = rules_of(inst).task_radius_m
     out = []
     while len(out) < count:
         c = ground[rng.integers(len(ground))]

@@ -10,7 +10,9 @@ twin is the batched torch environment (learning/env.py), held to the simulator b
 test.
 
 Timing, in short: a UAV leg of d metres takes d / uav_speed seconds and d * energy_per_m joules,
-and the battery may never drop below -BATTERY_SLACK_J. A UGV drives the shortest road path at
+and the battery may never drop below the reserve (battery_reserve x uav_battery_j; 0 by default)
+less BATTERY_SLACK_J. An aerial task must lie within half the usable range (the range the battery
+above the reserve flies) of a ground point: a UAV must be able to fly there and back. A UGV drives the shortest road path at
 ugv_speed, leaving at the end of its previous recharge. A recharge starts at the later of the UAV's
 landing and the UGV's arrival (a UGV serves one UAV at a time: its arrival already follows the end
 of its previous recharge), lasts `recharge_duration(battery on landing)` and leaves the battery
@@ -28,8 +30,8 @@ RECHARGE_MODELS = (FIXED, LINEAR)
 class Rules:
     """The timing rules bound to one set of vehicle parameters (problem/params.py)."""
 
-    __slots__ = ("params", "uav_speed", "ugv_speed", "energy_per_m", "full_j", "recharge_s", "recharge_min_s",
-                 "recharge_model", "recharge_duration")
+    __slots__ = ("params", "uav_speed", "ugv_speed", "energy_per_m", "full_j", "reserve_j", "floor_j", "recharge_s",
+                 "recharge_min_s", "recharge_model", "recharge_duration")
 
     def __init__(self, params):
         self.params = params
@@ -37,6 +39,8 @@ class Rules:
         self.ugv_speed = params.ugv_speed
         self.energy_per_m = params.energy_per_m
         self.full_j = params.uav_battery_j
+        self.reserve_j = params.battery_reserve * params.uav_battery_j
+        self.floor_j = self.reserve_j - BATTERY_SLACK_J  # the lowest battery a leg may leave
         self.recharge_s = params.recharge_s
         self.recharge_min_s = params.recharge_min_s
         self.recharge_model = params.recharge_model
@@ -54,19 +58,29 @@ class Rules:
     def energy_j(self, metres: float) -> float:
         return metres * self.energy_per_m
 
-    @staticmethod
-    def battery_ok(battery_j: float) -> bool:
-        """A leg that leaves `battery_j` in the battery is allowed."""
-        return battery_j >= -BATTERY_SLACK_J
+    def battery_ok(self, battery_j: float) -> bool:
+        """A leg that leaves `battery_j` in the battery is allowed (it keeps the reserve)."""
+        return battery_j >= self.floor_j
 
-    @staticmethod
-    def battery_ok_array(battery_j: np.ndarray) -> np.ndarray:
+    def battery_ok_array(self, battery_j: np.ndarray) -> np.ndarray:
         """`battery_ok` over an array (the split search's vectorised sorties)."""
-        return battery_j >= -BATTERY_SLACK_J
+        return battery_j >= self.floor_j
 
     def range_left_m(self, battery_j: float) -> float:
-        """Metres a UAV with `battery_j` can still fly (with the slack the battery check allows)."""
-        return (battery_j + BATTERY_SLACK_J) / self.energy_per_m
+        """Metres a UAV with `battery_j` can still fly keeping the reserve (with the slack the battery
+        check allows)."""
+        return (battery_j - self.floor_j) / self.energy_per_m
+
+    @property
+    def usable_range_m(self) -> float:
+        """Metres a full battery flies keeping the reserve."""
+        return self.range_left_m(self.full_j)
+
+    @property
+    def task_radius_m(self) -> float:
+        """How far an aerial task may lie from its nearest ground point: a UAV leaving that point with
+        a full battery must be able to come back to it."""
+        return self.usable_range_m / 2.0
 
     # ---- UGV --------------------------------------------------------------------------------
     def drive_s(self, road_m: float) -> float:

@@ -64,6 +64,13 @@ class SimResult:
             "feasible" if self.feasible else f"{len(self.violations)} violation(s)")
 
 
+def battery_message(rules, point: str, battery_j: float) -> str:
+    """Why a leg to `point` that leaves `battery_j` breaks the battery rule."""
+    if rules.reserve_j and battery_j >= -BATTERY_SLACK_J:
+        return f"battery below the reserve flying to {point}: {battery_j:.1f} J left, {rules.reserve_j:.1f} J kept"
+    return f"battery depleted flying to {point}: {battery_j:.1f} J left"
+
+
 class _Uav:
     def __init__(self, name, inst: Instance, steps):
         start = inst.uav_start(name)
@@ -115,8 +122,7 @@ def simulate(inst: Instance, plan: Plan, check_claim: bool = True) -> SimResult:
             depart, arrive = u.t, u.t + rules.flight_s(d)
             u.battery -= rules.energy_j(d)
             if not rules.battery_ok(u.battery):
-                violations.append(Violation(u.name, u.k, "battery", f"battery depleted flying to {s.point}: "
-                                            f"{u.battery:.1f} J left"))
+                violations.append(Violation(u.name, u.k, "battery", battery_message(rules, s.point, u.battery)))
             if s.action == RECHARGE:
                 u.landing = (depart, arrive, u.battery)
                 u.pos = j
