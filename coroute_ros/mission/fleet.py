@@ -8,6 +8,12 @@ UGV is there and free, and lasts what the kernel says. Anything that breaks a ru
 a violation (and the vehicle carries on, so every problem is seen). `executed()` is what actually
 happened, as a `coroute.plan/1` with times, for `coroute check` against `instance`.
 
+The world it plays may differ from the model (mission/disturbance.py, off by default): each leg,
+drive and recharge takes the kernel's time and energy times the world's factors, and the battery
+holds what the world's battery health leaves of its rating. A UAV whose battery runs empty mid-leg
+is down where it ran empty (a `battery_depleted` event and a violation; lost for good); one that
+lands inside the reserve breaks the reserve rule and flies on.
+
 Replacing the plan (`load`) keeps what has been done: the new route of each agent must start with
 the steps it has done or is doing; steps from the new plan's `committed` count on wait for its
 `effective_s`.
@@ -19,7 +25,8 @@ from dataclasses import dataclass, field
 
 from ..problem.instance import Instance
 from ..simulation.plan import RECHARGE, VISIT, Plan, Step
-from ..simulation.rules import rules_of
+from ..simulation.rules import BATTERY_SLACK_J, rules_of
+from .disturbance import World
 
 HOLD_EPS_S = 1e-3  # = mission.commit.EPS_S: a step starting this close to a horizon is not committed
 IDLE, FLYING, DRIVING, WAITING, RECHARGING = "idle", "flying", "driving", "waiting", "recharging"
@@ -65,11 +72,15 @@ class Agent:
     dying: bool = False  # dies once the recharge under way ends
     released: bool = False  # UGV: the recharge it drives to was dropped; it stops at the point and goes on
     energy: float = 0.0  # UAV: energy of the leg under way
+    depleting: bool = False  # UAV: the leg under way ends where the battery runs empty
+    leg: dict = field(default_factory=dict)  # UAV: time and energy the world took for its last landing leg
 
 
 class Fleet:
-    def __init__(self, instance: Instance, plan: Plan, effective_s: float = 0.0, committed: dict | None = None):
+    def __init__(self, instance: Instance, plan: Plan, effective_s: float = 0.0, committed: dict | None = None,
+                 world: World | None = None):
         self.t = 0.0
+        self.world = world or World()
         self.agents: dict = {}
         self.violations: list = []
         self.instance = None
@@ -112,7 +123,8 @@ class Fleet:
                 if kind == "uav":
                     s = instance.uav_start(name)
                     task = instance.task(s.at)
-                    a = Agent(name, kind, task.x, task.y, s.ready_s, battery=s.battery_j)
+                    a = Agent(name, kind, task.x, task.y, s.ready_s,
+                              battery=min(s.battery_j, self._full_j(instance)))
                     a.node = task.road_node if task.is_ground else -1
                 else:
                     s = instance.ugv_start(name)
@@ -149,6 +161,10 @@ class Fleet:
             a.mode, a.t_free = IDLE, max(a.arrived_s, self.t)
         else:
             a.released = True
+
+    def _full_j(self, instance: Instance | None = None) -> float:
+        """What a full battery holds in this world."""
+        return self.world.battery_health * (instance or self.instance).params.uav_battery_j
 
     def kill(self, name: str):
         """Simulate a failure: the agent stops for good (after the recharge it is doing, if any)."""
@@ -259,10 +275,17 @@ class Fleet:
         a.t0 = t
         if a.kind == "uav":
             d = math.hypot(task.x - a.x, task.y - a.y)
-            a.t1 = t + self.rules.flight_s(d)
-            a.path = [(t, a.x, a.y, a.node), (a.t1, task.x, task.y, task.road_node if task.is_ground else -1)]
+            power, speed = self.world.uav_leg(a.name)
+            a.t1 = t + self.rules.flight_s(d) / speed
+            a.energy = self.rules.energy_j(d) * power / speed  # the power, for the longer or shorter time
+            x1, y1 = task.x, task.y
+            a.depleting = a.energy > max(a.battery, 0.0) + BATTERY_SLACK_J
+            if a.depleting:  # the battery runs empty on the way: the leg ends there
+                f = max(a.battery, 0.0) / a.energy
+                a.t1, a.energy = t + f * (a.t1 - t), max(a.battery, 0.0)
+                x1, y1 = a.x + f * (task.x - a.x), a.y + f * (task.y - a.y)
+            a.path = [(t, a.x, a.y, a.node), (a.t1, x1, y1, task.road_node if task.is_ground and not a.depleting else -1)]
             a.mode = FLYING
-            a.energy = self.rules.energy_j(d)
             a.node = -1
         else:
             if s.action != RECHARGE or not task.is_ground:
@@ -271,8 +294,11 @@ class Fleet:
                 a.k += 1
                 return
             nodes = inst.roads.path(a.node, task.road_node)
+            speed, stop = self.world.ugv_drive(a.name)
             pts = self.rules.drive_waypoints(inst.roads, nodes, t)  # along the true road shape
             pts[0] = (t, a.x, a.y, a.node)
+            if speed != 1.0 or stop:  # traffic: slower or faster, and held up once at the start
+                pts = [pts[0]] + [(t + stop + (pt - t) / speed, x, y, n) for pt, x, y, n in pts]
             tt = pts[-1][0]
             a.path, a.t1, a.mode = pts, tt, DRIVING
             if len(nodes) == 1:
@@ -281,21 +307,35 @@ class Fleet:
     def _land_or_visit(self, a: Agent, evs: list):
         s = a.route[a.k]
         task = self.instance.task(s.point)
-        a.x, a.y, a.t_free = task.x, task.y, a.t1
         a.battery -= a.energy
+        if a.depleting:
+            self._deplete(a, s, evs)
+            return
+        a.x, a.y, a.t_free = task.x, task.y, a.t1
         if not self.rules.battery_ok(a.battery):
-            self._violate(a, "battery", f"battery depleted reaching {s.point}: {a.battery:.1f} J", evs)
+            self._violate(a, "battery_reserve", f"landed at {s.point} inside the reserve: {a.battery:.1f} J left, "
+                          f"{self.rules.reserve_j:.1f} J to keep", evs)
+        leg = {"leg_s": a.t1 - a.t0, "energy_j": a.energy}  # what the world took (the model may differ)
         if s.action == VISIT:
             a.mode = IDLE
-            a.executed.append({"visit": s.point, "arrive_s": a.t1, "start_s": a.t1, "end_s": a.t1})
+            a.executed.append({"visit": s.point, "arrive_s": a.t1, "start_s": a.t1, "end_s": a.t1, **leg})
             evs.append(Event(a.t1, "visit", a.name, {"point": s.point, "battery_j": a.battery, "step": a.k}))
             a.k += 1
             return
         if not task.is_ground:
             self._violate(a, "recharge_point", f"landing to recharge at {s.point!r}, not a ground point", evs)
         a.node = task.road_node if task.is_ground else -1
-        a.mode, a.arrived_s = WAITING, a.t1
+        a.mode, a.arrived_s, a.leg = WAITING, a.t1, leg
         evs.append(Event(a.t1, "landed", a.name, {"point": s.point, "ugv": s.partner, "battery_j": a.battery}))
+
+    def _deplete(self, a: Agent, s: Step, evs: list):
+        """The battery ran empty mid-leg: the UAV is down where it is, lost for good."""
+        a.x, a.y = a.path[-1][1], a.path[-1][2]
+        a.battery, a.depleting, a.mode = 0.0, False, IDLE
+        a.dead = a.lost = True
+        self._violate(a, "battery", f"battery empty at ({a.x:.0f}, {a.y:.0f}) on the way to {s.point}: "
+                      f"{a.name} is down", evs)
+        evs.append(Event(a.t1, "battery_depleted", a.name, {"x": a.x, "y": a.y, "point": s.point, "step": a.k}))
 
     def _match_recharges(self, t: float, evs: list):
         for u in self.agents.values():
@@ -311,6 +351,7 @@ class Fleet:
                 self._violate(g, "one_uav_per_ugv", f"{g.name} is already recharging a UAV", evs)
                 continue
             start, end = self.rules.recharge(u.arrived_s, g.arrived_s, u.battery)
+            end = start + (end - start) * self.world.recharge_factor(u.name)
             for a, partner in ((u, g.name), (g, u.name)):
                 a.mode, a.partner, a.rc_end, a.t0 = RECHARGING, partner, end, start
             evs.append(Event(start, "recharge_start", u.name,
@@ -324,10 +365,12 @@ class Fleet:
         s = a.route[a.k]
         rec = {"recharge": s.point, ("ugv" if a.kind == "uav" else "uav"): a.partner,
                "arrive_s": a.arrived_s, "start_s": a.t0, "end_s": a.rc_end}
+        if a.kind == "uav":
+            rec.update(a.leg)
         a.executed.append(rec)
         a.mode, a.t_free, a.k = IDLE, a.rc_end, a.k + 1
         if a.kind == "uav":
-            a.battery = self.rules.full_j
+            a.battery = self._full_j()
             evs.append(Event(a.rc_end, "recharge_end", a.name, {"ugv": a.partner, "point": s.point}))
         a.partner = None
         if a.dying:
@@ -364,7 +407,7 @@ class Fleet:
             return a.battery - f * a.energy
         if a.kind == "uav" and a.mode == RECHARGING and a.rc_end > a.t0:
             f = min(max((t - a.t0) / (a.rc_end - a.t0), 0.0), 1.0)
-            return a.battery + f * (self.rules.full_j - a.battery)
+            return a.battery + f * (self._full_j() - a.battery)
         return a.battery
 
     def executed(self) -> Plan:
@@ -376,9 +419,10 @@ class Fleet:
         ends = [0.0]
         for n, a in self.agents.items():
             ends.append(a.executed[-1]["end_s"] if a.executed else self._start_ready(n))
-        plan = Plan(self.instance.name, uavs, ugvs, max(ends), {"method": "executed", "revision": self.revision,
-                                                                "measured_mission_time_s": max(ends)}, timings)
-        return plan
+        info = {"method": "executed", "revision": self.revision, "measured_mission_time_s": max(ends)}
+        if not self.world.disturbance.is_none:  # the world that replays it (mission/disturbance.py)
+            info["world"] = self.world.to_dict()
+        return Plan(self.instance.name, uavs, ugvs, max(ends), info, timings)
 
     def executed_for_check(self) -> Plan:
         """`executed()` with its mission time claimed only where the plan format can state it: an agent
@@ -412,7 +456,8 @@ def _releasable(a: Agent) -> bool:
 
 
 AGENT_FIELDS = ("name", "kind", "x", "y", "t_free", "k", "mode", "floor_from", "floor_s", "battery", "node", "t0",
-                "t1", "arrived_s", "partner", "rc_end", "active", "lost", "dead", "dying", "released", "energy")
+                "t1", "arrived_s", "partner", "rc_end", "active", "lost", "dead", "dying", "released", "energy",
+                "depleting", "leg")
 
 
 def fleet_to_dict(f: "Fleet") -> dict:
@@ -426,7 +471,7 @@ def fleet_to_dict(f: "Fleet") -> dict:
         agents[n] = d
     return {"schema": "coroute.fleet/1", "t": f.t, "revision": f.revision, "violations": list(f.violations),
             "instance": f.instance.to_dict(), "plan": f.plan.to_dict(), "agents": agents,
-            "routes_done_sent": f._routes_done_sent,
+            "routes_done_sent": f._routes_done_sent, "world": f.world.to_dict(),
             "pending_events": [{"t": e.t, "type": e.type, "agent": e.agent, "data": e.data, "needs_ack": e.needs_ack}
                                for e in f._pending_events]}
 
@@ -440,12 +485,13 @@ def fleet_from_dict(d: dict) -> "Fleet":
     f = Fleet.__new__(Fleet)
     f.t, f.revision, f.violations = float(d["t"]), int(d["revision"]), list(d["violations"])
     f.instance, f.plan, f.params, f.rules = inst, plan, inst.params, rules_of(inst)
+    f.world = World.from_dict(d.get("world"))
     f._routes_done_sent = bool(d.get("routes_done_sent", False))
     f._pending_events = [Event(e["t"], e["type"], e["agent"], dict(e["data"]), bool(e["needs_ack"]))
                          for e in d.get("pending_events", [])]
     f.agents = {}
     for n, ad in d["agents"].items():
-        a = Agent(**{k: ad[k] for k in AGENT_FIELDS})
+        a = Agent(**{k: ad[k] for k in AGENT_FIELDS if k in ad})  # fields added since take their defaults
         a.route = [Step(*s) for s in ad["route"]]
         a.path = [tuple(p) for p in ad["path"]]
         a.executed = list(ad["executed"])
