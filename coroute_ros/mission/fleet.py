@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 
 from ..problem.instance import Instance
 from ..simulation.plan import RECHARGE, VISIT, Plan, Step
-from ..simulation.rules import BATTERY_SLACK_J, rules_of
+from ..problem.params import VehicleParams
+from ..simulation.rules import BATTERY_SLACK_J, Rules, rules_of
 from .disturbance import World
 
 HOLD_EPS_S = 1e-3  # = mission.commit.EPS_S: a step starting this close to a horizon is not committed
@@ -95,6 +96,8 @@ class Fleet:
         done or is doing is refused as a whole (the old plan goes on); returns the problems found."""
         problems = []
         routes = {}
+        if self.instance is None:  # the vehicles as they are: later instances may carry the planner's estimates
+            self.vehicle_rules = rules_of(instance)
         for name in instance.team.failed:  # the planner has given up on them: they stop (after a recharge under way)
             self.kill(name)
         for name in instance.team.uavs + instance.team.ugvs:
@@ -124,7 +127,7 @@ class Fleet:
                     s = instance.uav_start(name)
                     task = instance.task(s.at)
                     a = Agent(name, kind, task.x, task.y, s.ready_s,
-                              battery=min(s.battery_j, self._full_j(instance)))
+                              battery=min(s.battery_j, self._full_j()))
                     a.node = task.road_node if task.is_ground else -1
                 else:
                     s = instance.ugv_start(name)
@@ -142,7 +145,7 @@ class Fleet:
             a.floor_s = effective_s
         self.instance, self.plan = instance, plan
         self.params = instance.params
-        self.rules = rules_of(instance)
+        self.rules = rules_of(instance)  # the plan's rules: its reserve
         self._routes_done_sent = False
         self.revision = revision if revision is not None else self.revision + 1
         return problems
@@ -162,9 +165,9 @@ class Fleet:
         else:
             a.released = True
 
-    def _full_j(self, instance: Instance | None = None) -> float:
+    def _full_j(self) -> float:
         """What a full battery holds in this world."""
-        return self.world.battery_health * (instance or self.instance).params.uav_battery_j
+        return self.world.battery_health * self.vehicle_rules.full_j
 
     def kill(self, name: str):
         """Simulate a failure: the agent stops for good (after the recharge it is doing, if any)."""
@@ -276,8 +279,9 @@ class Fleet:
         if a.kind == "uav":
             d = math.hypot(task.x - a.x, task.y - a.y)
             power, speed = self.world.uav_leg(a.name)
-            a.t1 = t + self.rules.flight_s(d) / speed
-            a.energy = self.rules.energy_j(d) * power / speed  # the power, for the longer or shorter time
+            physics = self.vehicle_rules
+            a.t1 = t + physics.flight_s(d) / speed
+            a.energy = physics.energy_j(d) * power / speed  # the power, for the longer or shorter time
             x1, y1 = task.x, task.y
             a.depleting = a.energy > max(a.battery, 0.0) + BATTERY_SLACK_J
             if a.depleting:  # the battery runs empty on the way: the leg ends there
@@ -315,18 +319,21 @@ class Fleet:
         if not self.rules.battery_ok(a.battery):
             self._violate(a, "battery_reserve", f"landed at {s.point} inside the reserve: {a.battery:.1f} J left, "
                           f"{self.rules.reserve_j:.1f} J to keep", evs)
-        leg = {"leg_s": a.t1 - a.t0, "energy_j": a.energy}  # what the world took (the model may differ)
+        # what the world took (the model may differ): the fleet measures it, as a real one logs it
+        leg = {"leg_s": a.t1 - a.t0, "energy_j": a.energy}
+        said = {"leg_m": math.hypot(a.path[-1][1] - a.path[0][1], a.path[-1][2] - a.path[0][2]), "leg_s": a.t1 - a.t0,
+                "leg_j": a.energy, "battery_j": a.battery}
         if s.action == VISIT:
             a.mode = IDLE
             a.executed.append({"visit": s.point, "arrive_s": a.t1, "start_s": a.t1, "end_s": a.t1, **leg})
-            evs.append(Event(a.t1, "visit", a.name, {"point": s.point, "battery_j": a.battery, "step": a.k}))
+            evs.append(Event(a.t1, "visit", a.name, {"point": s.point, "step": a.k, **said}))
             a.k += 1
             return
         if not task.is_ground:
             self._violate(a, "recharge_point", f"landing to recharge at {s.point!r}, not a ground point", evs)
         a.node = task.road_node if task.is_ground else -1
         a.mode, a.arrived_s, a.leg = WAITING, a.t1, leg
-        evs.append(Event(a.t1, "landed", a.name, {"point": s.point, "ugv": s.partner, "battery_j": a.battery}))
+        evs.append(Event(a.t1, "landed", a.name, {"point": s.point, "ugv": s.partner, "step": a.k, **said}))
 
     def _deplete(self, a: Agent, s: Step, evs: list):
         """The battery ran empty mid-leg: the UAV is down where it is, lost for good."""
@@ -371,7 +378,8 @@ class Fleet:
         a.mode, a.t_free, a.k = IDLE, a.rc_end, a.k + 1
         if a.kind == "uav":
             a.battery = self._full_j()
-            evs.append(Event(a.rc_end, "recharge_end", a.name, {"ugv": a.partner, "point": s.point}))
+            evs.append(Event(a.rc_end, "recharge_end", a.name, {"ugv": a.partner, "point": s.point,
+                                                                "battery_j": a.battery}))
         a.partner = None
         if a.dying:
             a.dead, a.dying = True, False
@@ -472,6 +480,7 @@ def fleet_to_dict(f: "Fleet") -> dict:
     return {"schema": "coroute.fleet/1", "t": f.t, "revision": f.revision, "violations": list(f.violations),
             "instance": f.instance.to_dict(), "plan": f.plan.to_dict(), "agents": agents,
             "routes_done_sent": f._routes_done_sent, "world": f.world.to_dict(),
+            "vehicles": f.vehicle_rules.params.to_dict(),
             "pending_events": [{"t": e.t, "type": e.type, "agent": e.agent, "data": e.data, "needs_ack": e.needs_ack}
                                for e in f._pending_events]}
 
@@ -486,6 +495,7 @@ def fleet_from_dict(d: dict) -> "Fleet":
     f.t, f.revision, f.violations = float(d["t"]), int(d["revision"]), list(d["violations"])
     f.instance, f.plan, f.params, f.rules = inst, plan, inst.params, rules_of(inst)
     f.world = World.from_dict(d.get("world"))
+    f.vehicle_rules = Rules(VehicleParams.from_dict(d["vehicles"])) if "vehicles" in d else f.rules
     f._routes_done_sent = bool(d.get("routes_done_sent", False))
     f._pending_events = [Event(e["t"], e["type"], e["agent"], dict(e["data"]), bool(e["needs_ack"]))
                          for e in d.get("pending_events", [])]

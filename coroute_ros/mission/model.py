@@ -27,6 +27,7 @@ from ..simulation.plan import Plan
 from ..simulation.rules import rules_of
 from ..simulation.simulator import StepTiming, simulate
 from .commit import Commitment, commitment, recharge_pairs, state_after
+from .measured import measured_state
 from .messages import MessageError, TaskMessage, TeamMessage, parse_task_message, parse_team_message
 
 ROAD_TOLERANCE_M = 1.0
@@ -59,6 +60,7 @@ class Job:
     prefix_plan: Plan | None = None  # the committed prefixes, converted steps as visits
     prefix_tl: dict | None = None
     whole: Instance | None = None  # the whole-mission instance this job makes
+    measured: bool = False  # planned from the fleet's report or measured vehicles, not the plan's prediction
 
 
 @dataclass
@@ -292,9 +294,10 @@ class MissionModel:
         with self.lock:
             return bool(self.pending)
 
-    def prepare(self, horizon_s: float) -> Job:
+    def prepare(self, horizon_s: float, report: dict | None = None, estimate=None) -> Job:
         """A planning job folding every queued change in at `horizon_s`; InputError if the result
-        is not a valid instance (the changes stay queued)."""
+        is not a valid instance (the changes stay queued). `report` (the fleet state message) and
+        `estimate` (mission/measured.WorldEstimate): plan from what the fleet measured."""
         with self.lock:
             cur = self.current
             assert cur is not None, "no current plan"
@@ -351,6 +354,14 @@ class MissionModel:
                 if g in state.ugvs:
                     node = full.task(cur.plan.ugvs[g][kg].point).road_node
                     state.ugvs[g] = UgvState(node, max(cur.timelines[g][kg].arrive_s, horizon_s))
+            params = estimate.planning_params(self.base.params) if estimate is not None else self.base.params
+            measured = params is not self.base.params
+            if report is not None and report.get("revision") == cur.number:
+                state, said = measured_state(full, state, splan, stl, counts, report, params)
+                notes.extend(said)
+                measured = True
+            if measured:
+                state, params = self._within_reach(state, params, full, notes)
             if self.lost:
                 visited = visited & trusted
             # plan only what is open: visited aerial points drop out (ground points stay: recharge spots), so
@@ -358,11 +369,33 @@ class MissionModel:
             at = {u.at for u in state.uavs.values()}
             plan_tasks = [t for t in task_list if t.is_ground or t.id not in visited or t.id in at]
             keep = {t.id for t in plan_tasks}
-            plan_inst = self.base.with_state(MissionState(state.time_s, frozenset(visited & keep),
-                                                          state.uavs, state.ugvs), team=team, tasks=plan_tasks)
+            base = self.base if params is self.base.params else dataclasses.replace(self.base, params=params)
+            plan_inst = base.with_state(MissionState(state.time_s, frozenset(visited & keep),
+                                                     state.uavs, state.ugvs), team=team, tasks=plan_tasks)
+            if params.battery_reserve < self.base.params.battery_reserve:  # the whole mission keeps what it can
+                full = dataclasses.replace(full, params=self.base.params.with_reserve(params.battery_reserve))
             retired = set(self.retired) | (set(self.team.uavs) - set(uavs)) | (set(self.team.ugvs) - set(ugvs))
             return Job(cur.number + 1, horizon_s, plan_inst, counts, last_seq, team, task_list, joined, retired, notes,
-                       com, pplan, ptl, full)
+                       com, pplan, ptl, full, measured)
+
+    @staticmethod
+    def _within_reach(state: MissionState, params, whole: Instance, notes: list) -> tuple:
+        """(state, params) with every UAV's battery within what its battery holds. A UAV that cannot
+        reach a ground point keeping the reserve (it is already inside it) is planned with just the
+        reserve plus the flight to its nearest ground point: the one move that leaves it is to land
+        there, which it can (its battery reaches it), and the rest of the team keeps the reserve."""
+        uavs = {}
+        ground = whole.ground_indices
+        reserve_j = params.battery_reserve * params.uav_battery_j
+        for name, u in state.uavs.items():
+            battery = min(u.battery_j, params.uav_battery_j)
+            home_j = float(whole.flight_distances[whole.index(u.at), ground].min()) * params.energy_per_m
+            if reserve_j and home_j < battery < home_j + reserve_j:
+                notes.append(f"{name} is inside the battery reserve ({battery / 1000:.1f} kJ, {home_j / 1000:.1f} kJ "
+                             "to the nearest ground point): it lands at the nearest ground point")
+                battery = min(params.uav_battery_j, home_j + reserve_j)
+            uavs[name] = UavState(u.at, u.ready_s, battery)
+        return MissionState(state.time_s, state.visited, uavs, state.ugvs), params
 
     def _lost_done(self, plan: Plan) -> dict:
         """Lost agent -> the steps of its route it has done (or started: a recharge), as the fleet
@@ -411,8 +444,13 @@ class MissionModel:
                     ugvs[g] = list(pre.ugvs.get(g, []))[:job.counts.get(g, 0)] + list(plan.ugvs.get(g, []))
                 whole = Plan(whole_inst.name, uavs, ugvs, None, dict(plan.planner))
             wres = simulate(whole_inst, whole)
-            if not wres.feasible:
-                raise InputError("plan", f"the whole mission with the new plan is infeasible: {wres.violations[0]}")
+            broken = wres.violations
+            if job.measured:
+                # the model's replay of the whole mission flies the committed steps by the model, not as the
+                # fleet measured them: its batteries are not the ones planned from; every other rule holds
+                broken = [v for v in broken if v.rule != "battery"]
+            if broken:
+                raise InputError("plan", f"the whole mission with the new plan is infeasible: {broken[0]}")
             # the realistic timeline: committed prefixes as planned before, then the new plan from its state
             if cur is None:
                 timelines = dict(wres.timelines)
@@ -445,6 +483,8 @@ class MissionModel:
             # once an agent has waited (idle, or released from a recharge), the whole-mission recompute,
             # which has no wait step, differs from the realistic timeline in every later revision too
             waited = bool(idle) or self.waited
+            # planned from what the fleet measured: a recompute by the model is not what will happen
+            waited = waited or job.measured
             if not waited and abs(wres.mission_time_s - mission) > 0.1:
                 raise InputError("plan", f"the new plan predicts {mission:.1f} s but the whole mission "
                                  f"recomputes to {wres.mission_time_s:.1f} s")

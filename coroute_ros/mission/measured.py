@@ -1,0 +1,137 @@
+"""What the fleet measured, for the replans (docs/ROS.md, Replans from what was measured).
+
+A real fleet never flies the model: a headwind draws more per metre, traffic makes a UGV late, an
+aged battery holds less. `WorldEstimate` learns that from the fleet's reports: each UAV leg the
+fleet reports (metres, seconds, joules: the `visit` and `landed` events) and the highest battery
+each UAV has shown. `planning_params` gives the vehicle parameters a replan should use: the model's
+energy per metre and ground speed scaled by what was measured, the battery by its measured
+capacity, so a steady headwind is planned for after the first legs and the reserve only covers
+the noise.
+
+`measured_state` corrects the state a replan starts from (the plan's own prediction, mission/commit.py)
+with what the fleet reports: each UAV's battery at the end of its committed steps is its reported
+battery less what the rest of those steps draws at the measured rate, and its time is shifted by
+how late it is. Where the two differ the report wins, and the notes say by how much.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections import deque
+
+from ..problem.instance import MissionState, UavState
+from ..problem.params import VehicleParams
+from ..simulation.plan import RECHARGE
+
+WINDOW_LEGS = 24  # legs the estimate pools (the latest): enough to average the per-leg noise, short enough to follow
+MIN_LEGS = 2  # before this many legs the model stands
+FACTOR_RANGE = (0.6, 2.0)  # an estimate outside this is a broken report, not a world
+NOTE_BATTERY_J = 500.0  # corrections smaller than these are not worth a note
+NOTE_LATE_S = 5.0
+
+
+class WorldEstimate:
+    """Measured UAV energy per metre and ground speed against the model's, and battery capacity."""
+
+    def __init__(self):
+        self.legs = deque(maxlen=WINDOW_LEGS)  # (agent, metres, seconds, joules)
+        self.capacity_j: dict = {}  # UAV -> the highest battery it has reported
+
+    def observe_event(self, ev: dict) -> None:
+        """A fleet event: its leg (visit, landed) and battery, where it carries them."""
+        agent = ev.get("agent")
+        if not isinstance(agent, str):
+            return
+        try:
+            if ev.get("type") in ("visit", "landed") and "leg_m" in ev:
+                m, s, j = float(ev["leg_m"]), float(ev["leg_s"]), float(ev["leg_j"])
+                if m > 1.0 and s > 0 and j >= 0 and all(map(math.isfinite, (m, s, j))):
+                    self.legs.append((agent, m, s, j))
+            if ev.get("type") == "recharge_end" and "battery_j" in ev:
+                self.observe_battery(agent, float(ev["battery_j"]))
+        except (TypeError, ValueError):
+            return
+
+    def observe_battery(self, agent: str, battery_j: float) -> None:
+        if math.isfinite(battery_j) and battery_j > self.capacity_j.get(agent, 0.0):
+            self.capacity_j[agent] = battery_j
+
+    def _ratios(self, params: VehicleParams, agent: str | None = None):
+        legs = [leg for leg in self.legs if agent is None or leg[0] == agent]
+        if len(legs) < MIN_LEGS:
+            return 1.0, 1.0
+        metres = sum(leg[1] for leg in legs)
+        energy = sum(leg[3] for leg in legs) / (metres * params.energy_per_m)
+        speed = metres / sum(leg[2] for leg in legs) / params.uav_speed
+        lo, hi = FACTOR_RANGE
+        return min(max(energy, lo), hi), min(max(speed, lo), hi)
+
+    def battery_health(self, params: VehicleParams) -> float:
+        """The lowest measured capacity over the rating (1 until a UAV reports)."""
+        if not self.capacity_j:
+            return 1.0
+        return min(1.0, max(FACTOR_RANGE[0], min(self.capacity_j.values()) / params.uav_battery_j))
+
+    def planning_params(self, params: VehicleParams) -> VehicleParams:
+        """The model's vehicles as measured: energy per metre, ground speed and capacity."""
+        energy, speed = self._ratios(params)
+        health = self.battery_health(params)
+        if (energy, speed, health) == (1.0, 1.0, 1.0):
+            return params
+        # energy per metre = power / speed: the power carries the measured energy ratio times the speed ratio
+        return dataclasses.replace(params, uav_speed=params.uav_speed * speed,
+                                   uav_power_w=params.uav_power_w * energy * speed,
+                                   uav_battery_j=params.uav_battery_j * health)
+
+    def summary(self, params: VehicleParams) -> dict:
+        """For the status: the pooled factors, each UAV's, and the legs behind them."""
+        energy, speed = self._ratios(params)
+        per_uav = {}
+        for agent in sorted({leg[0] for leg in self.legs}):
+            e, s = self._ratios(params, agent)
+            per_uav[agent] = {"energy_factor": round(e, 4), "speed_factor": round(s, 4)}
+        return {"legs": len(self.legs), "energy_factor": round(energy, 4), "speed_factor": round(speed, 4),
+                "battery_health": round(self.battery_health(params), 4), "uavs": per_uav}
+
+
+def measured_state(inst, state: MissionState, plan, timelines: dict, counts: dict, report: dict,
+                   params: VehicleParams) -> tuple:
+    """(state, notes): `state` (predicted, at the end of each UAV's committed steps of `plan`) with
+    each reported UAV's battery and time from `report` ({"t": fleet time, "agents": {name:
+    {"x", "y", "mode", "step", "battery_j"}}}, the fleet state message, for the revision `plan` is),
+    the rest of its committed steps flown at `params` (the measured vehicles)."""
+    agents, t_now = report.get("agents") or {}, float(report.get("t", 0.0))
+    uavs, notes = dict(state.uavs), []
+    full_j = params.uav_battery_j
+    epm, speed = params.energy_per_m, params.uav_speed
+    for name, predicted in state.uavs.items():
+        a = agents.get(name)
+        steps, tl = plan.uavs.get(name, []), timelines.get(name, [])
+        if not isinstance(a, dict) or "battery_j" not in a or name not in counts:
+            continue
+        k, c = int(a.get("step", 0)), counts[name]
+        if k > c or c > len(steps) or c == 0:
+            continue  # ahead of what the plan committed, or nothing committed: the prediction stands
+        battery, late = float(a["battery_j"]), 0.0
+        x, y, first = float(a["x"]), float(a["y"]), k
+        recharges = [i for i in range(k, c) if steps[i].action == RECHARGE]
+        if recharges:  # it recharges before then: full (as full as its battery holds) at the last one
+            battery, first = full_j, recharges[-1] + 1
+            x, y = inst.task(steps[recharges[-1]].point).x, inst.task(steps[recharges[-1]].point).y
+        metres = 0.0
+        for s in steps[first:c]:  # the committed legs still to fly, at the measured rate
+            t = inst.task(s.point)
+            metres += math.hypot(t.x - x, t.y - y)
+            x, y = t.x, t.y
+        battery -= metres * epm
+        if k < len(tl) and a.get("mode") in ("flying", "idle"):
+            t = inst.task(steps[k].point)
+            arrive = t_now + math.hypot(t.x - float(a["x"]), t.y - float(a["y"])) / speed
+            late = arrive - tl[k].arrive_s if a.get("mode") == "flying" else max(0.0, t_now - tl[k].depart_s)
+        ready = max(state.time_s, predicted.ready_s + late)
+        battery = max(0.0, min(battery, full_j))
+        if abs(battery - predicted.battery_j) >= NOTE_BATTERY_J or abs(ready - predicted.ready_s) >= NOTE_LATE_S:
+            notes.append(f"{name} planned from the fleet's report: battery {(battery - predicted.battery_j) / 1000:+.1f} kJ, "
+                         f"{ready - predicted.ready_s:+.0f} s against the plan's prediction")
+        uavs[name] = UavState(predicted.at, ready, battery)
+    return MissionState(state.time_s, state.visited, uavs, dict(state.ugvs)), notes
