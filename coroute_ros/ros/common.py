@@ -1,4 +1,5 @@
-"""Topic names, QoS profiles and message conversion shared by the planner, the mock fleet and the CLI.
+"""Topic names, QoS profiles, parameter descriptors and message conversion shared by the planner,
+the mock fleet and the CLI.
 
 Mission time is seconds since the start of the mission; the mock fleet publishes it on `clock`,
 and every stamp here is that time (sec + nanosec).
@@ -9,6 +10,7 @@ import json
 import math
 import os
 
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
 from ..simulation.rules import rules_of
@@ -60,6 +62,17 @@ SENSOR = qos_profile_sensor_data
 # Streams the planner reads (fleet state) and the clock.
 STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                     durability=DurabilityPolicy.VOLATILE)
+
+
+def parameter_descriptor(text: str, kind: int, read_only: bool = False, lo=None, hi=None, step=None):
+    """A node parameter's descriptor: its description, type, and for numbers the range [lo, hi]
+    (`ros2 param describe` shows it; a value outside is refused)."""
+    d = ParameterDescriptor(description=text, type=kind, read_only=read_only)
+    if kind == ParameterType.PARAMETER_DOUBLE and lo is not None:
+        d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    if kind == ParameterType.PARAMETER_INTEGER and lo is not None:
+        d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=int(step or 1))]
+    return d
 
 
 def local_env(domain_id: int | None = None) -> dict:

@@ -28,7 +28,6 @@ from ..problem.instance import Instance
 from ..simulation.plan import Plan
 from ..simulation.simulator import simulate
 from . import common as C
-from .planner_node import _descr
 
 D, I, S, B = (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER, ParameterType.PARAMETER_STRING,
               ParameterType.PARAMETER_BOOL)
@@ -55,7 +54,7 @@ class MockFleetNode(Node):
     def __init__(self, parameter_overrides=None):
         super().__init__("coroute_mock_fleet", parameter_overrides=parameter_overrides or [])
         for name, (default, args) in PARAMS.items():
-            self.declare_parameter(name, default, _descr(*args))
+            self.declare_parameter(name, default, C.parameter_descriptor(*args))
         self.fleet: Fleet | None = None
         self.outbox = EventOutbox()  # events kept until the planner acknowledges them (docs/ROS.md, The link)
         self.held = {}  # silent agent -> its events, sent once it reports again
