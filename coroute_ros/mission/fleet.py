@@ -333,7 +333,8 @@ class Fleet:
             self._violate(a, "recharge_point", f"landing to recharge at {s.point!r}, not a ground point", evs)
         a.node = task.road_node if task.is_ground else -1
         a.mode, a.arrived_s, a.leg = WAITING, a.t1, leg
-        evs.append(Event(a.t1, "landed", a.name, {"point": s.point, "ugv": s.partner, "step": a.k, **said}))
+        # no "step": the planner reads a step in an event as the step under way (a recharge not yet started)
+        evs.append(Event(a.t1, "landed", a.name, {"point": s.point, "ugv": s.partner, **said}))
 
     def _deplete(self, a: Agent, s: Step, evs: list):
         """The battery ran empty mid-leg: the UAV is down where it is, lost for good."""
