@@ -1,17 +1,29 @@
 """Reliability without ROS: a UGV that dies with UAVs bound for it (their recharges are released and
 replanned on another UGV), a team that can no longer finish, and the fleet's record surviving a
 restart from its state file."""
+import functools
 import json
 import math
 
 import pytest
 
+from coroute_ros.mission.coordinator import MissionCoordinator
 from coroute_ros.mission.fleet import WAITING, Fleet, fleet_from_dict, fleet_to_dict
 from coroute_ros.mission.model import MissionModel
-from coroute_ros.mission.soak import report
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.generator import generate
 from coroute_ros.simulation.simulator import simulate
+
+
+@functools.cache
+def coordinator_of(m: MissionModel) -> MissionCoordinator:
+    return MissionCoordinator(m)
+
+
+def report(m, events):
+    """Tell the model what the fleet reported, as the planner node's coordinator does."""
+    for e in events:
+        coordinator_of(m).report_event(e.to_dict())
 
 
 def new_model(aerial=20, ground=6, uavs=2, ugvs=2, seed=3):

@@ -61,10 +61,10 @@ def test_replan_with_no_feasible_plan_is_refused_and_keeps_the_changes(monkeypat
     def planner(inst, **_):
         return Plan(inst.name, {}, {}) if broken["on"] else plan_greedy_construct(inst)
 
-    from coroute_ros.ros import planner_node
+    from coroute_ros.mission import coordinator
 
     monkeypatch.setattr(registry, "get_planner", lambda method: planner)
-    monkeypatch.setattr(planner_node, "fallback_plan", planner)  # the node's own second try
+    monkeypatch.setattr(coordinator, "fallback_plan", planner)  # the coordinator's own second try
     with planner_in_process(53, {"method": "greedy-construct", **SCENARIO}, "coroute_test_refused",
                             follow=(C.STATUS, C.SYNC)) as (node, client):
         events = client.create_publisher(String, C.EVENTS, C.RELIABLE)
@@ -117,14 +117,14 @@ def test_replan_is_dropped_when_the_fleet_went_past_the_horizon():
 
         def fleet_at(t_s, hold):
             state.publish(String(data=json.dumps({"t": t_s, "revision": 1, "agents": {}, "hold": hold})))
-            return node.fleet_state.get("t") == t_s
+            return node.coordinator.fleet_state.get("t") == t_s
 
         assert client.wait_for(lambda: fleet_at(t.end_s + 300.0, None), 10.0)
         events.publish(String(data=json.dumps({"run": "f1", "seq": 1, "type": "recharge_start", "t": t.start_s,
                                                "agent": "uav0", "ugv": "ugv0", "point": t.point, "end_s": t.end_s})))
         assert client.wait_for(lambda: any((m.get("answer") or {}).get("event") == 1
                                            for m in client.received.get(C.SYNC, [])), 20.0)
-        assert client.wait_for(lambda: not node.planning, 20.0)  # set before the answer went out
+        assert client.wait_for(lambda: not node.coordinator.planning, 20.0)  # set before the answer went out
         assert node.model.current.number == 1 and node.model.has_pending()
 
         assert client.wait_for(lambda: fleet_at(t.start_s + 1.0, {"t": t.end_s, "revision": 2}), 10.0)

@@ -1,7 +1,7 @@
-"""A long mission for soak tests: the mission model and the simulated fleet (no ROS), with task
-insertions at every recharge event and a team change every few replans, replanned with
+"""A long mission for soak tests: the planner node's coordinator and the simulated fleet (no ROS),
+with task insertions at every recharge event and a team change every few replans, replanned with
 greedy-construct (or any registry method). Records, per replan, the wall latency of the replan
-(prepare + plan + accept, as the planner node does it) and the process's resident memory.
+(the coordinator's whole replan job, as the planner node runs it) and the process's resident memory.
 
 Used by bench/soak.py (long, CSV and PNG) and test/test_soak.py (bounded)."""
 from __future__ import annotations
@@ -13,9 +13,10 @@ import random
 import time
 from dataclasses import dataclass, field
 
-from ..problem.errors import InputError
 from ..problem.generator import generate
+from .coordinator import MissionCoordinator, Outbox, PlannerSettings
 from .fleet import Fleet
+from .link import EventOutbox
 from .model import MissionModel
 
 
@@ -29,15 +30,6 @@ def rss_mb() -> float:
     except OSError:
         pass
     return math.nan
-
-
-def report(m: MissionModel, events):
-    """Tell the model what the fleet reported, as the planner node does."""
-    for e in events:
-        if e.type in ("visit", "recharge_start"):
-            m.report_visit(e.data["point"])
-        if e.type == "recharge_start":
-            m.report_progress(e.data["ugv"], e.data["ugv_step"] + 1)
 
 
 @dataclass
@@ -86,14 +78,35 @@ def run_soak(insertions: int = 300, team_changes: int = 30, per_event: int = 3, 
     budgets are spent and the mission completes, or at `wall_limit_s`."""
     from ..planners import registry
 
-    plan_fn = registry.get_planner(method)
+    planner = registry.get_planner(method)
+    plan_s = [0.0]  # of the last replan: the planner's own time
+
+    def plan_fn(inst, time_limit):
+        w = time.perf_counter()
+        plan = planner(inst)
+        plan_s[0] = time.perf_counter() - w
+        return plan, method
+
     rnd = random.Random(seed)
     base = generate(15, 6, 2, 1, seed=seed)
-    m = MissionModel(base)
-    job = m.initial_job()
-    m.accept(job, plan_fn(job.instance), 0.0, method)
+    coord = MissionCoordinator(MissionModel(base), PlannerSettings(method=method))
+    m = coord.model
+    for job in coord.start().jobs:
+        coord.run_job(job, plan_fn)
     cur = m.current
     f = Fleet(cur.instance, cur.plan, cur.effective_s, cur.committed)
+    link = EventOutbox()  # numbers the fleet's events, as the mock fleet does
+
+    def tell(events) -> Outbox:
+        """The fleet's events to the coordinator, acknowledged as the planner node's timer does."""
+        out = Outbox()
+        for e in events:
+            out.extend(coord.on_event(link.add(e.to_dict())))
+        out.extend(coord.flush_acks())
+        for sync in out.syncs:
+            link.ack(sync["run"], sync["acked"])
+        return out
+
     ground = [t for t in base.tasks if t.is_ground]
     reach = 0.4 * base.params.range_m
     team_every = team_every or max(1, (insertions // max(1, per_event)) // max(1, team_changes))
@@ -106,24 +119,24 @@ def run_soak(insertions: int = 300, team_changes: int = 30, per_event: int = 3, 
             res.stopped = f"wall limit {wall_limit_s:.0f} s"
             break
         evs = f.advance(math.inf)
-        report(m, evs)
-        acks = [e for e in evs if e.needs_ack]
-        if not acks:
+        waited = [i for i, e in enumerate(evs) if e.needs_ack]
+        if not waited:
+            tell(evs)
             break
-        e = acks[-1]
+        e = evs[waited[-1]]
+        answered = tell(evs[:waited[-1]])  # an earlier event waited on at the same time may start the replan
         events += 1
-        # inputs, as a user would send them
+        # inputs, as a user would send them, before the coordinator answers the event the fleet waits on
         for _ in range(max(0, min(per_event, insertions - res.inserted, max_open - m.counts()["remaining"]))):
             g = rnd.choice(ground)
             a, r = rnd.uniform(0, 2 * math.pi), reach * math.sqrt(rnd.random())
             tid = f"s{res.inserted}"
             text = json.dumps({"op": "add", "tasks": [{"id": tid, "kind": "aerial", "x": g.x + r * math.cos(a),
                                                        "y": g.y + r * math.sin(a)}]})
-            try:
-                m.submit_tasks(text)
-                res.inserted += 1
-            except InputError:
+            if coord.submit_tasks(text).results[0]["status"] == "refused":
                 res.refused += 1
+            else:
+                res.inserted += 1
         if res.team_changes < team_changes and events % team_every == 0:
             kind = ("uavs", "ugvs")[res.team_changes % 4 // 2]
             grow = res.team_changes % 2 == 0
@@ -139,30 +152,27 @@ def run_soak(insertions: int = 300, team_changes: int = 30, per_event: int = 3, 
                 text = json.dumps({"op": "add", kind: [name]})
             else:
                 text = json.dumps({"op": "remove", kind: [names[0]]})
-            try:
-                m.submit_team(text)
-                res.team_changes += 1
-            except InputError:
+            if coord.submit_team(text).results[0]["status"] == "refused":
                 res.refused += 1
-        if m.has_pending():
-            horizon = e.data["end_s"] if e.type == "recharge_start" else e.t
+            else:
+                res.team_changes += 1
+        answered.extend(tell(evs[waited[-1]:]))
+        if answered.jobs:
+            (job,) = answered.jobs
+            horizon = job.horizon_s
             w = time.perf_counter()
-            try:
-                job = m.prepare(horizon)
-                wp = time.perf_counter()
-                plan = plan_fn(job.instance)
-                plan_s = time.perf_counter() - wp
-                rev = m.accept(job, plan, 0.0, method)
-            except InputError as err:
+            done = coord.run_job(job, plan_fn)
+            latency = time.perf_counter() - w
+            if not done.plans:
                 res.failed_replans += 1
-                res.failures.append(f"t={horizon:.0f} ({e.type}): {err}")
+                res.failures.append(f"t={horizon:.0f} ({e.type}): {(m.last_refusal or {}).get('reason')}")
                 if e.type == "routes_done":
                     res.stopped = "a replan at the end was refused"
                     break
                 continue
-            latency = time.perf_counter() - w
+            rev = done.plans[-1].revision
             while f.next_event_time() is not None and f.next_event_time() < horizon - 1e-3:
-                report(m, f.advance(horizon, before=True))
+                tell(f.advance(horizon, before=True))
             problems = f.load(rev.instance, rev.plan, rev.effective_s, rev.committed, rev.number)
             if problems:
                 res.stopped = f"fleet refused revision {rev.number}: {problems[0]['message']}"
@@ -171,14 +181,16 @@ def run_soak(insertions: int = 300, team_changes: int = 30, per_event: int = 3, 
                 gc.collect()  # now and then (a full collection is slow with big libraries loaded)
             c = m.counts()
             res.rows.append({"replan": rev.number - 1, "sim_t": round(horizon, 1), "latency_s": latency,
-                             "plan_s": plan_s, "bookkeeping_s": latency - plan_s,
+                             "plan_s": plan_s[0], "bookkeeping_s": latency - plan_s[0],
                              "rss_mb": rss_mb(), "tasks": c["tasks"], "open": c["remaining"],
                              "uavs": len(m.team.uavs), "ugvs": len(m.team.ugvs)})
             if progress is not None:
                 progress(res)
             continue
         if e.type == "routes_done":
-            res.complete = True
+            res.complete = bool(coord.verdict and coord.verdict["complete"])
+            if not res.complete:
+                res.stopped = f"the fleet ran every route with {m.counts()['remaining']} task(s) not reported visited"
             break
     res.wall_s = time.perf_counter() - t0
     if res.complete:
