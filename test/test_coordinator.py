@@ -269,3 +269,30 @@ def test_a_resumed_mission_releases_a_hold_that_died_with_the_old_process():
     assert again.hold is None and out.syncs[-1]["hold"] is None and out.syncs[-1]["acked"] == 1
     assert out.syncs[-1]["seq"] > state["link"]["sync_seq"] and again.model.has_pending()
     assert any(level == "warning" and "died with the old process" in t for level, t in out.logs)
+
+
+def test_a_finished_replan_waits_for_the_fleet_state_to_show_the_hold():
+    """The fleet state still before the horizon, not holding yet: the replan waits (a counted number
+    of polls, so the frozen test clock ends it) and is dropped if the fleet goes past meanwhile."""
+    c, _ = planned()
+    c.submit_tasks(NEW_TASK)
+    ev = recharge_event(c, 1)
+    (job,) = c.on_event(ev).jobs
+    c.on_fleet_state(fleet_state(ev["t"], [], hold=None))
+    polls = []
+
+    def sleep(s):
+        polls.append(s)
+        if len(polls) == 3:  # the fleet could not hold: it is past the horizon
+            c.on_fleet_state(fleet_state(ev["end_s"] + 10.0, [], hold=None))
+
+    c.sleep = sleep
+    out = c.run_job(job)
+    assert len(polls) == 3 and not out.plans and c.model.has_pending()
+    # no word from the fleet within hold_wait_s: the revision takes effect at the horizon
+    (job,) = c.on_event({**recharge_event(c, 2), "t": ev["t"] + 1.0}).jobs
+    c.on_fleet_state(fleet_state(ev["t"] + 1.0, [], hold=None))
+    polls.clear()
+    c.sleep = polls.append
+    assert [p.revision.number for p in c.run_job(job).plans] == [2]
+    assert len(polls) == round(c.hold_wait_s / coordinator_module.HOLD_POLL_S)

@@ -15,6 +15,7 @@ message holds one of its own, so an earlier state never overwrites a later one o
 from __future__ import annotations
 
 import json
+import math
 import os
 import threading
 import time
@@ -35,6 +36,7 @@ LATENCIES_KEEP = 100
 BOOKKEEPING_SHARE = 0.1  # of replan_time_budget kept for the whole-mission check and the state file
 FLEET_CLOCK_WINDOW_S = 5.0  # wall seconds of fleet-state samples the fleet's speed is measured over
 HOLD_WAIT_S = 1.0  # wall seconds a finished replan waits for the fleet state to show the hold
+HOLD_POLL_S = 0.02
 
 
 @dataclass
@@ -578,8 +580,8 @@ class MissionCoordinator:
         """False when the fleet state shows the fleet past `horizon_s` without holding for `revision`.
         A fleet that reports no holds (or no state) contradicts nothing; one still before the horizon
         gets `hold_wait_s` to show the hold (its state comes in on another thread)."""
-        deadline = self.clock() + self.hold_wait_s
-        while True:
+        polls = math.ceil(self.hold_wait_s / HOLD_POLL_S)  # counted, not timed: a test's frozen clock ends it too
+        for i in range(polls + 1):
             fs = self.fleet_state
             if not fs or "hold" not in fs:
                 return True
@@ -588,9 +590,9 @@ class MissionCoordinator:
                 return True
             if float(fs.get("t", 0.0)) > horizon_s + 1e-3:
                 return False
-            if self.clock() > deadline:
-                return True  # still before the horizon: the revision can take effect there
-            self.sleep(0.02)
+            if i < polls:
+                self.sleep(HOLD_POLL_S)
+        return True  # still before the horizon: the revision can take effect there
 
     def _failed(self, revision: int, reason: str, out: Outbox):
         self.model.replan_failed(types.SimpleNamespace(revision=revision), reason)
