@@ -14,3 +14,5 @@ coroute_mock_fleet:
     silent: ""              # comma-separated agents that stop publishing (lost-agent tests)
     dead: ""                # comma-separated agents that fail for good (stop moving; failure tests)
     state_file: ""          # persist the fleet's record here atomically and resume from it at start
+    disturbance: none       # read-only; the world it plays: none, calm, windy, gusty [,NAME=VALUE...] (docs/ROS.md)
+    disturbance_seed: 0     # read-only; the same seed plays the same world

@@ -184,7 +184,7 @@ def play(c, fleet, link, until_routes_done=True):
 
 
 def test_routes_done_with_every_task_visited_gives_the_verdict_complete():
-    c, _ = planned()
+    c, _ = planned(energy_margin=0.0)  # planned for the world the fleet flies: nothing to replan for
     cur = c.model.current
     fleet = Fleet(cur.instance, cur.plan, cur.effective_s, cur.committed)
     outs = play(c, fleet, EventOutbox())
@@ -195,7 +195,7 @@ def test_routes_done_with_every_task_visited_gives_the_verdict_complete():
 
 
 def test_routes_done_with_a_task_not_reported_waits_without_a_verdict():
-    c, _ = planned()
+    c, _ = planned(energy_margin=0.0)
     cur = c.model.current
     fleet = Fleet(cur.instance, cur.plan, cur.effective_s, cur.committed)
     link = EventOutbox()

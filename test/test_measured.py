@@ -36,7 +36,7 @@ def test_a_uav_behind_and_low_is_planned_from_its_report():
 def test_the_rest_of_the_committed_legs_are_flown_at_the_measured_rate():
     inst, plan, tl, state = predicted()
     est = WorldEstimate()
-    for _ in range(3):  # legs that drew 20 % more per metre at 10 % less ground speed
+    for _ in range(4):  # legs that drew 20 % more per metre at 10 % less ground speed
         est.observe_event({"type": "visit", "agent": "uav0", "leg_m": 1000.0, "leg_s": 1000.0 / 9.0, "leg_j": 120.0})
     params = est.planning_params(inst.params)
     assert params.energy_per_m == pytest.approx(0.12) and params.uav_speed == pytest.approx(9.0)

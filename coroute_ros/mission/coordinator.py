@@ -28,8 +28,10 @@ from ..planners.defaults import FALLBACK_METHOD, node_defaults
 from ..problem.errors import InputError
 from ..simulation.rules import rules_of
 from .link import EventInbox, new_run_id, sync_message
+from .measured import WorldEstimate
 from .messages import MessageError, request_id_of
 from .model import MissionModel, Revision
+from .watch import forecast
 
 DEFAULTS = node_defaults()
 LATENCIES_KEEP = 100
@@ -37,6 +39,8 @@ BOOKKEEPING_SHARE = 0.1  # of replan_time_budget kept for the whole-mission chec
 FLEET_CLOCK_WINDOW_S = 5.0  # wall seconds of fleet-state samples the fleet's speed is measured over
 HOLD_WAIT_S = 1.0  # wall seconds a finished replan waits for the fleet state to show the hold
 HOLD_POLL_S = 0.02
+ALARM_STEP = 0.02  # the watch replans again for the same landing once its forecast is this share of the battery worse
+WORLD_MOVED = 0.03  # a measured energy per metre this far from the plan's replans at the next recharge event
 
 
 @dataclass
@@ -47,6 +51,12 @@ class PlannerSettings:
     replan_time_budget: float = DEFAULTS["replan_time_budget"]
     model: str = ""  # model file for the drl methods; empty: the shipped one
     lost_timeout: float = 0.0  # wall seconds of silence before an agent is marked lost (0: off)
+    battery_reserve: float = DEFAULTS["battery_reserve"]  # share of the battery every landing keeps
+    watch: bool = True  # replan between recharge events when a landing is predicted low or late
+    reserve_alarm: float = DEFAULTS["reserve_alarm"]  # ... low: a predicted landing battery under this share
+    max_delay_s: float = DEFAULTS["max_delay_s"]  # ... late: a predicted landing this much behind the plan
+    learn_world: bool = True  # plan from the fleet's report and the measured vehicles, not the plan's prediction
+    energy_margin: float = DEFAULTS["energy_margin"]  # plans draw this much more per metre than measured
 
 
 @dataclass(frozen=True)
@@ -150,6 +160,29 @@ class MissionCoordinator:
         self._steps = {}  # agent -> last step index the fleet reported
         self._fleet_seen = None  # wall time of the last fleet state
         self._lost_replan_rev = None  # revision at which we last replanned on our own for lost agents
+        self.estimate = WorldEstimate()  # the vehicles as the fleet's reports show them
+        self.forecasts = []  # the watch's latest landing forecasts
+        self._watched_rev = None  # revision the watch last replanned (once a revision)
+        self._planned_epm = None  # energy per metre the current revision was planned with
+        self.leg_starts = {}  # UAV -> [x, y, battery] where it began its leg under way (its last point)
+        self._alarmed = {}  # UAV -> the landing battery forecast the watch last replanned for (until it lands)
+        if model.current is None:  # a new mission: flown with the reserve (a resumed one has its own)
+            self._fly_with_reserve(self.settings.battery_reserve)
+
+    def _fly_with_reserve(self, reserve: float):
+        """The mission keeps `reserve`, or the largest reserve its tasks allow (and says so)."""
+        most = self.model.largest_reserve()
+        if reserve > most:
+            self.model.notes.append(f"battery_reserve {reserve:g} would leave a task out of reach: this mission "
+                                    f"keeps {most:.4f} (its farthest aerial task)")
+            reserve = most
+        self.model.set_battery_reserve(reserve)
+
+    def set_battery_reserve(self, reserve: float):
+        """A live change: every later revision keeps `reserve`; InputError (field battery_reserve)
+        if it is out of range or leaves a task out of reach, and nothing changes."""
+        self.model.set_battery_reserve(reserve)
+        self.settings.battery_reserve = reserve
 
     @classmethod
     def from_dict(cls, d: dict, settings: PlannerSettings | None = None, **options) -> "MissionCoordinator":
@@ -311,6 +344,7 @@ class MissionCoordinator:
         now = self.clock() if now is None else now
         out = Outbox()
         self._check_lost(now, out)
+        self._watch(out)
         fs = self.fleet_state or {}
         if (self.verdict is None and fs.get("stalled") and fs.get("revision") == self._current_number()
                 and not self.planning):
@@ -353,11 +387,49 @@ class MissionCoordinator:
                     if self.model.error:
                         out.log("error", self.model.error)
 
-    def _replan_now(self, reason: str, out: Outbox):
-        """Replan without waiting for a recharge event (an agent was lost: UAVs may be waiting on it):
-        at a horizon a little ahead of the fleet, which is asked to hold there."""
+    def measured_params(self):
+        """The vehicles as measured (the model's until the fleet has reported legs)."""
+        params = self.model.base.params
+        return self.estimate.planning_params(params) if self.settings.learn_world else params
+
+    def _report(self) -> dict | None:
+        """The fleet's latest state when it is for the current revision (what a replan starts from),
+        with where each UAV began its leg under way."""
+        cur, fs = self.model.current, self.fleet_state
+        if cur is None or not fs or fs.get("revision") != cur.number:
+            return None
+        return {**fs, "leg_starts": dict(self.leg_starts)}
+
+    def _watch(self, out: Outbox):
+        """Replan now when a UAV is predicted to land under the alarm level or later than max_delay_s."""
+        s, cur, report = self.settings, self.model.current, self._report()
+        if not s.watch or report is None or self.planning or self.complete or self._watched_rev == cur.number:
+            return
+        self.forecasts = forecast(cur.instance, cur.plan, cur.timelines, report, self.measured_params(),
+                                  cur.committed, self.leg_starts)
+        full = self.model.base.params.uav_battery_j
+        for f in self.forecasts:
+            why = None
+            last = self._alarmed.get(f.uav)
+            if last is not None and f.battery_j > last - ALARM_STEP * full:
+                continue  # replanned for this landing already, and it looks no worse: a replan would change nothing
+            if f.battery_j < s.reserve_alarm * full:
+                why = f"{f.uav} is predicted to land at {f.point} with {f.battery_j / full:.1%} of its battery"
+            elif f.late_s > s.max_delay_s:
+                why = f"{f.uav} is predicted to land at {f.point} {f.late_s:.0f} s late"
+            if why:
+                out.log("warning", f"{why}: replanning now")
+                self._watched_rev = cur.number
+                self._alarmed[f.uav] = f.battery_j
+                self._replan_now(why, out, force=True)
+                return
+
+    def _replan_now(self, reason: str, out: Outbox, force: bool = False):
+        """Replan without waiting for a recharge event (an agent was lost: UAVs may be waiting on it;
+        with `force`, also with nothing queued: the watch saw a landing in danger): at a horizon a
+        little ahead of the fleet, which is asked to hold there."""
         cur = self.model.current
-        if cur is None or self.planning or self.complete or not self.model.has_pending():
+        if cur is None or self.planning or self.complete or not (force or self.model.has_pending()):
             return
         speed = self.fleet_speed()
         if speed is None:
@@ -407,6 +479,9 @@ class MissionCoordinator:
         """What a fleet event says was done, into the model: the point visited (a recharge's too) and
         each agent's steps done. Neither counted in the link nor answered."""
         etype = ev.get("type")
+        if self.settings.learn_world:
+            self.estimate.observe_event(ev)
+        self._note_leg_start(ev)
         if etype == "visit" or etype == "recharge_start":
             self.model.report_visit(ev.get("point"))
         # the steps before the event's step are done; a recharge that starts is under way, so it counts too
@@ -416,10 +491,30 @@ class MissionCoordinator:
             if isinstance(ev.get(key), int) and isinstance(ev.get(who), str):
                 self.model.report_progress(ev[who], ev[key] + under_way)
 
+    def _note_leg_start(self, ev: dict):
+        """A UAV that visited a point or ended a recharge starts its next leg there, with that battery."""
+        cur, agent = self.model.current, ev.get("agent")
+        if ev.get("type") not in ("visit", "recharge_end") or cur is None or "battery_j" not in ev:
+            return
+        if ev.get("type") == "recharge_end":
+            self._alarmed.pop(agent, None)  # landed: the next landing is a new one
+        if cur.instance.has_task(ev.get("point")):
+            t = cur.instance.task(ev["point"])
+            self.leg_starts[agent] = [t.x, t.y, float(ev["battery_j"])]
+
     def _handle_event(self, ev: dict, etype: str, out: Outbox):
         self.report_event(ev)
         if etype == "violation":
             out.log("error", f"fleet reports a broken rule: {ev.get('agent')}: {ev.get('rule')}: {ev.get('message')}")
+        if etype == "battery_depleted" and isinstance(ev.get("agent"), str):
+            name = ev["agent"]
+            if self.model.mark_lost(name, f"down at ({ev.get('x', 0.0):.0f}, {ev.get('y', 0.0):.0f}): its battery "
+                                          "ran empty"):
+                out.log("error", f"{name} is down: its battery ran empty; its tasks are reassigned now")
+                self.save()
+                self._replan_now(f"{name} down", out)
+            elif self.model.error:
+                out.log("error", self.model.error)
         if etype in ("recharge_start", "routes_done") and not ev.get("late"):
             self._answer(ev, out)  # a late event (a silent agent's, heard again) waits for no answer: it is past
 
@@ -429,7 +524,7 @@ class MissionCoordinator:
         cur = self.model.current
         hold = None
         gave_up = ev["type"] == "routes_done" and self._failed_at is not None and abs(self._failed_at - ev["t"]) < 1e-6
-        if cur is not None and not self.planning and self.model.has_pending() and not gave_up:
+        if cur is not None and not self.planning and not gave_up and (self.model.has_pending() or self._world_moved()):
             if ev["type"] == "recharge_start":
                 # the fleet times the recharge through the kernel; without end_s, the longest one can last
                 hold = float(ev.get("end_s", ev["t"] + rules_of(self.model.base).longest_recharge_s))
@@ -444,6 +539,15 @@ class MissionCoordinator:
             self.save()
             out.syncs.append(self._sync())
         out.status = True
+
+    def _world_moved(self) -> bool:
+        """The vehicles as measured now differ from those the current revision was planned for by more
+        than WORLD_MOVED (a replan at this recharge event plans the rest of the mission for them)."""
+        if not self.settings.learn_world or self._planned_epm is None:
+            return False
+        self.model.energy_margin = float(self.settings.energy_margin)
+        now = self.model.planning_params(self.estimate).energy_per_m
+        return abs(now / self._planned_epm - 1.0) > WORLD_MOVED
 
     def _decide_end(self, out: Outbox):
         """The fleet has run every route and nothing is queued: the mission is complete if every task
@@ -509,8 +613,11 @@ class MissionCoordinator:
     def _plan_once(self, job: ReplanJob, plan_fn, out: Outbox):
         t_start = time.perf_counter()  # latency of the whole replan: fold in, plan, check, persist
         m = self.model
+        m.energy_margin = float(self.settings.energy_margin)
         try:
-            work = m.initial_job() if job.kind == "initial" else m.prepare(job.horizon_s)
+            work = (m.initial_job() if job.kind == "initial" else
+                    m.prepare(job.horizon_s, self._report(), self.estimate) if self.settings.learn_world else
+                    m.prepare(job.horizon_s))
         except InputError as e:
             self._failed(self._next_rev(), str(e), out)
             out.log("warning", f"cannot fold the queued changes in: {e}")
@@ -557,6 +664,7 @@ class MissionCoordinator:
                 self._failed(work.revision, str(e2), out)
                 self._release(out)
                 return
+        self._planned_epm = work.instance.params.energy_per_m
         latency = time.perf_counter() - t_start
         self.latencies.append(round(latency, 4))
         if len(self.latencies) > LATENCIES_KEEP + 1:  # the initial plan's and the last ones: status stays small
@@ -647,6 +755,10 @@ class MissionCoordinator:
                 "lost": sorted(m.lost),
                 "error": m.error or self.last_error,
                 "mission_complete": self.complete,
+                "battery_reserve": m.base.params.battery_reserve,
+                "world_estimate": self.estimate.summary(m.base.params),
+                "landing_forecasts": {f.uav: {"point": f.point, "battery_share": round(f.battery_j / m.base.params.uav_battery_j, 4),
+                                              "late_s": round(f.late_s, 1)} for f in self.forecasts},
                 "pid": os.getpid(),
             }
 

@@ -24,8 +24,9 @@ from ..problem.params import VehicleParams
 from ..simulation.plan import RECHARGE
 
 WINDOW_LEGS = 24  # legs the estimate pools (the latest): enough to average the per-leg noise, short enough to follow
-MIN_LEGS = 2  # before this many legs the model stands
+MIN_LEGS = 4  # before this many legs the model stands (a leg's noise is no world)
 FACTOR_RANGE = (0.6, 2.0)  # an estimate outside this is a broken report, not a world
+NOISE_Z = 1.0  # the energy margin a plan keeps: this many standard deviations of a leg's measured energy ratio
 NOTE_BATTERY_J = 500.0  # corrections smaller than these are not worth a note
 NOTE_LATE_S = 5.0
 
@@ -66,6 +67,20 @@ class WorldEstimate:
         lo, hi = FACTOR_RANGE
         return min(max(energy, lo), hi), min(max(speed, lo), hi)
 
+    def noise(self, params: VehicleParams) -> float | None:
+        """The standard deviation of the log of a leg's energy against the model's (None: too few legs)."""
+        logs = [math.log(max(leg[3], 1e-9) / (leg[1] * params.energy_per_m)) for leg in self.legs]
+        if len(logs) < MIN_LEGS:
+            return None
+        mean = sum(logs) / len(logs)
+        return math.sqrt(sum((x - mean) ** 2 for x in logs) / (len(logs) - 1))
+
+    def energy_margin(self, params: VehicleParams, prior: float) -> float:
+        """How much more per metre a plan should draw than the measured mean: NOISE_Z deviations of
+        the measured legs (`prior` until enough legs are in)."""
+        sd = self.noise(params)
+        return prior if sd is None else NOISE_Z * sd
+
     def battery_health(self, params: VehicleParams) -> float:
         """The lowest measured capacity over the rating (1 until a UAV reports)."""
         if not self.capacity_j:
@@ -90,20 +105,54 @@ class WorldEstimate:
         for agent in sorted({leg[0] for leg in self.legs}):
             e, s = self._ratios(params, agent)
             per_uav[agent] = {"energy_factor": round(e, 4), "speed_factor": round(s, 4)}
+        sd = self.noise(params)
         return {"legs": len(self.legs), "energy_factor": round(energy, 4), "speed_factor": round(speed, 4),
+                "energy_noise": None if sd is None else round(sd, 4),
                 "battery_health": round(self.battery_health(params), 4), "uavs": per_uav}
+
+
+MIN_FLOWN_M = 300.0  # a leg under way shows its own rate once the UAV has flown this far on it
+
+
+def leg_rate(agent: dict, leg_start, params: VehicleParams) -> float:
+    """J/m the UAV `agent` (a fleet state entry) is drawing on the leg under way: measured since it
+    left its last point (`leg_start`: x, y and battery there), or `params`' rate until it has flown
+    far enough on it to tell. Within a leg the wind that drew it stays."""
+    if agent.get("mode") != "flying" or not leg_start:
+        return params.energy_per_m
+    x0, y0, b0 = (float(v) for v in leg_start)
+    flown = math.hypot(float(agent["x"]) - x0, float(agent["y"]) - y0)
+    if flown < MIN_FLOWN_M:
+        return params.energy_per_m
+    return max(0.0, (b0 - float(agent["battery_j"])) / flown)
+
+
+def draw_ahead(inst, agent: dict, steps: list, last: int, params: VehicleParams, leg_start=None) -> tuple:
+    """(joules, metres) the UAV `agent` draws flying from where it is through steps[k:last] (k: its
+    step under way): the rest of the leg under way at its own measured rate, the later legs at
+    `params`' energy per metre."""
+    x, y = float(agent["x"]), float(agent["y"])
+    joules = metres = 0.0
+    for i, s in enumerate(steps[int(agent.get("step", 0)):last]):
+        t = inst.task(s.point)
+        d = math.hypot(t.x - x, t.y - y)
+        joules += d * (leg_rate(agent, leg_start, params) if i == 0 else params.energy_per_m)
+        metres += d
+        x, y = t.x, t.y
+    return joules, metres
 
 
 def measured_state(inst, state: MissionState, plan, timelines: dict, counts: dict, report: dict,
                    params: VehicleParams) -> tuple:
     """(state, notes): `state` (predicted, at the end of each UAV's committed steps of `plan`) with
     each reported UAV's battery and time from `report` ({"t": fleet time, "agents": {name:
-    {"x", "y", "mode", "step", "battery_j"}}}, the fleet state message, for the revision `plan` is),
-    the rest of its committed steps flown at `params` (the measured vehicles)."""
+    {"x", "y", "mode", "step", "battery_j"}}}, the fleet state message, for the revision `plan` is;
+    "leg_starts": {name: [x, y, battery]} where each UAV began its leg under way), the rest of its
+    committed steps flown at `params` (the measured vehicles; the leg under way at its own rate)."""
     agents, t_now = report.get("agents") or {}, float(report.get("t", 0.0))
+    leg_starts = report.get("leg_starts") or {}
     uavs, notes = dict(state.uavs), []
-    full_j = params.uav_battery_j
-    epm, speed = params.energy_per_m, params.uav_speed
+    full_j, speed = params.uav_battery_j, params.uav_speed
     for name, predicted in state.uavs.items():
         a = agents.get(name)
         steps, tl = plan.uavs.get(name, []), timelines.get(name, [])
@@ -112,18 +161,14 @@ def measured_state(inst, state: MissionState, plan, timelines: dict, counts: dic
         k, c = int(a.get("step", 0)), counts[name]
         if k > c or c > len(steps) or c == 0:
             continue  # ahead of what the plan committed, or nothing committed: the prediction stands
-        battery, late = float(a["battery_j"]), 0.0
-        x, y, first = float(a["x"]), float(a["y"]), k
+        late = 0.0
         recharges = [i for i in range(k, c) if steps[i].action == RECHARGE]
         if recharges:  # it recharges before then: full (as full as its battery holds) at the last one
-            battery, first = full_j, recharges[-1] + 1
-            x, y = inst.task(steps[recharges[-1]].point).x, inst.task(steps[recharges[-1]].point).y
-        metres = 0.0
-        for s in steps[first:c]:  # the committed legs still to fly, at the measured rate
-            t = inst.task(s.point)
-            metres += math.hypot(t.x - x, t.y - y)
-            x, y = t.x, t.y
-        battery -= metres * epm
+            p = inst.task(steps[recharges[-1]].point)
+            after = {"x": p.x, "y": p.y, "mode": "idle", "step": recharges[-1] + 1}
+            battery = full_j - draw_ahead(inst, after, steps, c, params)[0]
+        else:  # the committed legs still to fly, at the measured rate
+            battery = float(a["battery_j"]) - draw_ahead(inst, a, steps, c, params, leg_starts.get(name))[0]
         if k < len(tl) and a.get("mode") in ("flying", "idle"):
             t = inst.task(steps[k].point)
             arrive = t_now + math.hypot(t.x - float(a["x"]), t.y - float(a["y"])) / speed

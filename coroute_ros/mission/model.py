@@ -104,6 +104,7 @@ class MissionModel:
         # where a lost agent's route ends (it does what it has started, nothing more)
         self.progress: dict = {}
         self.error: str | None = None  # the remaining team cannot finish the mission (set, never cleared)
+        self.energy_margin = 0.0  # plans draw this much more per metre than the vehicles do (planning_params)
 
     # ---- the mission once queued changes are in ---------------------------------------------
     def _projected(self):
@@ -286,9 +287,42 @@ class MissionModel:
             return True
 
     # ---- planning ---------------------------------------------------------------------------
+    def planning_params(self, estimate=None, notes: list | None = None):
+        """The vehicles a plan is made for: the model's, or as `estimate` (mission/measured.py) measured
+        them, drawing a margin more per metre (the noise of a leg grows with its length; the reserve
+        is what is left whatever the leg): `energy_margin` until the estimate has measured the noise,
+        then what it measured; keeping the reserve where every task can be served with it (else the
+        largest that can, said in `notes`)."""
+        p = estimate.planning_params(self.base.params) if estimate is not None else self.base.params
+        margin = self.energy_margin if estimate is None else estimate.energy_margin(self.base.params, self.energy_margin)
+        if margin:
+            p = dataclasses.replace(p, uav_power_w=p.uav_power_w * (1.0 + margin))
+        if p is not self.base.params:
+            # a world worse than every task allows is planned at the edge: the farthest task just reachable
+            edge_epm = 0.999 * p.uav_battery_j / max(2.0 * self._farthest_task_m(), 1e-9)
+            if p.energy_per_m > edge_epm:
+                if notes is not None:
+                    notes.append(f"the vehicles as measured draw {p.energy_per_m:.2f} J/m, more than the farthest task "
+                                 f"allows: planned with {edge_epm:.2f} J/m and no reserve")
+                p = dataclasses.replace(p, uav_power_w=edge_epm * p.uav_speed)
+            most = self.largest_reserve(p)
+            if most < p.battery_reserve:
+                if notes is not None:
+                    notes.append(f"the vehicles as planned ({p.energy_per_m:.2f} J/m) reach the farthest task only "
+                                 f"keeping {most:.1%} of the battery: this plan keeps that, not "
+                                 f"{p.battery_reserve:.1%}")
+                p = p.with_reserve(most)
+        return p
+
     def initial_job(self) -> Job:
         with self.lock:
-            return Job(1, 0.0, self.base, {}, self._seq, self.team, list(self.tasks), {}, set())
+            notes = []
+            params = self.planning_params(notes=notes)
+            if params is self.base.params:
+                return Job(1, 0.0, self.base, {}, self._seq, self.team, list(self.tasks), {}, set())
+            # planned with a margin, flown (and checked as a whole) by the model
+            return Job(1, 0.0, dataclasses.replace(self.base, params=params), {}, self._seq, self.team,
+                       list(self.tasks), {}, set(), notes, whole=self.base, measured=True)
 
     def has_pending(self) -> bool:
         with self.lock:
@@ -354,7 +388,7 @@ class MissionModel:
                 if g in state.ugvs:
                     node = full.task(cur.plan.ugvs[g][kg].point).road_node
                     state.ugvs[g] = UgvState(node, max(cur.timelines[g][kg].arrive_s, horizon_s))
-            params = estimate.planning_params(self.base.params) if estimate is not None else self.base.params
+            params = self.planning_params(estimate, notes)
             measured = params is not self.base.params
             if report is not None and report.get("revision") == cur.number:
                 state, said = measured_state(full, state, splan, stl, counts, report, params)
@@ -390,9 +424,10 @@ class MissionModel:
         for name, u in state.uavs.items():
             battery = min(u.battery_j, params.uav_battery_j)
             home_j = float(whole.flight_distances[whole.index(u.at), ground].min()) * params.energy_per_m
-            if reserve_j and home_j < battery < home_j + reserve_j:
-                notes.append(f"{name} is inside the battery reserve ({battery / 1000:.1f} kJ, {home_j / 1000:.1f} kJ "
-                             "to the nearest ground point): it lands at the nearest ground point")
+            if battery < home_j + reserve_j:
+                notes.append(f"{name} is {'inside the battery reserve' if battery >= home_j else 'short of any ground point'}"
+                             f" ({battery / 1000:.1f} kJ, {home_j / 1000:.1f} kJ to the nearest ground point): it "
+                             "lands at the nearest ground point")
                 battery = min(params.uav_battery_j, home_j + reserve_j)
             uavs[name] = UavState(u.at, u.ready_s, battery)
         return MissionState(state.time_s, state.visited, uavs, state.ugvs), params
@@ -432,7 +467,7 @@ class MissionModel:
                 raise InputError("plan", f"{method} returned an infeasible plan: {res.violations[0]}")
             cur = self.current
             if cur is None:
-                whole, whole_inst = plan, job.instance
+                whole, whole_inst = plan, job.whole or job.instance
             else:
                 whole_inst = job.whole or self._whole_instance(job.tasks, job.joined, job.team)
                 pre = job.prefix_plan or cur.plan
@@ -534,6 +569,42 @@ class MissionModel:
         """The fleet's word that `agent` has done (or, a recharge, started) its first `done` steps."""
         with self.lock:
             self.progress[agent] = max(self.progress.get(agent, 0), int(done))
+
+    def largest_reserve(self, params=None) -> float:
+        """The largest battery reserve every task of the mission (queued ones too) can be served with
+        (by the model's vehicles, or those of `params`)."""
+        p = params or self.base.params
+        # a round trip of 2 x the farthest task's metres must fit in (1 - r) of the battery
+        return max(0.0, 1.0 - 2.0 * self._farthest_task_m() * p.energy_per_m / p.uav_battery_j)
+
+    def _farthest_task_m(self) -> float:
+        """Metres from the aerial task farthest from any ground point to its nearest one."""
+        with self.lock:
+            tasks = {t.id: t for t in self.tasks}
+            for c in self.pending:
+                if c.kind == "tasks" and c.msg.op == "add":
+                    for t in c.msg.tasks:
+                        tasks.setdefault(t.id, t)
+            ground = [t for t in tasks.values() if t.kind == GROUND]
+            return max((min(math.hypot(t.x - g.x, t.y - g.y) for g in ground)
+                        for t in tasks.values() if t.kind == AERIAL), default=0.0)
+
+    def set_battery_reserve(self, reserve: float) -> None:
+        """Plan every later revision keeping `reserve` of the battery (InputError naming
+        `battery_reserve` if it is out of range or some task could not be served with it; the mission
+        is unchanged then)."""
+        with self.lock:
+            if reserve == self.base.params.battery_reserve:
+                return
+            try:
+                params = self.base.params.with_reserve(reserve)
+            except InputError as e:
+                raise InputError("battery_reserve", e.reason) from None
+            most = self.largest_reserve()
+            if reserve > most + 1e-9:
+                raise InputError("battery_reserve", f"{reserve:g} leaves some task out of reach: the farthest "
+                                 f"aerial task allows at most {most:.4f}")
+            self.base = dataclasses.replace(self.base, params=params)
 
     def counts(self) -> dict:
         with self.lock:

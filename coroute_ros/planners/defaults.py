@@ -43,6 +43,15 @@ RESAMPLE_EXTRA_STARTS = 1  # the incumbents it replaced (oldest first: the best 
 # PAIR_SEARCH_MAX_TASKS open tasks (measured at U45G15 2-2, docs/RESULTS.md)
 PAIR_SEARCH_S = 1.5
 PAIR_SEARCH_MAX_TASKS = 60
+# the planner node flies a disturbed world (docs/ROS.md, A world that is not the model; measured by
+# bench/disturbances.py, docs/RESULTS.md): the share of the battery every landing keeps, and the
+# watch's alarms: a landing predicted under RESERVE_ALARM of the battery, or MAX_DELAY_S behind the plan
+BATTERY_RESERVE = 0.05
+RESERVE_ALARM = 0.05
+MAX_DELAY_S = 120.0
+# plans draw this much more per metre than the model until the fleet's legs have measured the noise
+# (then mission/measured.py's NOISE_Z deviations of it): a leg's noise grows with its length
+ENERGY_MARGIN = 0.10
 
 
 def vehicle_defaults() -> dict:
@@ -55,4 +64,6 @@ def vehicle_defaults() -> dict:
 def node_defaults() -> dict:
     """The planning and vehicle parameters the planner node declares, with their defaults."""
     return {"method": DEFAULT_METHOD, "samples": SAMPLES, "replan_time_budget": REPLAN_TIME_BUDGET_S,
+            "battery_reserve": BATTERY_RESERVE, "reserve_alarm": RESERVE_ALARM, "max_delay_s": MAX_DELAY_S,
+            "energy_margin": ENERGY_MARGIN,
             **vehicle_defaults()}

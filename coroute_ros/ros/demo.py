@@ -16,13 +16,17 @@ from pathlib import Path
 
 import numpy as np
 
+from ..planners.defaults import BATTERY_RESERVE
 from ..problem.generator import generate
+from ..problem.params import VehicleParams
 from ..simulation.plan import Plan
 from ..simulation.rules import rules_of
 from ..simulation.simulator import simulate
 from . import common as C
 from .demo_recording import DemoRecording
 from .processes import stop_processes
+
+FLOWN = VehicleParams(battery_reserve=BATTERY_RESERVE)  # the case study drawn within the planner's reserve
 
 
 def _plan_with_timings(d: dict) -> Plan:
@@ -51,18 +55,19 @@ def new_task_points(inst, count: int, seed: int) -> list:
 
 def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: int, seed: int,
              timeout: float, budget: float, quiet: bool = False, model: str = "", record: bool = True,
-             namespace: str = "", road_map=None) -> int:
-    """`road_map` (a maps.roads_file.RoadMap): play the case study on that real map instead."""
+             namespace: str = "", road_map=None, disturbance: str = "none", disturbance_seed: int = 0) -> int:
+    """`road_map` (a maps.roads_file.RoadMap): play the case study on that real map instead;
+    `disturbance`: the world the mock fleet plays (mission/disturbance.py)."""
     out.mkdir(parents=True, exist_ok=True)
     env = C.local_env(domain_id)
     os.environ.update({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": str(domain_id)})
     if road_map is not None:
         from ..maps.scenario import generate_on_map
-        inst = generate_on_map(road_map, 45, 15, 2, 1, "uniform", seed)
+        inst = generate_on_map(road_map, 45, 15, 2, 1, "uniform", seed, params=FLOWN)
         if not quiet and road_map.geo.attribution:
             print(f"demo: {road_map.name} roads: {road_map.geo.attribution}", file=sys.stderr)
     else:
-        inst = generate(45, 15, 2, 1, "uniform", seed)
+        inst = generate(45, 15, 2, 1, "uniform", seed, params=FLOWN)
     inst_path = out / "instance.json"
     inst.save(inst_path)
     py = sys.executable
@@ -95,7 +100,8 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
             speedup = min(3000.0, max(100.0, node.last[C.PLAN]["mission_time_s"] * 1.3 / 65.0))
         fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args"] + in_ns + [
                                   "-p", f"speedup:={float(speedup)}", "-p", f"out_dir:={out}",
-                                  "-p", "exit_on_complete:=true"],
+                                  "-p", "exit_on_complete:=true", "-p", f"disturbance:={disturbance}",
+                                  "-p", f"disturbance_seed:={int(disturbance_seed)}"],
                                  env=env, stdout=fleet_log, stderr=subprocess.STDOUT)
         if not quiet:
             print(f"demo: mock fleet at {speedup:.0f}x (domain {domain_id}, logs in {out})", file=sys.stderr)

@@ -21,6 +21,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from ..storage.atomic_file import write_text_atomic
+from ..mission.disturbance import World, parse_disturbance
 from ..mission.link import EventOutbox
 from ..mission.fleet import FLYING, RECHARGING, Event, Fleet, fleet_from_dict, fleet_to_dict
 from ..problem.errors import InputError
@@ -47,6 +48,10 @@ PARAMS = {
     "dead": ("", ("comma-separated agents that fail for good: stop moving (after a recharge under way) and "
                   "publishing", S)),
     "state_file": ("", ("persist the fleet's record here atomically and resume from it at start; empty: off", S, True)),
+    # a world that is not the model (mission/disturbance.py): none flies the model exactly
+    "disturbance": ("none", ("the world the fleet plays: a preset (none, calm, windy, gusty), optionally with "
+                             "NAME=VALUE overrides after it, or NAME=VALUE pairs alone", S, True)),
+    "disturbance_seed": (0, ("seed of the disturbed world (the same seed plays the same world)", I, True, 0, 2**31 - 1)),
 }
 
 
@@ -55,6 +60,8 @@ class MockFleetNode(Node):
         super().__init__("coroute_mock_fleet", parameter_overrides=parameter_overrides or [])
         for name, (default, args) in PARAMS.items():
             self.declare_parameter(name, default, C.parameter_descriptor(*args))
+        self.world = World(parse_disturbance(self.get_parameter("disturbance").value),
+                           self.get_parameter("disturbance_seed").value)  # InputError: main says which field
         self.fleet: Fleet | None = None
         self.outbox = EventOutbox()  # events kept until the planner acknowledges them (docs/ROS.md, The link)
         self.held = {}  # silent agent -> its events, sent once it reports again
@@ -141,7 +148,7 @@ class MockFleetNode(Node):
         if self.fleet is not None and rev <= self.fleet.revision:
             return
         if self.fleet is None:
-            self.fleet = Fleet(inst, plan, float(d["effective_s"]), d.get("committed", {}))
+            self.fleet = Fleet(inst, plan, float(d["effective_s"]), d.get("committed", {}), world=self.world)
             self.fleet.revision = rev
             self.get_logger().info(f"revision {rev}: starting the mission with {len(inst.team.uavs)} UAV(s), "
                                    f"{len(inst.team.ugvs)} UGV(s), {len(inst.tasks)} tasks")
@@ -417,6 +424,9 @@ def main(args=None):
         pass
     except SystemExit as e:
         code = int(e.code or 0)
+    except InputError as e:
+        print(f"fleet: error: {e}", file=sys.stderr)
+        code = 2
     finally:
         if node is not None:
             node._save(force=True)  # a clean stop leaves the latest record

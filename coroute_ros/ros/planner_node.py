@@ -39,7 +39,8 @@ from . import common as C
 SCENARIO_RE = re.compile(r"^U(\d+)G(\d+)(?:-(uniform|gaussian|rayleigh))?(?:-s(\d+))?$")
 DEFAULTS = node_defaults()  # planners/defaults.py and problem/params.py: the one place defaults live
 TEAM_PARAMS = {"team.uavs": "uavs", "team.ugvs": "ugvs"}
-SETTINGS = ("method", "samples", "replan_time_budget", "model", "lost_timeout")  # PlannerSettings' fields
+SETTINGS = ("method", "samples", "replan_time_budget", "model", "lost_timeout", "battery_reserve", "watch",
+            "reserve_alarm", "max_delay_s", "learn_world", "energy_margin")  # PlannerSettings' fields
 
 
 def parse_scenario(text: str, uavs: int, ugvs: int, params: VehicleParams, map_file: str = "") -> Instance:
@@ -84,6 +85,19 @@ PARAMS = {
     "state_file": ("", ("persist the mission here on every change and resume from it at start; empty: off", S, True)),
     "lost_timeout": (0.0, ("wall seconds without fleet state for an agent before it is marked lost (0: off)",
                            D, False, 0.0, 3600.0)),
+    # a world that is not the model (docs/ROS.md): the reserve every landing keeps, and the watch
+    "battery_reserve": (DEFAULTS["battery_reserve"], ("share of the UAV battery every landing keeps, for every "
+                                                      "later revision (a scenario is drawn within its reach)",
+                                                      D, False, 0.0, 0.499)),
+    "watch": (True, ("replan between recharge events when a landing is predicted low or late", B)),
+    "reserve_alarm": (DEFAULTS["reserve_alarm"], ("the watch replans when a UAV is predicted to land with less than "
+                                                  "this share of its battery", D, False, 0.0, 0.5)),
+    "max_delay_s": (DEFAULTS["max_delay_s"], ("the watch replans when a UAV is predicted to land this many mission "
+                                              "seconds behind the plan", D, False, 1.0, 86400.0)),
+    "energy_margin": (DEFAULTS["energy_margin"], ("plans draw this share more per metre than the model until the "
+                                                  "fleet's legs have measured the noise", D, False, 0.0, 1.0)),
+    "learn_world": (True, ("replan from the fleet's reported state and the vehicles as measured, not the plan's "
+                           "prediction", B)),
 }
 
 
@@ -154,7 +168,7 @@ class PlannerNode(Node):
             inst = Instance.load(path)
         else:
             vp = VehicleParams.from_dict({k: self.get_parameter(k).value for k in VehicleParams.ALL_FIELDS},
-                                         "parameters")
+                                         "parameters").with_reserve(self.get_parameter("battery_reserve").value)
             inst = parse_scenario(self.get_parameter("scenario").value, self.get_parameter("uavs").value,
                                   self.get_parameter("ugvs").value, vp, self.get_parameter("map_file").value)
         inst.frame_id = self.frame_id
@@ -168,6 +182,11 @@ class PlannerNode(Node):
                                            f"{', '.join(registry.available_methods())}")
             if p.name in TEAM_PARAMS:
                 team[TEAM_PARAMS[p.name]] = list(p.value or [])
+            if p.name == "battery_reserve" and hasattr(self, "coordinator"):
+                try:  # tried on the mission: refused (and nothing changed) if a task would be out of reach
+                    self.coordinator.set_battery_reserve(float(p.value))
+                except InputError as e:
+                    return SetParametersResult(successful=False, reason=f"{e.field}: {e.reason}")
         if team and not self._showing_team:
             # the same change as a team `set` message: queued for the next recharge event, or refused now
             uavs, ugvs = self.model.projected_team()
