@@ -1,6 +1,7 @@
 """A disturbed world in the simulated fleet (mission/disturbance.py): hand-computed legs on the tiny
 line instance (10 m/s, 0.1 J/m, 1000 J, UGV 5 m/s, recharge 100 s), the presets and their refusals,
 and a world that replays the same from its seed."""
+import dataclasses
 import math
 
 import pytest
@@ -42,7 +43,7 @@ def test_a_steady_headwind_draws_more_and_the_fleet_reports_the_truth():
     assert visit.data["battery_j"] == pytest.approx(670.0)  # 330 J for the first 3 km
     recharge = f.executed().timings["uav0"][1]
     assert (recharge["arrive_s"], recharge["end_s"]) == pytest.approx((600.0, 700.0))
-    assert f.agents["uav0"].executed[1]["energy_j"] == pytest.approx(330.0)
+    assert f.agents["uav0"].executed[1]["measured"]["leg_j"] == pytest.approx(330.0)
     assert not f.violations
 
 
@@ -149,3 +150,34 @@ def test_presets_and_overrides_parse_and_bad_values_are_refused_with_the_field()
         with pytest.raises(InputError) as e:
             parse_disturbance(text)
         assert e.value.field == field, text
+
+
+def test_the_executed_plan_replays_what_the_world_did_through_the_kernel():
+    """coroute check of a disturbed mission: the simulator flies each leg, drive and recharge as the
+    fleet measured them, so a landing inside the reserve is a broken rule there too, and the times
+    are the executed ones; the model alone would have passed it."""
+    from coroute_ros.simulation.simulator import simulate
+
+    inst = tiny_instance(params={"battery_reserve": 0.4})
+    f, _ = run(inst, Plan.from_dict(plan_doc(*OUT_AND_BACK)),
+               world(uav_power_bias=0.10, ugv_stop_probability=1.0, ugv_stop_mean_s=30.0, recharge_jitter=0.2))
+    done = Plan.from_dict(f.executed().to_dict())  # through the file format
+    replay = simulate(inst, done)
+    broken = [v for v in replay.violations if v.rule != "unvisited"]  # (g1 is never visited in this plan)
+    assert [v.rule for v in broken] == ["battery"] and "below the reserve" in broken[0].message
+    assert replay.timelines["uav0"][1].battery_j == pytest.approx(340.0)
+    assert replay.mission_time_s == pytest.approx(f.executed().mission_time_s)
+    model_only = dataclasses.replace(done, measured=None)
+    assert not [v for v in simulate(inst, model_only, check_claim=False).violations if v.rule == "battery"]
+
+
+def test_a_measured_value_that_is_not_a_number_is_refused_with_its_field():
+    doc = plan_doc({"uav0": [{"visit": "a0", "measured": {"leg_j": "x"}}, {"recharge": "g0", "ugv": "ugv0"}]},
+                   {"ugv0": [{"recharge": "g0", "uav": "uav0", "measured": {"wind": 1}}]})
+    with pytest.raises(InputError) as e:
+        Plan.from_dict(doc)
+    assert e.value.field == "uavs.uav0[0].measured.leg_j"
+    doc["uavs"]["uav0"][0]["measured"] = {"leg_j": 1.0}
+    with pytest.raises(InputError) as e:
+        Plan.from_dict(doc)
+    assert e.value.field == "ugvs.ugv0[0].measured.wind"

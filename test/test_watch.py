@@ -96,18 +96,18 @@ def low_on_the_way(c, share_left: float):
 def test_the_watch_replans_at_once_for_a_landing_predicted_under_the_alarm_and_not_again_for_it():
     c, clock = coordinator(reserve_alarm=0.05)
     agent, t = low_on_the_way(c, 0.02)
-    for dt in (0.0, 1.0):  # two states a wall second apart: the fleet's speed is known
-        clock.now = dt
-        c.on_fleet_state(state_with(c, t + dt * 60.0, {"uav0": agent}))
-    out = c.tick()
+    clock.now = 0.0
+    assert not c.on_fleet_state(state_with(c, t, {"uav0": agent})).jobs  # the fleet's speed is not known yet
+    clock.now = 1.0  # a wall second later: it is
+    out = c.on_fleet_state(state_with(c, t + 60.0, {"uav0": agent}))
     (job,) = out.jobs
     assert "uav0 is predicted to land" in job.reason and "2.0%" in job.reason
     assert out.syncs[-1]["hold"]["t"] == job.horizon_s > t
     assert c.status()["landing_forecasts"]["uav0"]["battery_share"] == pytest.approx(0.02, abs=1e-3)
-    assert not c.tick().jobs  # planning: no second replan
+    assert not c.on_fleet_state(state_with(c, t + 61.0, {"uav0": agent})).jobs  # planning: no second replan
     c.run_job(job)
-    c.on_fleet_state(state_with(c, t + 61.0, {"uav0": agent}))
-    assert not c.tick().jobs  # the same forecast for the same landing: replanned already
+    # the same forecast for the same landing: replanned for already
+    assert not c.on_fleet_state(state_with(c, t + 62.0, {"uav0": agent})).jobs
 
 
 def test_a_landing_with_its_margin_or_the_watch_off_starts_no_replan():
@@ -115,14 +115,12 @@ def test_a_landing_with_its_margin_or_the_watch_off_starts_no_replan():
     agent, t = low_on_the_way(c, 0.08)
     for dt in (0.0, 1.0):
         clock.now = dt
-        c.on_fleet_state(state_with(c, t + dt * 60.0, {"uav0": agent}))
-    assert not c.tick().jobs
+        assert not c.on_fleet_state(state_with(c, t + dt * 60.0, {"uav0": agent})).jobs
     c, clock = coordinator(reserve_alarm=0.05, watch=False)
     agent, t = low_on_the_way(c, 0.0)
     for dt in (0.0, 1.0):
         clock.now = dt
-        c.on_fleet_state(state_with(c, t + dt * 60.0, {"uav0": agent}))
-    assert not c.tick().jobs
+        assert not c.on_fleet_state(state_with(c, t + dt * 60.0, {"uav0": agent})).jobs
 
 
 def test_a_uav_that_is_down_is_lost_at_once_and_its_tasks_replanned():

@@ -298,7 +298,8 @@ class MissionCoordinator:
     # ---- the fleet's state -----------------------------------------------------------------------
     def on_fleet_state(self, state, now: float | None = None) -> Outbox:
         """A fleet state message (a dict, or its JSON): mission time, each reported agent's entry
-        (kind, x, y, mode, step, steps, battery_j), hold, stalled. Unreadable ones are ignored."""
+        (kind, x, y, mode, step, steps, battery_j), hold, stalled. Unreadable ones are ignored. The
+        watch looks at every readable one (its replan comes in the outbox)."""
         now = self.clock() if now is None else now
         try:
             d = json.loads(state) if isinstance(state, (str, bytes)) else state
@@ -316,8 +317,10 @@ class MissionCoordinator:
                 self.agent_states[name] = {**a, "t": self.sim_t}
                 self._progress(cur, name, a, d.get("revision"))
         except (ValueError, TypeError, AttributeError, KeyError):
-            pass
-        return Outbox()
+            return Outbox()
+        out = Outbox()
+        self._watch(out)  # at the fleet's own rate: a leg lasts minutes, a status period may be more at speed
+        return out
 
     def _progress(self, cur, name, a, revision):
         """What the fleet says an agent has done (steps before `step` of its route): visits and a UGV's
@@ -344,7 +347,6 @@ class MissionCoordinator:
         now = self.clock() if now is None else now
         out = Outbox()
         self._check_lost(now, out)
-        self._watch(out)
         fs = self.fleet_state or {}
         if (self.verdict is None and fs.get("stalled") and fs.get("revision") == self._current_number()
                 and not self.planning):
@@ -418,10 +420,12 @@ class MissionCoordinator:
             elif f.late_s > s.max_delay_s:
                 why = f"{f.uav} is predicted to land at {f.point} {f.late_s:.0f} s late"
             if why:
-                out.log("warning", f"{why}: replanning now")
-                self._watched_rev = cur.number
-                self._alarmed[f.uav] = f.battery_j
+                jobs = len(out.jobs)
                 self._replan_now(why, out, force=True)
+                if len(out.jobs) > jobs:  # (not before the fleet's speed is known: the hold needs it)
+                    out.log("warning", f"{why}: replanning now")
+                    self._watched_rev = cur.number
+                    self._alarmed[f.uav] = f.battery_j
                 return
 
     def _replan_now(self, reason: str, out: Outbox, force: bool = False):

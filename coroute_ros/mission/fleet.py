@@ -157,7 +157,7 @@ class Fleet:
         if a.kind == "uav":
             if a.mode == WAITING and route[a.k].action == VISIT:  # landed for nothing: the landing is a visit
                 a.executed.append({"visit": route[a.k].point, "arrive_s": a.arrived_s, "start_s": a.arrived_s,
-                                   "end_s": a.arrived_s})
+                                   "end_s": a.arrived_s, "measured": dict(a.leg)})
                 a.mode, a.t_free, a.k = IDLE, max(a.arrived_s, self.t), a.k + 1
             return
         if a.mode == WAITING:
@@ -255,7 +255,7 @@ class Fleet:
                 self._land_or_visit(a, evs)
             elif a.mode == DRIVING:
                 a.mode, a.x, a.y = WAITING, a.path[-1][1], a.path[-1][2]
-                a.node, a.arrived_s = a.path[-1][3], a.t1
+                a.node, a.arrived_s, a.leg = a.path[-1][3], a.t1, {"drive_s": a.t1 - a.t0}
                 if a.released:  # its recharge was dropped: stop here, go on with the new route
                     a.mode, a.t_free, a.released = IDLE, a.t1, False
                     evs.append(Event(a.t1, "arrived", a.name, {"node": a.node, "released": True}))
@@ -320,12 +320,12 @@ class Fleet:
             self._violate(a, "battery_reserve", f"landed at {s.point} inside the reserve: {a.battery:.1f} J left, "
                           f"{self.rules.reserve_j:.1f} J to keep", evs)
         # what the world took (the model may differ): the fleet measures it, as a real one logs it
-        leg = {"leg_s": a.t1 - a.t0, "energy_j": a.energy}
+        leg = {"leg_s": a.t1 - a.t0, "leg_j": a.energy}
         said = {"leg_m": math.hypot(a.path[-1][1] - a.path[0][1], a.path[-1][2] - a.path[0][2]), "leg_s": a.t1 - a.t0,
                 "leg_j": a.energy, "battery_j": a.battery}
         if s.action == VISIT:
             a.mode = IDLE
-            a.executed.append({"visit": s.point, "arrive_s": a.t1, "start_s": a.t1, "end_s": a.t1, **leg})
+            a.executed.append({"visit": s.point, "arrive_s": a.t1, "start_s": a.t1, "end_s": a.t1, "measured": leg})
             evs.append(Event(a.t1, "visit", a.name, {"point": s.point, "step": a.k, **said}))
             a.k += 1
             return
@@ -373,10 +373,11 @@ class Fleet:
         s = a.route[a.k]
         rec = {"recharge": s.point, ("ugv" if a.kind == "uav" else "uav"): a.partner,
                "arrive_s": a.arrived_s, "start_s": a.t0, "end_s": a.rc_end}
+        rec["measured"] = {**a.leg, "recharge_s": a.rc_end - a.t0}
         if a.kind == "uav":
-            rec.update(a.leg)
+            rec["measured"]["battery_after_j"] = self._full_j()
         a.executed.append(rec)
-        a.mode, a.t_free, a.k = IDLE, a.rc_end, a.k + 1
+        a.mode, a.t_free, a.k, a.leg = IDLE, a.rc_end, a.k + 1, {}
         if a.kind == "uav":
             a.battery = self._full_j()
             evs.append(Event(a.rc_end, "recharge_end", a.name, {"ugv": a.partner, "point": s.point,
@@ -429,9 +430,11 @@ class Fleet:
         for n, a in self.agents.items():
             ends.append(a.executed[-1]["end_s"] if a.executed else self._start_ready(n))
         info = {"method": "executed", "revision": self.revision, "measured_mission_time_s": max(ends)}
-        if not self.world.disturbance.is_none:  # the world that replays it (mission/disturbance.py)
+        if not self.world.disturbance.is_none:  # the world that played it (mission/disturbance.py)
             info["world"] = self.world.to_dict()
-        return Plan(self.instance.name, uavs, ugvs, max(ends), info, timings)
+        # what each leg, drive and recharge took in that world: the simulator replays the plan with it
+        measured = {n: [d.get("measured") for d in a.executed] for n, a in self.agents.items()}
+        return Plan(self.instance.name, uavs, ugvs, max(ends), info, timings, measured)
 
     def executed_for_check(self) -> Plan:
         """`executed()` with its mission time claimed only where the plan format can state it: an agent

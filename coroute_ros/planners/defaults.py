@@ -46,7 +46,7 @@ PAIR_SEARCH_MAX_TASKS = 60
 # the planner node flies a disturbed world (docs/ROS.md, A world that is not the model; measured by
 # bench/disturbances.py, docs/RESULTS.md): the share of the battery every landing keeps, and the
 # watch's alarms: a landing predicted under RESERVE_ALARM of the battery, or MAX_DELAY_S behind the plan
-BATTERY_RESERVE = 0.05
+BATTERY_RESERVE = 0.10
 RESERVE_ALARM = 0.05
 MAX_DELAY_S = 120.0
 # plans draw this much more per metre than the model until the fleet's legs have measured the noise

@@ -43,6 +43,8 @@ class Plan:
     mission_time_s: float | None = None
     planner: dict = field(default_factory=dict)
     timings: dict | None = None  # optional per-agent step times for display, from the simulator
+    # optional per-agent, per-step what the world did (an executed plan): MEASURED keys, or None
+    measured: dict | None = None
 
     def to_dict(self) -> dict:
         def steps(agent_kind, name, seq):
@@ -52,6 +54,9 @@ class Plan:
                 d = s.to_dict(agent_kind)
                 if times is not None and k < len(times):
                     d.update({key: round(float(times[k][key]), 3) for key in ("arrive_s", "start_s", "end_s")})
+                seen = (self.measured or {}).get(name)
+                if seen is not None and k < len(seen) and seen[k]:
+                    d["measured"] = {key: float(v) for key, v in seen[k].items()}
                 out.append(d)
             return out
 
@@ -86,24 +91,28 @@ class Plan:
         mt = data.get("mission_time_s")
         if mt is not None and (isinstance(mt, bool) or not isinstance(mt, (int, float)) or not math.isfinite(mt)):
             raise PlanError("mission_time_s", "must be a finite number")
-        uavs = _parse_routes(data.get("uavs", {}), "uavs", "ugv")
-        ugvs = _parse_routes(data.get("ugvs", {}), "ugvs", "uav")
-        return cls(instance, uavs, ugvs, None if mt is None else float(mt), planner)
+        uavs, seen_u = _parse_routes(data.get("uavs", {}), "uavs", "ugv")
+        ugvs, seen_g = _parse_routes(data.get("ugvs", {}), "ugvs", "uav")
+        seen = {**seen_u, **seen_g}
+        return cls(instance, uavs, ugvs, None if mt is None else float(mt), planner, None,
+                   seen if any(any(m) for m in seen.values()) else None)
 
 
 def _parse_routes(data, key: str, partner_key: str) -> dict:
     if not isinstance(data, dict):
         raise PlanError(key, "must be an object of agent name -> list of steps")
-    out = {}
+    out, measured = {}, {}
     for name, seq in data.items():
         fld = f"{key}.{name}"
         if not isinstance(seq, list):
             raise PlanError(fld, "must be a list of steps")
         steps = []
+        measured[name] = []
         for k, s in enumerate(seq):
             sf = f"{fld}[{k}]"
             if not isinstance(s, dict):
                 raise PlanError(sf, "must be an object")
+            measured[name].append(_parse_measured(s.get("measured"), sf + ".measured"))
             if VISIT in s and key == "uavs":
                 if not isinstance(s[VISIT], str):
                     raise PlanError(sf + ".visit", "must be a task id")
@@ -119,4 +128,20 @@ def _parse_routes(data, key: str, partner_key: str) -> dict:
                 allowed = "'visit' or 'recharge'" if key == "uavs" else "'recharge'"
                 raise PlanError(sf, f"must be a {allowed} step")
         out[name] = steps
-    return out
+    return out, measured
+
+
+MEASURED = ("leg_s", "leg_j", "drive_s", "recharge_s", "battery_after_j")  # docs/PROBLEM.md section 4
+
+
+def _parse_measured(data, fld: str) -> dict | None:
+    if data is None:
+        return None
+    if not isinstance(data, dict):
+        raise PlanError(fld, "must be an object")
+    for k, v in data.items():
+        if k not in MEASURED:
+            raise PlanError(f"{fld}.{k}", f"unknown; expected one of {', '.join(MEASURED)}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+            raise PlanError(f"{fld}.{k}", "must be a finite number >= 0")
+    return {k: float(v) for k, v in data.items()}

@@ -113,14 +113,22 @@ def simulate(inst: Instance, plan: Plan, check_claim: bool = True) -> SimResult:
         # Structural errors make times meaningless; report them alone.
         return SimResult(float("nan"), {}, violations, visited)
 
+    seen = plan.measured or {}
+
+    def world(name, k) -> dict:
+        """What the world did at step k of `name` (an executed plan), else {}: the model's times stand."""
+        steps = seen.get(name)
+        return (steps[k] if steps is not None and k < len(steps) else None) or {}
+
     def advance_uav(u: _Uav):
         """Fly visit steps until the next recharge step (landing there) or the end."""
         while u.k < len(u.steps):
             s = u.steps[u.k]
             j = inst.index(s.point)
             d = fly[u.pos, j]
-            depart, arrive = u.t, u.t + rules.flight_s(d)
-            u.battery -= rules.energy_j(d)
+            w = world(u.name, u.k)
+            depart, arrive = u.t, u.t + w.get("leg_s", rules.flight_s(d))
+            u.battery -= w.get("leg_j", rules.energy_j(d))
             if not rules.battery_ok(u.battery):
                 violations.append(Violation(u.name, u.k, "battery", battery_message(rules, s.point, u.battery)))
             if s.action == RECHARGE:
@@ -144,15 +152,17 @@ def simulate(inst: Instance, plan: Plan, check_claim: bool = True) -> SimResult:
                     break  # the UAV has not reached this recharge yet
                 point = inst.task(s.point)
                 drive = road[g.node, point.road_node]
-                g_arrive = g.t + rules.drive_s(drive)
+                g_arrive = g.t + world(g.name, g.k).get("drive_s", rules.drive_s(drive))
                 u_depart, u_arrive, u_battery = u.landing
                 start, end = rules.recharge(u_arrive, g_arrive, u_battery)
+                w = world(u.name, u.k)
+                end = start + w.get("recharge_s", end - start)
                 path = inst.roads.path(g.node, point.road_node)
                 g.timeline.append(StepTiming(RECHARGE, s.point, u.name, g.t, g_arrive, start, end, None, path))
                 u.timeline.append(StepTiming(RECHARGE, s.point, g.name, u_depart, u_arrive, start, end, u_battery))
                 visited.add(s.point)
                 g.node, g.t, g.k = point.road_node, end, g.k + 1
-                u.t, u.battery, u.k, u.landing = end, rules.full_j, u.k + 1, None
+                u.t, u.battery, u.k, u.landing = end, min(w.get("battery_after_j", rules.full_j), rules.full_j), u.k + 1, None
                 advance_uav(u)
                 progress = True
 
