@@ -1,6 +1,6 @@
-"""Whole missions in a disturbed world, in-process (`coroute bench --suite disturbances`,
-bench/disturbances.py): the planner node's coordinator (mission/coordinator.py) and the mock
-fleet's body (mission/fleet.py), with no DDS between them, so hundreds of missions fit in minutes.
+"""Whole missions in a disturbed world, in-process (`coroute bench --suite disturbances`): the
+planner node's coordinator (mission/coordinator.py) and the mock fleet's body (mission/fleet.py),
+with no DDS between them, so hundreds of missions fit in minutes.
 
 The fleet runs in steps of `TICK_S` mission seconds; after each, the coordinator hears its events
 and its state and ticks (the watch looks then), as the nodes do at their own rates. New task
@@ -133,3 +133,120 @@ def run_mission(inst, new_tasks: str, preset: str, world_seed: int, settings: Pl
     return MissionOutcome(complete, stats["lost"], breaches, float(ex.mission_time_s), coord.model.replans,
                           stats["watch"], stats["failed"], stats["worst"], time.perf_counter() - t0,
                           list(coord.latencies[1:]))
+
+
+PRESETS_SWEPT = ("none", "calm", "windy", "gusty")
+RESERVES_SWEPT = (0.0, 0.05, 0.10, 0.15, 0.20)
+
+
+def sweep_settings(method: str, options: dict, reserve: float, watch: bool) -> PlannerSettings:
+    """A cell's planner: `watch` on is today's planner node (the watch, the learned vehicles, the
+    margin); off, the planner that replans only for queued changes, from the plan's prediction."""
+    off = {} if watch else {"energy_margin": 0.0}
+    known = {k: options[k] for k in ("samples",) if k in options}
+    budget = float(options.get("time_limit", 0.5))
+    return PlannerSettings(method=method, replan_time_budget=budget, battery_reserve=reserve, watch=watch,
+                           learn_world=watch, **known, **off)
+
+
+def sweep(config, missions: int, method: str, options: dict, out, presets=PRESETS_SWEPT, reserves=RESERVES_SWEPT,
+          seed_base: int = 10000, progress=None) -> str:
+    """Presets x reserves x watch (off, on) over `missions` missions of `config` (bench/suites.Config):
+    writes OUT/disturbances.csv (a row a mission), OUT/summary.md (a row a cell) and
+    OUT/disturbances.png; returns the summary. Each mission's time is compared with the same mission
+    undisturbed, planned with no reserve and no watch."""
+    import csv
+    from pathlib import Path
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    size = (config.aerial, config.ground, config.uavs, config.ugvs)
+    drawn = [mission_instance(*size, seed_base + k) for k in range(missions)]
+    reference = [run_mission(*drawn[k], "none", k, sweep_settings(method, options, 0.0, False)).mission_s
+                 for k in range(missions)]
+    cells = [(p, float(r), w) for p in presets for r in reserves for w in (False, True)]
+    rows = []
+    for n, (preset, reserve, watch) in enumerate(cells, 1):
+        for k in range(missions):
+            o = run_mission(*drawn[k], preset, k, sweep_settings(method, options, reserve, watch))
+            lat = sorted(o.latencies_s)
+            rows.append({"preset": preset, "reserve": reserve, "watch": int(watch), "mission": k,
+                         "complete": int(o.complete), "uavs_lost": o.uavs_lost, "reserve_breaches": o.reserve_breaches,
+                         "mission_min": round(o.mission_s / 60, 2), "undisturbed_min": round(reference[k] / 60, 2),
+                         "replans": o.replans, "watch_replans": o.watch_replans, "failed_replans": o.failed_replans,
+                         "worst_margin": round(o.worst_margin, 4),
+                         "latency_p95_s": round(lat[int(0.95 * (len(lat) - 1))], 4) if lat else 0.0})
+        if progress is not None:
+            progress(n, len(cells))
+    with open(out / "disturbances.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    title = f"{config.size} {config.team}, {method} {options}, {missions} missions a cell"
+    (out / "title.txt").write_text(title + "\n")
+    return report(out)
+
+
+def report(out) -> str:
+    """OUT/summary.md and OUT/disturbances.png from OUT/disturbances.csv (and OUT/title.txt); the summary."""
+    import csv
+    import statistics
+    from pathlib import Path
+
+    out = Path(out)
+    with open(out / "disturbances.csv", newline="") as fh:
+        rows = [{k: (v if k == "preset" else float(v)) for k, v in r.items()} for r in csv.DictReader(fh)]
+    title = (out / "title.txt").read_text().strip() if (out / "title.txt").exists() else out.name
+    presets = list(dict.fromkeys(r["preset"] for r in rows))
+    reserves = sorted({r["reserve"] for r in rows})
+    missions = len({r["mission"] for r in rows})
+    lines = [f"{title}; time against the same missions undisturbed with no reserve and no watch", "",
+             "| world | reserve | watch | complete | missions losing a UAV | UAVs lost | reserve breaches "
+             "| time vs undisturbed (no loss) | replans | of them the watch's | replan p95 (s) | worst landing |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    summary = {}
+    for preset in presets:
+        for reserve in reserves:
+            for watch in (False, True):
+                cell = [r for r in rows if (r["preset"], r["reserve"], r["watch"]) == (preset, reserve, float(watch))]
+                if not cell:
+                    continue
+                safe = [r for r in cell if r["complete"] and not r["uavs_lost"]]
+                cost = (statistics.mean(r["mission_min"] / r["undisturbed_min"] - 1 for r in safe) if safe
+                        else float("nan"))
+                c = summary[(preset, reserve, watch)] = {
+                    "complete": int(sum(r["complete"] for r in cell)), "losing": sum(1 for r in cell if r["uavs_lost"]),
+                    "lost": int(sum(r["uavs_lost"] for r in cell)),
+                    "breaches": int(sum(r["reserve_breaches"] for r in cell)), "cost": cost,
+                    "replans": statistics.mean(r["replans"] for r in cell),
+                    "watch": statistics.mean(r["watch_replans"] for r in cell),
+                    "p95": max(r["latency_p95_s"] for r in cell), "worst": min(r["worst_margin"] for r in cell)}
+                lines.append(f"| {preset} | {reserve:.0%} | {'on' if watch else 'off'} | {c['complete']}/{len(cell)} | "
+                             f"{c['losing']} | {c['lost']} | {c['breaches']} | {cost:+.1%} | {c['replans']:.1f} | "
+                             f"{c['watch']:.1f} | {c['p95']:.2f} | {c['worst']:.3f} |")
+    text = "\n".join(lines) + "\n"
+    (out / "summary.md").write_text(text)
+    _plot(summary, presets, reserves, missions, title.split(" {")[0], out / "disturbances.png")
+    return text
+
+
+def _plot(summary, presets, reserves, missions, title, path):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    rs = [100 * r for r in reserves]
+    for n, preset in enumerate(presets):
+        colour = f"C{n}"  # one colour a world; the watch off dashed, on solid
+        for watch, style in ((False, "--"), (True, "-")):
+            cells = [summary[(preset, float(r), watch)] for r in reserves]
+            label = f"{preset}, watch {'on' if watch else 'off'}"
+            ax1.plot(rs, [c["losing"] / missions for c in cells], style, color=colour, marker="o", label=label)
+            ax2.plot(rs, [100 * c["cost"] for c in cells], style, color=colour, marker="o", label=label)
+    ax1.set(xlabel="battery reserve (%)", ylabel="share of missions losing a UAV", title=f"UAVs lost ({title})")
+    ax2.set(xlabel="battery reserve (%)", ylabel="mission time vs undisturbed (%)", title="the time safety costs")
+    ax2.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

@@ -101,6 +101,11 @@ SUITES = {
                       instances=6, methods="greedy-construct,bilevel-ts,drl:samples=1024",
                       description="U15G5 2-1, U45G15 1-1 and 2-1 under the paper's and seven other vehicle sets "
                                   "(problem/vehicle_sets.py)"),
+    "disturbances": Suite("disturbances", (Config(15, 5, 2, 1), Config(45, 15, 2, 1), Config(45, 15, 4, 2)),
+                          instances=20, methods="drl:samples=128:time_limit=0.5",
+                          description="whole missions in a disturbed world (presets none, calm, windy, gusty x "
+                                      "battery reserve 0-20 % x the watch off/on), planner and simulated fleet "
+                                      "in-process (coroute_ros/bench/disturbances.py)"),
     "smoke": Suite("smoke", (Config(6, 4, 1, 1), Config(6, 4, 2, 2)), instances=3,
                    methods="greedy-construct,bilevel-gls:time_limit=0.5",
                    description="CI: 3 tiny instances, two teams, short limits"),

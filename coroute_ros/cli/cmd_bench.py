@@ -60,6 +60,8 @@ def run(args) -> int:
                                  f"{len(road_map.ground_nodes)} (coroute map import --ground)")
         configs = [dataclasses.replace(c, map_file=str(args.map)) for c in configs]
     out = args.out or f"bench_out/{suite.name}"
+    if suite.name == "disturbances":
+        return _disturbances(configs, n, specs, out, args)
     counts = run_bench(configs, n, specs, out, jobs=args.jobs, seed_base=args.seed_base,
                        progress=not args.no_progress)
     title = f"coroute bench --suite {suite.name}"
@@ -82,3 +84,26 @@ def _gaps(out_dir) -> str:
 
     rows = read_rows(f"{out_dir}/{CSV_NAME}")
     return optimum.append_to_report(out_dir, rows) + vehicles.append_to_report(out_dir, rows)
+
+
+def _disturbances(configs, missions: int, specs, out, args) -> int:
+    """Whole disturbed missions (coroute_ros/bench/disturbances.py): one folder a configuration."""
+    from pathlib import Path
+
+    from ..bench.disturbances import sweep
+    from ..problem.errors import InputError
+
+    if len(specs) != 1:
+        raise InputError("--methods", "the disturbances suite flies one planner; give one method")
+    if args.map:
+        raise InputError("--map", "the disturbances suite runs on the paper's roads")
+    for c in configs:
+        def progress(n, total, name=c.name):
+            if not args.no_progress:
+                print(f"\r{name}: {n}/{total} cells", end="", file=sys.stderr, flush=True)
+        text = sweep(c, missions, specs[0].method, specs[0].options, Path(out) / c.name.replace(" ", "_"),
+                     seed_base=args.seed_base, progress=progress)
+        if not args.no_progress:
+            print(file=sys.stderr)
+        print(text)
+    return 0
