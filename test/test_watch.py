@@ -136,23 +136,24 @@ def test_a_uav_that_is_down_is_lost_at_once_and_its_tasks_replanned():
     assert job.reason == "uav1 down" and any("battery ran empty" in text for _, text in out.logs)
 
 
-def test_a_world_measured_unlike_the_plan_replans_at_the_next_recharge_event():
-    c, clock = coordinator(energy_margin=0.1)  # planned with 10 % more per metre until the noise is measured
+def legs_then_a_recharge(c, factor: float):
+    """Four legs drawing `factor` times the model's energy, then a recharge event: its outbox."""
     link = EventOutbox()
-    for k in range(4):  # legs exactly as the model flies them: no noise, no margin needed
+    epm = c.model.base.params.energy_per_m
+    for k, noise in enumerate((1.0, 1.02, 0.98, 1.0)):
         c.on_event(link.add({"t": 10.0 * k, "type": "visit", "agent": "uav0", "point": "g0", "step": k,
-                             "leg_m": 1000.0, "leg_s": 100.0, "leg_j": 1000.0 * c.model.base.params.energy_per_m,
-                             "battery_j": 1.0}))
-    out = c.on_event(link.add({"t": 50.0, "type": "recharge_start", "agent": "uav0", "ugv": "ugv0", "point": "g0",
-                               "end_s": 950.0, "step": 4, "ugv_step": 0}))
-    (job,) = out.jobs
+                             "leg_m": 1000.0, "leg_s": 100.0, "leg_j": 1000.0 * epm * factor * noise, "battery_j": 1.0}))
+    return c.on_event(link.add({"t": 50.0, "type": "recharge_start", "agent": "uav0", "ugv": "ugv0", "point": "g0",
+                                "end_s": 950.0, "step": 4, "ugv_step": 0}))
+
+
+def test_a_world_that_draws_more_than_planned_replans_at_the_next_recharge_event():
+    c, _ = coordinator(energy_margin=0.02)  # planned with 2 % more per metre until the noise is measured
+    (job,) = legs_then_a_recharge(c, 1.15).jobs  # a 15 % headwind: the plan no longer holds
     assert job.horizon_s == 950.0
-    # planned for the measured world: no margin any more, so nothing moves at the next event
-    c2, _ = coordinator(energy_margin=0.0)
-    link2 = EventOutbox()
-    out2 = c2.on_event(link2.add({"t": 50.0, "type": "recharge_start", "agent": "uav0", "ugv": "ugv0",
-                                  "point": "g0", "end_s": 950.0, "step": 4, "ugv_step": 0}))
-    assert not out2.jobs
+    # a world kinder than planned (no wind, little noise) keeps its safe plan until the next replan
+    c2, _ = coordinator(energy_margin=0.1)
+    assert not legs_then_a_recharge(c2, 1.0).jobs
 
 
 def test_the_battery_reserve_is_live_and_a_reserve_that_leaves_a_task_out_of_reach_is_refused():
