@@ -24,7 +24,7 @@ from ..problem.errors import InputError
 from ..problem.instance import (AERIAL, GROUND, Instance, MissionState, Task, Team, UavState,
                                 UgvState, aerial_position)
 from ..simulation.plan import Plan
-from ..simulation.rules import rules_of
+from ..simulation.rules import Rules, rules_of
 from ..simulation.simulator import StepTiming, simulate
 from .commit import Commitment, commitment, recharge_pairs, state_after
 from .measured import measured_state
@@ -395,7 +395,7 @@ class MissionModel:
                 notes.extend(said)
                 measured = True
             if measured:
-                state, params = self._within_reach(state, params, full, notes)
+                state = self._within_reach(state, params, full, notes)
             if self.lost:
                 visited = visited & trusted
             # plan only what is open: visited aerial points drop out (ground points stay: recharge spots), so
@@ -413,14 +413,14 @@ class MissionModel:
                        com, pplan, ptl, full, measured)
 
     @staticmethod
-    def _within_reach(state: MissionState, params, whole: Instance, notes: list) -> tuple:
-        """(state, params) with every UAV's battery within what its battery holds. A UAV that cannot
+    def _within_reach(state: MissionState, params, whole: Instance, notes: list) -> MissionState:
+        """`state` with every UAV's battery within what its battery holds. A UAV that cannot
         reach a ground point keeping the reserve (it is already inside it) is planned with just the
         reserve plus the flight to its nearest ground point: the one move that leaves it is to land
         there, which it can (its battery reaches it), and the rest of the team keeps the reserve."""
         uavs = {}
         ground = whole.ground_indices
-        reserve_j = params.battery_reserve * params.uav_battery_j
+        reserve_j = Rules(params).reserve_j
         for name, u in state.uavs.items():
             battery = min(u.battery_j, params.uav_battery_j)
             home_j = float(whole.flight_distances[whole.index(u.at), ground].min()) * params.energy_per_m
@@ -430,7 +430,7 @@ class MissionModel:
                              "lands at the nearest ground point")
                 battery = min(params.uav_battery_j, home_j + reserve_j)
             uavs[name] = UavState(u.at, u.ready_s, battery)
-        return MissionState(state.time_s, state.visited, uavs, state.ugvs), params
+        return MissionState(state.time_s, state.visited, uavs, state.ugvs)
 
     def _lost_done(self, plan: Plan) -> dict:
         """Lost agent -> the steps of its route it has done (or started: a recharge), as the fleet
