@@ -2,7 +2,8 @@
 
 One CSV row per (config, instance, method). A plan that simulate() rejects, or a planner that
 raises, is a failure row (status 'infeasible' or 'error'), never dropped. Rows are appended as they
-finish, so an interrupted run resumes: rows already in the CSV are skipped.
+finish, so an interrupted run resumes: rows already in the CSV are skipped. Each row names its run
+(`run`), and OUT/runs.jsonl says where and how that run ran (bench/machine.py).
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from .suites import SEED_BASE, Config
 
 CSV_NAME = "results.csv"
 FIELDS = ["config", "group", "team", "instance", "seed", "instance_name", "method", "status",
-          "mission_time_min", "seconds", "fallback", "message", "bound_min"]
+          "mission_time_min", "seconds", "fallback", "message", "bound_min", "run"]
 OK, INFEASIBLE, ERROR = "ok", "infeasible", "error"
 UNAVAILABLE = "unavailable"  # the method refused its setup (InputError, e.g. no trained model): not a row
 
@@ -147,8 +148,12 @@ def _header(path: Path) -> list | None:
 
 
 def run_bench(configs, instances: int, specs, out_dir, jobs: int = 1, seed_base: int = SEED_BASE,
-              progress: bool = True, log=None) -> dict:
-    """Run every (config, instance, method) not yet in OUT/results.csv. Returns counts."""
+              progress: bool = True, log=None, command: str | None = None) -> dict:
+    """Run every (config, instance, method) not yet in OUT/results.csv. Returns counts.
+
+    `command` (the command line) goes into the run's record in OUT/runs.jsonl, with the machine."""
+    from . import machine
+
     log = log or (lambda msg: print(msg, file=sys.stderr))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -164,6 +169,10 @@ def run_bench(configs, instances: int, specs, out_dir, jobs: int = 1, seed_base:
     skipped = sum(1 for c in configs for k in range(instances) for s in usable if (c.name, k, s.label) in done)
     header = _header(path)
     new_file = header is None
+    run = machine.start_run(out, command or " ".join(sys.argv), jobs)
+    threads = set()
+    if todo:
+        machine.write_run(out, run)
     counts = {"ran": 0, "skipped": skipped, "failed": 0,
               "unavailable": [label for label, why in avail.items() if why]}
     bar = None
@@ -187,6 +196,7 @@ def run_bench(configs, instances: int, specs, out_dir, jobs: int = 1, seed_base:
                     log(f"coroute bench: method {row['method']} unavailable: {row['message']}")
                     counts["unavailable"].append(row["method"])
                 return
+            row["run"] = run["run"]
             writer.writerow(row)
             f.flush()
             counts["ran"] += 1
@@ -197,10 +207,15 @@ def run_bench(configs, instances: int, specs, out_dir, jobs: int = 1, seed_base:
 
         if jobs <= 1 or len(todo) <= 1:
             for args in todo:
-                record(run_one(*args))
+                row = run_one(*args)
+                if machine.torch_threads():
+                    threads.add(machine.torch_threads())
+                record(row)
         else:
             env_threads = os.environ.get("OMP_NUM_THREADS")
             os.environ.setdefault("OMP_NUM_THREADS", "1")
+            # each worker's torch threads: learning/planner.py takes at most 2, or COROUTE_TORCH_THREADS
+            threads.add(int(os.environ.get("COROUTE_TORCH_THREADS") or min(2, int(os.environ["OMP_NUM_THREADS"]))))
             try:
                 with ProcessPoolExecutor(max_workers=jobs) as pool:
                     futures = [pool.submit(_run_one_star, a) for a in todo]
@@ -211,4 +226,13 @@ def run_bench(configs, instances: int, specs, out_dir, jobs: int = 1, seed_base:
                     os.environ.pop("OMP_NUM_THREADS", None)
     if bar is not None:
         bar.close()
+    if todo:
+        if threads:
+            run["machine"]["torch_threads"] = max(threads) if len(threads) == 1 else "-".join(map(str, sorted(threads)))
+        try:
+            run["machine"]["load_avg_end"] = round(os.getloadavg()[0], 2)
+        except OSError:
+            pass
+        run["rows"] = counts["ran"]
+        machine.write_run(out, run)
     return counts

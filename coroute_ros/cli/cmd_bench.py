@@ -63,7 +63,7 @@ def run(args) -> int:
     if suite.name == "disturbances":
         return _disturbances(configs, n, specs, out, args)
     counts = run_bench(configs, n, specs, out, jobs=args.jobs, seed_base=args.seed_base,
-                       progress=not args.no_progress)
+                       progress=not args.no_progress, command=_command_line())
     title = f"coroute bench --suite {suite.name}"
     try:
         text = write_report(out, include_paper=not args.no_paper, title=title) + _gaps(out)
@@ -74,6 +74,13 @@ def run(args) -> int:
           f"{counts['failed']} failed" + (f"; unavailable: {', '.join(counts['unavailable'])}"
                                           if counts["unavailable"] else ""), file=sys.stderr)
     return 1 if counts["failed"] else 0
+
+
+def _command_line() -> str:
+    """This command as a user would type it (for the run's record in runs.jsonl)."""
+    import shlex
+
+    return "coroute " + " ".join(shlex.quote(a) for a in sys.argv[1:])
 
 
 def _gaps(out_dir) -> str:
