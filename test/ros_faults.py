@@ -29,13 +29,17 @@ def ros_args(params: dict, namespace: str = "") -> list:
 class Mission:
     """Processes started with `start(role)`, stopped by `close()`; logs under `tmp`."""
 
-    def __init__(self, tmp: Path, salt: int, planner: dict, fleet: dict, namespace: str = ""):
+    def __init__(self, tmp: Path, salt: int, planner: dict, fleet: dict, namespace: str = "", env: dict | None = None,
+                 wrap: dict | None = None):
+        """`env`: more environment for the processes (it wins); `wrap`: role -> the argv its command runs under
+        (e.g. `ip netns exec NS`: each role on a network of its own)."""
         tmp.mkdir(parents=True, exist_ok=True)
         self.tmp = tmp
         self.namespace = namespace
         self.domain = domain_for(salt)
-        self.env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(self.domain),
-                        PYTHONUNBUFFERED="1")
+        self.env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": str(self.domain),
+                    "PYTHONUNBUFFERED": "1", **(env or {})}
+        self.wrap = dict(wrap or {})
         os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(self.domain))
         self.params = {"planner": {"state_file": str(tmp / "mission.json"), "status_period": 0.2, **planner},
                        "fleet": {"state_file": str(tmp / "fleet.json"), "out_dir": str(tmp), "exit_on_complete": True,
@@ -59,8 +63,8 @@ class Mission:
         log = open(self.tmp / f"{role}{self.starts[role]}.log", "w")
         self.logs.append(log)
         module = {"planner": "coroute_ros.ros.planner_node", "fleet": "coroute_ros.ros.mock_fleet_node"}[role]
-        self.procs[role] = subprocess.Popen([PY, "-m", module] + ros_args(self.params[role], self.namespace), cwd=ROOT,
-                                            env=self.env,
+        self.procs[role] = subprocess.Popen([*self.wrap.get(role, ()), PY, "-m", module]
+                                            + ros_args(self.params[role], self.namespace), cwd=ROOT, env=self.env,
                                             stdout=log, stderr=subprocess.STDOUT)
         return self.procs[role]
 
