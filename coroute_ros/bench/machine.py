@@ -56,6 +56,8 @@ def machine(jobs: int) -> dict:
 def start_run(out_dir, command: str, jobs: int) -> dict:
     """A new run record (not yet written): its id is the UTC time it started."""
     stamp = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    if os.environ.get("COROUTE_TORCH_THREADS"):  # what the learned planners use (learning/planner.py)
+        command = f"COROUTE_TORCH_THREADS={os.environ['COROUTE_TORCH_THREADS']} {command}"
     commit = _git("rev-parse", "--short", "HEAD")
     dirty = bool(_git("status", "--porcelain", "--untracked-files=no", "--", "coroute_ros", "models"))
     return {"run": stamp, "date": stamp[:10], "commit": commit, "dirty": dirty, "command": command,
@@ -86,7 +88,7 @@ def read_runs(out_dir) -> dict:
 def describe(record: dict) -> str:
     """'AMD EPYC, 2 cores, 1 torch thread, 1 job' (what is known of a run's machine)."""
     m = record.get("machine") or {}
-    parts = [m.get("cpu") or "CPU model not recorded"]
+    parts = [m.get("cpu") or "a machine whose CPU model was not recorded"]
     if m.get("cores"):
         parts.append(f"{m['cores']} cores")
     t = m.get("torch_threads")

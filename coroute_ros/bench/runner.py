@@ -208,7 +208,7 @@ def run_bench(configs, instances: int, specs, out_dir, jobs: int = 1, seed_base:
         if jobs <= 1 or len(todo) <= 1:
             for args in todo:
                 row = run_one(*args)
-                if machine.torch_threads():
+                if args[2].method.startswith("drl") and machine.torch_threads():  # the learned planners
                     threads.add(machine.torch_threads())
                 record(row)
         else:

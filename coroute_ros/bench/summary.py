@@ -165,8 +165,21 @@ def write_report(out_dir, include_paper: bool = True, title: str | None = None) 
     text = markdown(stats, include_paper, title)
     pngs = plots(stats, out_dir / "plots")
     text += "\nPlots: " + ", ".join(f"plots/{p.name}" for p in pngs) + "\n"
+    text += runs_section(out_dir, {r.get("run") or "" for r in rows})
     (out_dir / "summary.md").write_text(text)
     return text
+
+
+def runs_section(out_dir, used=None) -> str:
+    """Where each run of OUT/results.csv ran (OUT/runs.jsonl): times are only comparable within one."""
+    from . import machine
+
+    runs = machine.read_runs(out_dir)
+    lines = [f"- {rid}: {r.get('date', '?')}, commit {r.get('commit') or '?'}, {machine.describe(r)}; "
+             f"`{r.get('command', '?')}`" for rid, r in runs.items() if used is None or rid in used]
+    if not lines:
+        return ""
+    return "\nRuns (the `run` column; seconds are comparable only within one run):\n\n" + "\n".join(lines) + "\n"
 
 
 def save_figure(fig, path) -> Path:

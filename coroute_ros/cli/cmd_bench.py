@@ -84,19 +84,22 @@ def _command_line() -> str:
 
 
 def _gaps(out_dir) -> str:
-    """The optimality-gap table, when the results hold an exact or lower-bound reference, and the
-    vehicle-set table, when they hold more than one vehicle set."""
-    from ..bench import optimum, vehicles
+    """The optimality-gap table, when the results hold an exact or lower-bound reference, the
+    vehicle-set table, when they hold more than one vehicle set, and the gaps to the best known plan,
+    when they hold its reference methods."""
+    from ..bench import best_known, optimum, vehicles
     from ..bench.runner import CSV_NAME, read_rows
 
     rows = read_rows(f"{out_dir}/{CSV_NAME}")
-    return optimum.append_to_report(out_dir, rows) + vehicles.append_to_report(out_dir, rows)
+    return (optimum.append_to_report(out_dir, rows) + vehicles.append_to_report(out_dir, rows)
+            + best_known.append_to_report(out_dir, rows))
 
 
 def _disturbances(configs, missions: int, specs, out, args) -> int:
     """Whole disturbed missions (coroute_ros/bench/disturbances.py): one folder a configuration."""
     from pathlib import Path
 
+    from ..bench import machine
     from ..bench.disturbances import sweep
     from ..problem.errors import InputError
 
@@ -108,8 +111,11 @@ def _disturbances(configs, missions: int, specs, out, args) -> int:
         def progress(n, total, name=c.name):
             if not args.no_progress:
                 print(f"\r{name}: {n}/{total} cells", end="", file=sys.stderr, flush=True)
-        text = sweep(c, missions, specs[0].method, specs[0].options, Path(out) / c.name.replace(" ", "_"),
+        folder = Path(out) / c.name.replace(" ", "_")
+        run = machine.start_run(folder, _command_line(), jobs=1)
+        text = sweep(c, missions, specs[0].method, specs[0].options, folder,
                      seed_base=args.seed_base, progress=progress)
+        machine.write_run(folder, run)  # where the sweep ran (its times are this machine's)
         if not args.no_progress:
             print(file=sys.stderr)
         print(text)
