@@ -4,7 +4,8 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from coroute_ros.learning.decoding import decode, rollout, symmetry_coords  # noqa: E402
+from coroute_ros.learning.decoding import decode, symmetry_coords  # noqa: E402
+from coroute_ros.learning.rollout import PolicyRollout, rollout  # noqa: E402
 from coroute_ros.learning.instance_batch import InstanceBatch  # noqa: E402
 from coroute_ros.learning.policy import CoroutePolicy  # noqa: E402
 from coroute_ros.problem.generator import generate  # noqa: E402
@@ -28,8 +29,9 @@ def test_forward_backward_shapes_with_padding():
     assert not bool(batch.node_valid.all())
     policy = small_policy()
     env = FakeEnv()
-    cost, logp = policy(batch, env, samples=3)
-    state = policy.last_state
+    whole = PolicyRollout(policy)
+    cost, logp = whole(batch, env, samples=3)
+    state = whole.last_state
     assert cost.shape == (6,) and logp.shape == (6,)
     assert torch.isfinite(logp).all() and bool(state.done.all())
     (logp * cost.detach()).mean().backward()
@@ -195,7 +197,7 @@ def test_anytime_deadline_stops_a_chunk_under_way():
     (always finished) counts; a rollout told to stop at a time already past returns None."""
     import time
 
-    from coroute_ros.learning.decoding import FIRST_CHUNK, rollout
+    from coroute_ros.learning.decoding import FIRST_CHUNK
 
     batch = InstanceBatch.from_instances([generate(6, 3, 1, 1, seed=8)])
     policy = small_policy()
@@ -231,7 +233,7 @@ def test_sample_categorical_follows_softmax_and_never_picks_a_masked_action():
     """The sampler's frequencies match softmax(scores) (chi-square-free check: every frequency
     within 4 standard errors), masked (-inf) actions are never drawn, a row with one allowed
     action always draws it, and one seed gives one sequence."""
-    from coroute_ros.learning.decoding import sample_categorical
+    from coroute_ros.learning.rollout import sample_categorical
 
     scores = torch.tensor([[0.0, 1.0, float("-inf"), 2.0, -1.0],
                            [float("-inf"), float("-inf"), float("-inf"), 0.3, float("-inf")]])

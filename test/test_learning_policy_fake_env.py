@@ -115,7 +115,7 @@ class FakeEnv:
 def test_vehicle_aware_warm_start_equals_the_model_it_starts_from():
     """New vehicle inputs start at zero: the warm-started model decodes exactly like the shipped one
     on any vehicles; after a change to the new weights it differs only off the paper's vehicles."""
-    from coroute_ros.learning.decoding import rollout
+    from coroute_ros.learning.rollout import rollout
     from coroute_ros.learning.env import CorouteEnv
     from coroute_ros.learning.instance_batch import InstanceBatch
 
@@ -145,7 +145,7 @@ def test_vehicle_aware_warm_start_equals_the_model_it_starts_from():
 def test_ugv_aware_warm_start_equals_the_model_it_starts_from():
     """The UGV inputs start at zero too: the warm start decodes exactly like its model, and a change
     to their weights changes the rollouts of teams whose UGVs are away from the UAV."""
-    from coroute_ros.learning.decoding import rollout
+    from coroute_ros.learning.rollout import rollout
     from coroute_ros.learning.env import CorouteEnv
     from coroute_ros.learning.instance_batch import InstanceBatch
 

@@ -3,7 +3,8 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from coroute_ros.learning.decoding import decode, rollout  # noqa: E402
+from coroute_ros.learning.decoding import decode  # noqa: E402
+from coroute_ros.learning.rollout import rollout  # noqa: E402
 from coroute_ros.learning.env import CorouteEnv  # noqa: E402
 from coroute_ros.learning.instance_batch import InstanceBatch  # noqa: E402
 from coroute_ros.learning.policy import CoroutePolicy  # noqa: E402

@@ -3,7 +3,7 @@ exactly; restricted, it only ever picks allowed actions; it is off unless asked.
 import pytest
 import torch
 
-from coroute_ros.learning.decoding import rollout
+from coroute_ros.learning.rollout import rollout
 from coroute_ros.learning.env import CorouteEnv
 from coroute_ros.learning.instance_batch import InstanceBatch
 from coroute_ros.learning.planner import _candidates, load_model

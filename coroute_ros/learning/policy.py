@@ -423,19 +423,6 @@ class CoroutePolicy(nn.Module):
             score = score + self._bias(self.ugv_bias, f, veh).squeeze(-1)
         return self.clip * torch.tanh(score), cand
 
-    # ---- whole rollouts (what DistributedDataParallel wraps) ------------------------------
-    def forward(self, batch, env, samples: int = 1, decode: str = "sample", generator=None):
-        """Encode once, decode `samples` rollouts per instance; returns (cost [S], log-prob sum [S]).
-
-        The final environment state is left in `self.last_state` (it is not returned, so that
-        DistributedDataParallel never sees the environment's tensors among the outputs)."""
-        from .decoding import rollout
-
-        cache = self.encode(batch)
-        cost, logp, state = rollout(self, env, batch, cache, samples, decode, generator)
-        self.last_state = state
-        return cost, logp
-
     @classmethod
     def from_checkpoint(cls, payload: dict) -> "CoroutePolicy":
         model = cls(**payload.get("config", {}))

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import torch
 
+from .rollout import rollout
+
 FRACTIONS = (0.2, 0.4, 0.6, 0.8)
 IMPROVES_S = 1e-3  # a replayed prefix can time a hair apart in another batch: not a better plan
 
@@ -31,8 +33,6 @@ def resample_prefixes(policy, env, batch, cache, best: torch.Tensor, best_state:
     in place of the three lists; returns the number of rows rolled out. Instances without an
     incumbent are re-sampled from scratch (prefix 0). Stops unfinished (keeping what it has) once
     the clock passes `deadline`. `earlier`: receives (instance, state, row) of every replaced incumbent."""
-    from .decoding import rollout
-
     nb, per = len(best_state), len(fractions) * rows
     done = 0
     for _ in range(rounds):

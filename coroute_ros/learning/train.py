@@ -30,7 +30,7 @@ from pathlib import Path
 
 import torch
 
-from .decoding import rollout
+from .rollout import PolicyRollout, rollout
 from .policy import CoroutePolicy
 
 MINUTE = 60.0
@@ -217,11 +217,11 @@ class Trainer:
         self.best_val = float("inf")
         self.curve: list = []
         self.out = Path(cfg.out)
-        self.model = self.policy
+        self.model = PolicyRollout(self.policy)  # forward: a whole rollout
         if self.world > 1:
             from torch.nn.parallel import DistributedDataParallel as DDP
 
-            self.model = DDP(self.policy, find_unused_parameters=True,
+            self.model = DDP(self.model, find_unused_parameters=True,
                              device_ids=[self.device.index] if self.device.type == "cuda" else None)
         if cfg.resume and (self.out / "last.pt").exists():
             self.load(self.out / "last.pt")
