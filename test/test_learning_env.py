@@ -423,7 +423,7 @@ def test_clone_is_independent():
     check_agreement(env, batch, c)
 
 
-# ---- random vehicle sets (issue 13) --------------------------------------------------------------
+# ---- random vehicle sets --------------------------------------------------------------------------
 def test_random_vehicle_batches_match_their_instances_and_the_simulator():
     """Each row's own vehicle set: the tensors equal those rebuilt from its Instance, every row's
     aerial points stay within the radius its range allows, and random rollouts agree with the

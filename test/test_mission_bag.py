@@ -212,7 +212,7 @@ def test_sigterm_on_an_idle_domain_leaves_an_empty_readable_bag(tmp_path):
 
 
 @pytest.mark.skipif(C.STATUS.startswith("/"),
-                    reason="topic names are still absolute (issue 11, item 1 makes them relative)")
+                    reason="topic names are still absolute (relative names make them movable)")
 def test_namespace_records_that_mission_only(tmp_path):
     from nav_msgs.msg import Path as PathMsg
     from rosbags.highlevel import AnyReader

@@ -1,4 +1,4 @@
-"""Over real DDS, one mission that goes wrong in every way issue 6 names, bounded in time:
+"""Over real DDS, one mission that goes wrong in every way a field mission can, bounded in time:
 - raw strings fuzzed onto the task and team topics of the running planner: each one refused with a
   named field and reason, nothing accepted changes, the node lives on;
 - a UGV that fails for good (the mock fleet's `dead`): marked lost, the UAVs bound for it released

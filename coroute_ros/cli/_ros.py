@@ -1,4 +1,4 @@
-"""Shared bits of the ROS subcommands: domain id, local discovery, a client session."""
+"""Shared bits of the ROS subcommands: domain id, local discovery, a client node."""
 from __future__ import annotations
 
 import contextlib
@@ -35,7 +35,7 @@ TEARDOWN_HARD_AFTER_S = 1.0  # rclpy holds the GIL while it destroys a node: the
 
 
 @contextlib.contextmanager
-def client_session(args, name="coroute_cli", follow=None, waits=1):
+def ros_client(args, name="coroute_cli", follow=None, waits=1):
     """A client node for one command. The command ends by its --timeout even if the middleware
     blocks: `waits` --timeout waits plus STARTUP_GRACE_S (none with --follow), then TEARDOWN_S for
     the shutdown, which exits with `node.exit_code` (what the command printed) if it blocks (with 1
@@ -67,9 +67,9 @@ def client_session(args, name="coroute_cli", follow=None, waits=1):
 
 
 def answer(args, ask, name="coroute_cli", waits=1) -> int:
-    """Run `ask(node) -> (exit code, line)` in a client session; the line is printed before the
+    """Run `ask(node) -> (exit code, line)` in a client node; the line is printed before the
     node shuts down, so a shutdown that blocks cannot lose it. Returns the exit code."""
-    with client_session(args, name=name, waits=waits) as node:
+    with ros_client(args, name=name, waits=waits) as node:
         node.exit_code, line = ask(node)
         print(line, flush=True)
     return node.exit_code

@@ -34,7 +34,7 @@ def line(st: dict) -> str:
 
 
 def run(args) -> int:
-    with _ros.client_session(args) as node:
+    with _ros.ros_client(args) as node:
         if not node.wait_for(lambda: node.status is not None, args.timeout):
             print(f"coroute status: no status within {args.timeout:.0f} s", flush=True)
             return 2

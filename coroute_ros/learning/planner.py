@@ -127,8 +127,8 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     `assignment` is the environment's UAV-to-UGV rule: "proximity" (the paper), "earliest",
     several joined by "+" (the samples split between them, the best of all kept), or "auto":
     "earliest" with several UGVs, else "proximity" (one UGV: the rules agree). Measured with the
-    step-6920 model on the 100 benchmark instances of U45G15 2-2 / 4-2 (models/coroute_drl.md,
-    bench/results/drl/assignment): "earliest" alone 185.1 / 140.2 min in 0.75 / 0.79 s,
+    step-6920 model on the 100 benchmark instances of U45G15 2-2 / 4-2 (models/coroute_drl.md):
+    "earliest" alone 185.1 / 140.2 min in 0.75 / 0.79 s,
     "proximity+earliest" 185.3 / 140.0 min in 0.89 / 0.94 s: the same quality, faster, because
     the samples are one chunk instead of two.
 
@@ -313,7 +313,7 @@ def _default_resample(inst) -> int:
     """Rounds of prefix re-sampling by default: RESAMPLE_ROUNDS when planning a mission from its start
     with at most RESAMPLE_MAX_TASKS open tasks, else 0. Not for mid-mission replans: the fleet holds
     for them, and with it a U45G15 2-1 replan took 1.05 s median, 1.78 s p95 against 0.53 / 0.96 s
-    (bench/replan_latency.py; issue 5's target is p95 <= 1 s)."""
+    (bench/replan_latency.py; the target is p95 <= 1 s)."""
     return RESAMPLE_ROUNDS if inst.state is None and _open_tasks(inst) <= RESAMPLE_MAX_TASKS else 0
 
 

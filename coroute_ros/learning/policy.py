@@ -178,7 +178,7 @@ class CoroutePolicy(nn.Module):
                 self.ugv_bias_vehicle = nn.Linear(len(VEHICLE_FEATURES), self.ugv_bias[0].out_features, bias=False)
                 nn.init.zeros_(self.node_bias_vehicle.weight)
                 nn.init.zeros_(self.ugv_bias_vehicle.weight)
-        # extra (ours, `ugv_aware`, session 6): when a UGV could be at each node (ugv_ready_h) as two more
+        # extra (ours, `ugv_aware`): when a UGV could be at each node (ugv_ready_h) as two more
         # inputs of the UAV bias MLP's hidden layer: the UAV's wait there and the delay until a recharge
         # there could start. Zero-initialised like the vehicle inputs.
         self.ugv_aware = ugv_aware and dynamic
@@ -449,7 +449,7 @@ def uav_bias_features(fly_h, fuel_after, home_f) -> torch.Tensor:
     get home, 0, and half the flight time. The 4th and 5th were meant as the wait for the nearest
     UGV and the delay until the recharge could start, but the observation never carried the UGV
     clocks under the key the bias read, so the model learned with the wait at 0 and the delay
-    equal to the flight time (found while profiling, session 6). A model trained with them can
+    equal to the flight time (found while profiling). A model trained with them can
     put them back here."""
     return torch.stack([2.0 * fly_h, fuel_after.clamp(-2.0, 2.0), home_f.clamp(0.0, 2.0), torch.zeros_like(fly_h),
                         0.5 * fly_h.clamp(0.0, 10.0)], -1)

@@ -10,7 +10,7 @@ behave exactly as before on the paper's vehicles:
 - 1 for the linear recharge model (docs/PROBLEM.md), else 0;
 - recharge_min_s / recharge_s under the linear model, else 0.
 
-`random_vehicles` draws the ranges of issue 13 (battery 0.6-1.8x, UAV 7-16 m/s with the paper's
+`random_vehicles` draws the training ranges (battery 0.6-1.8x, UAV 7-16 m/s with the paper's
 power profile, UGV 2.5-8 m/s, recharge 5-30 min, a share of linear recharges) as [B] tensors.
 """
 from __future__ import annotations
@@ -22,7 +22,7 @@ from ..problem.params import VehicleParams, uav_power_at
 VEHICLE_FEATURES = ("log_range", "log_speed_ratio", "log_recharge_per_endurance", "linear", "min_recharge_share")
 PAPER = VehicleParams()
 
-# ranges drawn for training (issue 13)
+# ranges drawn for training
 BATTERY_FACTOR = (0.6, 1.8)
 UAV_SPEED_MPS = (7.0, 16.0)
 UGV_SPEED_MPS = (2.5, 8.0)

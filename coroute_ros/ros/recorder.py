@@ -20,7 +20,7 @@ from ..bags.names import AGENT, TopicSelection, resolve
 from ..bags.writer import BagError, MissionBag, OfferedQos
 from . import common as C
 
-# The planner's per-command results (issue 11, item 3), beside the status until common names them.
+# The planner's per-command results, beside the status until common names them.
 RESULTS = getattr(C, "RESULTS", C.STATUS.rsplit("/", 1)[0] + "/results")
 
 STRING = "std_msgs/msg/String"
