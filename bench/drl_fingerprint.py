@@ -1,7 +1,9 @@
 """Fingerprints of the learned planner's plans on seeded instances of the paper's sizes, so a speed
-change can show it leaves them unchanged: `... bench/drl_fingerprint.py > before.json`, change,
-`... > after.json`, diff. One torch thread; the polish and the prefix re-sampling are off (searches after
-the sampling, and the polish's deadline depends on the machine's speed), so only the decoder makes the plan."""
+change can show it leaves them unchanged. One torch thread; the polish and the prefix re-sampling are off (searches after
+the sampling, and the polish's deadline depends on the machine's speed), so only the decoder makes the plan.
+
+Usage: PYTHONPATH=$PWD .venv/bin/python bench/drl_fingerprint.py > before.json   (then change, > after.json, diff)
+"""
 from __future__ import annotations
 
 import hashlib

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Issue 10's fault targets: every fault scenario of test/test_ros_faults.py RUNS times in a row with
+# The fault targets: every fault scenario of test/test_ros_faults.py RUNS times in a row with
 # a CPU burner beside it; prints pass counts and the fleet's hold after a planner restart.
 # Usage: bench/fault_scenarios.sh [RUNS=5] [OUT=bench/results/faults]
 set -euo pipefail

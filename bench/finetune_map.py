@@ -1,7 +1,8 @@
 """Fine-tune the shipped policy on scenarios of one real map (REINFORCE, shared baseline, from the
-shipped weights): the policy was trained on the paper's network only.
+shipped weights): the policy was trained on the paper's network only. Reproduces
+models/coroute_drl_helsinki.pt (its card: models/coroute_drl_helsinki.md).
 
-    .venv/bin/python bench/finetune_map.py --map bench/results/map_helsinki/helsinki.json \
+Usage: .venv/bin/python bench/finetune_map.py --map bench/results/map_helsinki/helsinki.json \
         --out runs/helsinki --minutes 30 --threads 1
 
 Training instances are `generate_on_map` with seeds from 2_000_000 on (never the benchmark's

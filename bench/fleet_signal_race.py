@@ -1,9 +1,9 @@
 """The mock fleet stopped by SIGTERM at a random moment of a mission, N times: how many exits are
-not clean (exit status != 0). Before session 5 the fleet used rclpy's signal handlers, and about
-1 stop in 10 raced the context's shutdown (RCLError "failed to initialize wait set" out of
-spin(), exit 1); the fleet now handles the signals itself, as the planner does.
+not clean (exit status != 0). With rclpy's own signal handlers about 1 stop in 10 raced the
+context's shutdown (RCLError "failed to initialize wait set" out of spin(), exit 1); the fleet
+handles the signals itself, as the planner does, and this counts what is left.
 
-    PYTHONPATH=$PWD .venv/bin/python bench/fleet_signal_race.py --runs 20
+Usage: PYTHONPATH=$PWD .venv/bin/python bench/fleet_signal_race.py --runs 20
 """
 from __future__ import annotations
 

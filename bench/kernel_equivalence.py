@@ -1,4 +1,4 @@
-"""Behaviour check for refactors of the timing rules (issue 12, item 7): the same plans, no slower.
+"""Behaviour check for refactors of the timing rules : the same plans, no slower.
 
 Two trees (e.g. a worktree of the commit before the refactor and the current one) each record, on
 the same seeded instances, the plans of greedy-construct, drl (1024 samples; with polish=0 and with

@@ -1,4 +1,4 @@
-"""The linear recharge model through every planner (issue 12, item 6): mean mission time of the
+"""The linear recharge model through every planner: mean mission time of the
 same seeded instances under `fixed` and `linear` recharges, every plan checked by the simulator.
 
 Usage: PYTHONPATH=. .venv/bin/python bench/linear_recharge.py [--count 10] [--min-s 120]

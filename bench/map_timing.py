@@ -3,7 +3,7 @@
 On a shared machine wall time measures the neighbours too; with one torch thread, CPU time is what
 the plan costs one otherwise idle core. Every plan is checked by the simulator.
 
-    .venv/bin/python bench/map_timing.py --map bench/results/map_helsinki/helsinki.json \
+Usage: .venv/bin/python bench/map_timing.py --map bench/results/map_helsinki/helsinki.json \
         --model models/coroute_drl_helsinki.pt --instances 20 > bench/results/map_helsinki/timing.csv
 """
 from __future__ import annotations

@@ -1,10 +1,10 @@
-"""Where DRL(1024) spends its time and memory on large missions (issue 13 item 4).
+"""Where DRL(1024) spends its time and memory on large missions (suite `large`).
 
 One instance per call, in this process; prints one JSON line: seconds of each phase (batch tables,
 encoder, sampling, plan export, polish, simulate), the whole planner call, its mission time, and the
 process's peak resident memory. Run each configuration in its own process so peaks do not mix:
 
-    PYTHONPATH=$PWD .venv/bin/python bench/profile_large.py --tasks 300 --ground 60 --uavs 8 --ugvs 5 \
+Usage: PYTHONPATH=$PWD .venv/bin/python bench/profile_large.py --tasks 300 --ground 60 --uavs 8 --ugvs 5 \
         --roads grid:8x8 --seed 10000 [--threads 2] [--cprofile out.prof]
 """
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Replan latency of the pretrained sampling policy from mid-mission states (issue 5's target:
+"""Replan latency of the pretrained sampling policy from mid-mission states (the target:
 p95 <= 1 s for a U45G15-sized remaining mission on 2 cores), and its plan against re-sampling
 offline from the same state with more samples.
 

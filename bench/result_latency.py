@@ -1,4 +1,4 @@
-"""How fast a command's result comes back (issue 11's target: within 0.2 s of publishing on an idle
+"""How fast a command's result comes back (the target: within 0.2 s of publishing on an idle
 machine): a planner process over localhost DDS, a client that publishes task and team messages
 (queued, unchanged, refused in turn) and times each one's result on coroute/results.
 

@@ -1,4 +1,4 @@
-"""Behaviour check for the one search plan form (issue 12, items 3 and 7): the same plans, no slower.
+"""Behaviour check for the one search plan form: the same plans, no slower.
 
 Two trees (the commit before the change, e.g. `git worktree add /tmp/wt-before f05cbf7`, and this
 one) each get a worker process (the tree on PYTHONPATH); the same requests go to both, alternating
@@ -19,7 +19,7 @@ of the others; wall seconds are reported per method (median per instance, and th
 
 Usage (repository root, the venv's python):
   python bench/search_form_equivalence.py --before /tmp/wt-before --after . --count 20 --reps 2 \
-      --out bench/results/search_form
+      --out /tmp/search_form
 """
 from __future__ import annotations
 
@@ -188,7 +188,7 @@ def main() -> int:
     ap.add_argument("--count", type=int, default=20)
     ap.add_argument("--reps", type=int, default=2)
     ap.add_argument("--methods", nargs="+", default=list(METHODS))
-    ap.add_argument("--out", type=Path, default=Path("bench/results/search_form"))
+    ap.add_argument("--out", type=Path, default=Path("/tmp/search_form"))
     a = ap.parse_args()
     if a.cmd == "serve":
         serve()

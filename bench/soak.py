@@ -1,6 +1,7 @@
 """Soak: a long mission with hundreds of task insertions and dozens of team changes; shows whether
 the planner's memory stays flat and its replan latency grows.
 
+Usage:
   .venv/bin/python bench/soak.py [--insertions 600] [--team-changes 60] [--out bench/results/soak]
   .venv/bin/python bench/soak.py --ros [--wall 240]     # the real planner and mock fleet nodes over DDS
 

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
 # Train the DRL policy on a GPU machine for ~10 minutes (or MINUTES), then export the model.
+# Usage:
 #   bench/train_gpu.sh                 # from the repository root; writes runs/gpu/ and models/coroute_drl_gpu.pt
 #   MINUTES=8 RESUME_FROM=models/coroute_drl.pt bench/train_gpu.sh
 # Needs: python with torch (CUDA build), numpy, tqdm, matplotlib; no network, no ROS.
