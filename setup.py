@@ -19,7 +19,8 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", files("config/*")),
-        ("share/" + package_name + "/models", files("models/*")),
+        # only what `ros2 run` and `coroute` load: the weights (the model cards and curves stay in the repository)
+        ("share/" + package_name + "/models", files("models/*.pt")),
     ],
     install_requires=["setuptools", "numpy"],
     zip_safe=True,
