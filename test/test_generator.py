@@ -52,3 +52,18 @@ def test_generator_refuses_bad_sizes():
         generate(10, 29)
     with pytest.raises(InstanceError, match="team"):
         generate(10, 5, 0, 1)
+
+
+def test_task_points_within_reach_lie_inside_the_kernel_radius_and_repeat_with_the_seed():
+    from coroute_ros.problem.generator import task_points_within_reach
+    from coroute_ros.simulation.rules import rules_of
+
+    inst = generate(15, 5, 2, 1, seed=3)
+    points = task_points_within_reach(inst, 5, seed=7)
+    assert [p["id"] for p in points] == [f"new{k}" for k in range(5)]
+    assert points == task_points_within_reach(inst, 5, seed=7)
+    ground = inst.positions[inst.is_ground]
+    radius = rules_of(inst).task_radius_m
+    for p in points:
+        assert p["kind"] == "aerial"
+        assert np.hypot(ground[:, 0] - p["x"], ground[:, 1] - p["y"]).min() <= 0.95 * radius + 0.1

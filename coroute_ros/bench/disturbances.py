@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import time
 from dataclasses import dataclass
 
@@ -21,7 +20,7 @@ from ..mission.disturbance import PRESETS, World
 from ..mission.fleet import Fleet
 from ..mission.link import EventOutbox
 from ..mission.model import MissionModel
-from ..problem.generator import generate
+from ..problem.generator import generate, task_points_within_reach
 from ..problem.params import VehicleParams
 
 GEOMETRY_RESERVE = 0.2  # instances are drawn for the largest reserve swept, so every cell plans the same tasks
@@ -62,10 +61,8 @@ def fleet_report(f: Fleet) -> dict:
 
 def mission_instance(aerial, ground, uavs, ugvs, seed):
     """(instance, new-task message): drawn within the reach of the largest reserve swept."""
-    from ..ros.demo import new_task_points
-
     inst = generate(aerial, ground, uavs, ugvs, seed=seed, params=VehicleParams(battery_reserve=GEOMETRY_RESERVE))
-    tasks = json.dumps({"op": "add", "tasks": new_task_points(inst, NEW_TASKS, seed)})
+    tasks = json.dumps({"op": "add", "tasks": task_points_within_reach(inst, NEW_TASKS, seed)})
     return dataclasses.replace(inst, params=inst.params.with_reserve(0.0)), tasks
 
 

@@ -8,6 +8,7 @@ from .instance import AERIAL, GROUND, Instance, Task, Team
 from .params import VehicleParams
 from .road_networks import road_network, spec_tag
 from .roads import PAPER_ROAD_ENDS_KM, RoadNetwork
+from ..simulation.rules import rules_of
 
 DISTRIBUTIONS = ("uniform", "gaussian", "rayleigh")
 RADIUS_M = 7000.0
@@ -98,3 +99,19 @@ def generate(aerial: int, ground: int, uavs: int = 1, ugvs: int = 1, dist: str =
         params.range_m * (1.0 - params.battery_reserve)))
     name = f"U{aerial}G{ground}-{tag + '-' if tag else ''}{dist}-s{seed}"
     return Instance(name, params, roads, tasks, f"g{depot}", team_names(uavs, ugvs))
+
+
+def task_points_within_reach(inst, count: int, seed: int) -> list:
+    """`count` new aerial task points (as a tasks message lists them) within 4 km of a ground point
+    and inside the kernel's task radius with 5 % to spare: what a mission adds while it flies."""
+    rng = np.random.default_rng(seed + 1000)
+    ground = inst.positions[inst.is_ground]
+    half = rules_of(inst).task_radius_m
+    out = []
+    while len(out) < count:
+        c = ground[rng.integers(len(ground))]
+        r, a = 4000 * np.sqrt(rng.random()), rng.random() * 2 * np.pi
+        x, y = c[0] + r * np.cos(a), c[1] + r * np.sin(a)
+        if np.hypot(ground[:, 0] - x, ground[:, 1] - y).min() <= half * 0.95:
+            out.append({"id": f"new{len(out)}", "kind": "aerial", "x": round(float(x), 1), "y": round(float(y), 1)})
+    return out

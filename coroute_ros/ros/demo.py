@@ -14,13 +14,12 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
+from ..mission.status_line import status_line
 from ..planners.defaults import BATTERY_RESERVE
-from ..problem.generator import generate
+from ..problem.generator import generate, task_points_within_reach
 from ..problem.params import VehicleParams
 from ..simulation.plan import Plan
-from ..simulation.rules import rules_of
 from ..simulation.simulator import simulate
 from . import common as C
 from .demo_recording import DemoRecording
@@ -36,21 +35,6 @@ def _plan_with_timings(d: dict) -> Plan:
         for name, steps in d.get(key, {}).items():
             plan.timings[name] = [{k: s.get(k, 0.0) for k in ("arrive_s", "start_s", "end_s")} for s in steps]
     return plan
-
-
-def new_task_points(inst, count: int, seed: int) -> list:
-    """Aerial points near the middle of the ground points, all within reach."""
-    rng = np.random.default_rng(seed + 1000)
-    ground = inst.positions[inst.is_ground]
-    half = rules_of(inst).task_radius_m
-    out = []
-    while len(out) < count:
-        c = ground[rng.integers(len(ground))]
-        r, a = 4000 * np.sqrt(rng.random()), rng.random() * 2 * np.pi
-        x, y = c[0] + r * np.cos(a), c[1] + r * np.sin(a)
-        if np.hypot(ground[:, 0] - x, ground[:, 1] - y).min() <= half * 0.95:
-            out.append({"id": f"new{len(out)}", "kind": "aerial", "x": round(float(x), 1), "y": round(float(y), 1)})
-    return out
 
 
 def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: int, seed: int,
@@ -81,7 +65,6 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
                                env=env, stdout=planner_log, stderr=subprocess.STDOUT)
     import rclpy
 
-    from ..cli.cmd_status import line
     from .client import Client
 
     rclpy.init(args=[])
@@ -105,7 +88,7 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
                                  env=env, stdout=fleet_log, stderr=subprocess.STDOUT)
         if not quiet:
             print(f"demo: mock fleet at {speedup:.0f}x (domain {domain_id}, logs in {out})", file=sys.stderr)
-        code = _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, recording, inst.geo)
+        code = _play(node, inst, out, timeout, t_wall0, seed, quiet, fleet, planner, recording, inst.geo)
     finally:
         node.destroy_node()
         rclpy.shutdown()
@@ -115,7 +98,7 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
     return code
 
 
-def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, recording, geo=None) -> int:
+def _play(node, inst, out, timeout, t_wall0, seed, quiet, fleet, planner, recording, geo=None) -> int:
     tty = sys.stderr.isatty() and not quiet
 
     def say(s, progress=False):
@@ -126,7 +109,7 @@ def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, 
     say(f"demo: revision 1 by {first['method']}: {len(inst.team.uavs)} UAV-{len(inst.team.ugvs)} UGV on {inst.name}, "
         f"predicted {t1 / 60:.1f} min")
     script = [
-        ("tasks", 0.20, json.dumps({"op": "add", "tasks": new_task_points(inst, 6, seed)}), "6 new task points"),
+        ("tasks", 0.20, json.dumps({"op": "add", "tasks": task_points_within_reach(inst, 6, seed)}), "6 new task points"),
         ("team", 0.35, json.dumps({"op": "set", "uavs": ["uav0"], "ugvs": ["ugv0"]}), "team -> 1 UAV-1 UGV"),
         ("team", 0.50, json.dumps({"op": "set", "uavs": ["uav0", "uav2", "uav3", "uav4"], "ugvs": ["ugv0", "ugv1"]}),
          "team -> 4 UAV-2 UGV"),
@@ -152,7 +135,7 @@ def _play(node, inst, out, timeout, t_wall0, seed, quiet, line, fleet, planner, 
         now = time.monotonic()
         if st and now - last_print > (0.25 if tty else 5.0):
             last_print = now
-            msg = f"[{now - t_wall0:5.1f} s] " + line({**st, "t": t})
+            msg = f"[{now - t_wall0:5.1f} s] " + status_line({**st, "t": t})
             if tty:
                 print("\r" + msg[:150].ljust(150), end="", file=sys.stderr, flush=True)
             else:
