@@ -15,7 +15,7 @@ from coroute_ros.cli.main import main  # noqa: E402
 from coroute_ros.maps.ground_points import k_medoids  # noqa: E402
 from coroute_ros.maps.importer import bundled_extract, import_road_map  # noqa: E402
 from coroute_ros.maps.osm_import import contract_chains, import_osm, largest_component, read_osm_segments  # noqa: E402
-from coroute_ros.maps.projection import GeoFrame  # noqa: E402
+from coroute_ros.problem.geodesy import GeoFrame  # noqa: E402
 from coroute_ros.maps.roads_file import MapError, RoadMap  # noqa: E402
 from coroute_ros.maps.scenario import generate_on_map  # noqa: E402
 from coroute_ros.problem.errors import InputError, InstanceError  # noqa: E402

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from ..problem.errors import InputError
+from ..problem.geodesy import ODBL_ATTRIBUTION, GeoFrame
 from ..problem.roads import RoadNetwork, polyline_length
-from .projection import ODBL_ATTRIBUTION, GeoFrame
 
 NETWORK_TYPE = "driving"
 COORD_DECIMALS = 3  # millimetres: lengths are computed from the rounded points, so they stay consistent

@@ -19,9 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from ..problem.errors import InputError
+from ..problem.geodesy import GeoFrame, parse_geo
 from ..problem.instance import parse_roads, read_json
 from ..problem.roads import RoadNetwork
-from .projection import GeoFrame, parse_geo
 
 ROADS_SCHEMA = "coroute.roads/1"
 

@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..maps.projection import GeoFrame, parse_geo
 from ..simulation.rules import rules_of
 from .errors import InstanceError
+from .geodesy import GeoFrame, parse_geo
 from .params import VehicleParams
 from .roads import RoadNetwork
 
