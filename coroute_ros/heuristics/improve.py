@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from ..simulation.rules import rules_of
+from ..simulation.segment import SortieClock
 from .plan_forms import SearchPlan, start_builder
 
 EPS_T = 1e-6
@@ -29,16 +29,16 @@ EPS_T = 1e-6
 
 class GroupTimer:
     """(finish, flown metres) of one UGV's group from the state of PlanBuilder `b0` (the form's
-    fixed recharges flown), its stops' recharges timed first come, first served."""
+    fixed recharges flown), its stops' recharges timed first come, first served, each sortie by the
+    one sortie algebra (simulation/segment.py)."""
 
     def __init__(self, inst, b0, ugv, uavs):
-        self.rules = rules = rules_of(inst)
-        self.fly, self.road = inst.flight_distances, inst.roads.distances
-        self.node_of = inst.road_nodes
-        # nested lists for the scalar lookups of `evaluate` (3x cheaper than numpy scalar indexing, same floats)
-        self._fly, self._road, self._node_of = self.fly.tolist(), self.road.tolist(), self.node_of.tolist()
-        self.v, self.vg, self.epm = rules.uav_speed, rules.ugv_speed, rules.energy_per_m
-        self.full, self.reserve, self.floor = rules.full_j, rules.reserve_j, rules.floor_j
+        self.clock = clock = SortieClock(inst)
+        self.rules = clock.rules
+        self.fly = inst.flight_distances
+        self._node_of = inst.road_nodes.tolist()
+        self._drive = clock.rules.drive_s(inst.roads.distances).tolist()  # [node][node] seconds
+        self.full = clock.full_j
         self.uavs = list(uavs)
         self.start_uav = {u: (b0.uavs[u].pos, b0.uavs[u].t, b0.uavs[u].battery) for u in uavs}
         self.start_ugv = (b0.ugvs[ugv].node, b0.ugvs[ugv].t)
@@ -49,8 +49,7 @@ class GroupTimer:
         """(finish time, flown metres) of the group, or None when a battery runs dry or a stop that
         must be visited gets no recharge. `served` (a list) receives (uav, stop) per recharge in
         the order the UGV serves them (each stop first come, first served)."""
-        fly, road, v, epm = self._fly, self._road, self.v, self.epm
-        recharge = self.rules.recharge
+        metres, recharged, speed = self.clock.metres, self.clock.recharged, self.clock.speed
         U = {u: list(self.start_uav[u]) for u in self.uavs}
         gnode, gt = self.start_ugv
         flown = 0.0
@@ -62,27 +61,20 @@ class GroupTimer:
             while pending:
                 best = None
                 for u, sorties in pending.items():
-                    pos, t = U[u][0], U[u][1]
-                    for j in sorties[0]:
-                        t += fly[pos][j] / v
-                        pos = j
-                    t += fly[pos][dest] / v
+                    d = metres(U[u][0], sorties[0], dest)
+                    t = U[u][1] + d / speed
                     if best is None or t < best[0] - 1e-12 or (abs(t - best[0]) <= 1e-12 and u < best[1]):
-                        best = (t, u)
-                landing, u = best
-                pos, bat = U[u][0], U[u][2]
-                for j in list(pending[u].pop(0)) + [dest]:
-                    d = fly[pos][j]
-                    bat -= d * epm
-                    flown += d
-                    if bat < self.floor:
-                        return None
-                    pos = j
+                        best = (t, u, d)
+                _, u, d = best
+                pending[u].pop(0)
                 if not pending[u]:
                     del pending[u]
+                end = recharged(U[u][1], U[u][2], d, gt + self._drive[gnode][dnode])
+                if end is None:
+                    return None
+                flown += d
                 if served is not None:
                     served.append((u, k))
-                _, end = recharge(landing, gt + road[gnode][dnode] / self.vg, bat)
                 gnode, gt = dnode, end
                 U[u] = [dest, gt, self.full]
         finish = max([self.t0, gt] + [x[1] for x in U.values()])
@@ -186,17 +178,17 @@ def _starts(timer, seqs, routes):
     return out
 
 
-def _spare(timer, seqs, routes, starts, sorties) -> dict:
+def _spare(timer, seqs, routes, sorties) -> dict:
     """(stop, uav, sortie) -> metres the battery has left at its landing."""
-    first = {}
-    for (k, ui, si) in sorties:  # in flight order per UAV
-        first.setdefault(ui, (k, ui, si))
+    mine = {}
+    for key in sorties:  # in flight order per UAV
+        mine.setdefault(key[1], []).append(key)
     out = {}
-    for (k, ui, si) in sorties:
-        path = [starts[k, ui, si]] + routes[k][ui][si] + [seqs[k]]
-        used = float(timer.fly[path[:-1], path[1:]].sum())
-        battery = timer.start_uav[timer.uavs[ui]][2] if first[ui] == (k, ui, si) else timer.full
-        out[k, ui, si] = (battery - timer.reserve) / timer.epm - used + 1e-6
+    for ui, keys in mine.items():
+        u = timer.uavs[ui]
+        spare = timer.clock.spares_m(timer.start_uav[u][0], timer.start_uav[u][2],
+                                     [(routes[k][ui][si], seqs[k]) for k, _, si in keys])
+        out.update(zip(keys, spare))
     return out
 
 
@@ -285,7 +277,7 @@ def _descend(timer, seqs, routes, required, deadline, rng, max_targets):
         if improved:
             continue
         # 2) relocate one task to its best place in another (or the same) sortie
-        spare = _spare(timer, seqs, routes, starts, sorties)
+        spare = _spare(timer, seqs, routes, sorties)
         items = [(k, ui, si, pi) for (k, ui, si) in sorties for pi in range(len(routes[k][ui][si]))]
         order = rng.permutation(len(items))
         for idx in order:

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
-from ..simulation.rules import rules_of
+from ..simulation.segment import SortieClock
 from ..simulation.simulator import simulate
 from .improve import _cheapest_insert, improve_groups, improves, searches_on
 from .plan_forms import SearchPlan, groups_of, read_plan, write_plan
@@ -41,26 +41,24 @@ MAX_TARGETS = 6  # cheapest insertion places tried per relocated task
 class PlanTimer:
     """(mission time, metres flown) of sorties + UGV recharge orders, or None when infeasible.
 
-    A fast path of the simulator for this form: legs are summed per sortie with the kernel's
-    speeds and energy per metre, the battery checked against its slack, and each recharge timed by
-    `Rules.recharge`; test_search_timers.py holds it to `simulate` on random plans."""
+    A fast path of the simulator for this form: each sortie timed by the one sortie algebra
+    (simulation/segment.py), each UGV's recharges in its order; test_search_timers.py holds it to
+    `simulate` on random plans."""
 
     def __init__(self, inst: Instance):
-        self.rules = rules = rules_of(inst)
-        self.fly, self.road, self.node_of = inst.flight_distances, inst.roads.distances, inst.road_nodes
-        # nested lists for the scalar lookups of `evaluate` (3x cheaper than numpy scalar indexing, same floats)
-        self._fly, self._road, self._node_of = self.fly.tolist(), self.road.tolist(), self.node_of.tolist()
-        self.v, self.vg, self.epm, self.full = rules.uav_speed, rules.ugv_speed, rules.energy_per_m, rules.full_j
-        self.reserve, self.floor = rules.reserve_j, rules.floor_j
+        self.clock = clock = SortieClock(inst)
+        self.rules = clock.rules
+        self.fly, self.node_of = inst.flight_distances, inst.road_nodes
+        self._node_of = self.node_of.tolist()
+        self._drive = clock.rules.drive_s(inst.roads.distances).tolist()  # [node][node] seconds
         self.uav0 = {u: (inst.index(inst.uav_start(u).at), inst.uav_start(u).ready_s, inst.uav_start(u).battery_j)
                      for u in inst.team.uavs}
         self.ugv0 = {g: (inst.ugv_start(g).at_node, inst.ugv_start(g).ready_s) for g in inst.team.ugvs}
         self.t0 = inst.start_time()
 
     def evaluate(self, sorties: dict, orders: dict):
-        fly, road, node_of = self._fly, self._road, self._node_of
-        v, vg, epm, full, floor = self.v, self.vg, self.epm, self.full, self.floor
-        recharge = self.rules.recharge
+        drive, node_of, full = self._drive, self._node_of, self.clock.full_j
+        metres, recharged = self.clock.metres, self.clock.recharged
         pos = {u: s[0] for u, s in self.uav0.items()}
         t = {u: s[1] for u, s in self.uav0.items()}
         bat = {u: s[2] for u, s in self.uav0.items()}
@@ -78,17 +76,12 @@ class PlanTimer:
                     if nxt[u] != j:
                         break
                     tasks, land, _ = sorties[u][j]
-                    p, d = pos[u], 0.0
-                    for k in tasks:
-                        d += fly[p][k]
-                        p = k
-                    d += fly[p][land]
-                    landed = bat[u] - d * epm
-                    if landed < floor:
+                    d = metres(pos[u], tasks, land)
+                    node = node_of[land]
+                    end = recharged(t[u], bat[u], d, gt[g] + drive[gnode[g]][node])
+                    if end is None:
                         return None
                     flown += d
-                    node = node_of[land]
-                    _, end = recharge(t[u] + d / v, gt[g] + road[gnode[g]][node] / vg, landed)
                     pos[u], t[u], bat[u] = land, end, full
                     gnode[g], gt[g] = node, end
                     nxt[u] += 1
@@ -99,7 +92,6 @@ class PlanTimer:
             if not progressed:
                 return None  # agents waiting on each other
         return finish, flown
-
 
 
 class _Search:
@@ -133,16 +125,9 @@ class _Search:
 
     def _spare(self) -> dict:
         """uav -> per sortie, the metres its battery has left at the landing."""
-        fly, tm = self.timer.fly, self.timer
-        out = {}
-        for u, ss in self.sorties.items():
-            out[u] = []
-            for j, (tasks, land, _) in enumerate(ss):
-                path = [self._start(self.sorties, u, j)] + tasks + [land]
-                used = float(fly[path[:-1], path[1:]].sum())
-                battery = tm.uav0[u][2] if j == 0 else tm.full
-                out[u].append((battery - tm.reserve) / tm.epm - used + 1e-6)
-        return out
+        clock, uav0 = self.timer.clock, self.timer.uav0
+        return {u: clock.spares_m(uav0[u][0], uav0[u][2], [(tasks, land) for tasks, land, _ in ss])
+                for u, ss in self.sorties.items()}
 
     def _insert_costs(self, sorties, u, j, task):
         tasks, land, _ = sorties[u][j]

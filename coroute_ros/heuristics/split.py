@@ -24,7 +24,7 @@ import numpy as np
 
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
-from ..simulation.rules import rules_of
+from ..simulation.segment import SortieClock
 from ..simulation.simulator import simulate
 from .plan_forms import SearchPlan, write_plan
 
@@ -38,7 +38,8 @@ class OneTeamSplitter:
         if len(inst.team.uavs) != 1 or len(inst.team.ugvs) != 1:
             raise ValueError("the split search needs one UAV and one UGV")
         self.inst = inst
-        self.rules = rules = rules_of(inst)
+        self.clock = SortieClock(inst)  # each sortie's landing, battery and recharge end
+        self.rules = rules = self.clock.rules
         self.fly = inst.flight_distances
         self.ground = inst.ground_indices  # [G] task indices
         rn = inst.road_nodes
@@ -52,8 +53,8 @@ class OneTeamSplitter:
         self.max_m = rules.usable_range_m  # metres a full battery flies keeping the reserve
         # relocation sorties (ground point to ground point, nothing new flown): the same for every row
         hop_m = inst.flight_distances[np.ix_(self.ground, self.ground)]
-        self.hop_s, self.hop_left = rules.flight_s(hop_m), rules.full_j - rules.energy_j(hop_m)
-        self.hop_ok = rules.battery_ok_array(self.hop_left)
+        self.hop_s, self.hop_left = self.clock.landing(0.0, rules.full_j, hop_m)
+        self.hop_ok = self.clock.kept(self.hop_left)
 
     def split(self, order: list):
         """(mission end, sorties [(tasks, landing task index)]) of the best cut of `order`, or (inf, None)."""
@@ -68,10 +69,10 @@ class OneTeamSplitter:
         best[k, j, q]: the earliest end of a recharge at ground point q with orders[k, :j] flown;
         one vectorised relaxation per sortie start i covers every order, sortie end j and landing q
         at once (the searches evaluate a whole neighbourhood in one call)."""
-        r, fly, ground = self.rules, self.fly, self.ground
+        c, fly, ground = self.clock, self.fly, self.ground
         K, m = orders.shape
         G = len(ground)
-        full = r.full_j
+        full = c.full_j
         legs = fly[orders[:, :-1], orders[:, 1:]] if m > 1 else np.zeros((K, 0))
         cum = np.concatenate([np.zeros((K, 1)), np.cumsum(legs, 1)], 1)  # [K, m]: metres order[0] -> order[k]
         to_ground = fly[orders][:, :, ground] if m else np.zeros((K, 0, G))  # [K, m, G]
@@ -83,9 +84,8 @@ class OneTeamSplitter:
         metres[:, 0] = fly[self.start_at, ground]
         if m:
             metres[:, 1:] = (fly[self.start_at, orders[:, 0]][:, None] + cum)[:, :, None] + to_ground
-        left = self.start_battery - r.energy_j(metres)
-        ends = r.recharge_ends(self.start_t + r.flight_s(metres), self.ugv_t0 + self.ugv_drive0, left)
-        best[:] = np.where(r.battery_ok_array(left), ends, INF)
+        landing, left = c.landing(self.start_t, self.start_battery, metres)
+        best[:] = np.where(c.kept(left), c.recharge_ends(landing, self.ugv_t0 + self.ugv_drive0, left), INF)
         for i in range(m + 1):
             self._relocate(best, back_i, back_p, i)
             if i == m:
@@ -102,10 +102,9 @@ class OneTeamSplitter:
             # [K, P, J, Q]: from landing p through orders[:, i:j] to landing q
             metres = (fly[ground][:, orders[:, i]].T[:, :, None, None] + span[:, None, :, None]
                       + to_ground[:, i:i + j_max][:, None, :, :])
-            left = full - r.energy_j(metres)
-            landing = t[:, :, None, None] + r.flight_s(metres)
+            landing, left = c.landing(t[:, :, None, None], full, metres)
             arrival = t[:, :, None, None] + self.drive[None, :, None, :]
-            ends = np.where(r.battery_ok_array(left), r.recharge_ends(landing, arrival, left), INF)
+            ends = np.where(c.kept(left), c.recharge_ends(landing, arrival, left), INF)
             p_best = ends.argmin(1)  # [K, J, Q]
             col = np.take_along_axis(ends, p_best[:, None], 1)[:, 0]
             target = best[:, i + 1:i + 1 + j_max]
@@ -122,7 +121,7 @@ class OneTeamSplitter:
         """Sorties that fly nothing new: p -> q with a recharge at q (two rounds; rarely useful)."""
         for _ in range(2):
             t = best[:, j]  # [K, P]
-            ends = self.rules.recharge_ends(t[:, :, None] + self.hop_s, t[:, :, None] + self.drive, self.hop_left)
+            ends = self.clock.recharge_ends(t[:, :, None] + self.hop_s, t[:, :, None] + self.drive, self.hop_left)
             ends = np.where(self.hop_ok, ends, INF)
             p_best = ends.argmin(1)  # [K, Q]
             col = np.take_along_axis(ends, p_best[:, None], 1)[:, 0]

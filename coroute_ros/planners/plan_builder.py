@@ -1,9 +1,9 @@
 """Incremental plan construction under the simulator's timing rules (simulation/rules.py).
 
 Planners append visits and recharges here; the builder keeps each agent's clock, position and
-battery exactly as `simulate` would recompute them (the same rule calls, in the same order), so a
-plan it emits needs no second pass to know its mission time (tests still check every plan with the
-simulator).
+battery exactly as `simulate` would recompute them (one leg at a time, through the sortie algebra
+of simulation/segment.py: the same rules, in the same order), so a plan it emits needs no second
+pass to know its mission time (tests still check every plan with the simulator).
 """
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ import numpy as np
 
 from ..problem.instance import Instance
 from ..simulation.plan import Plan, recharge, visit
-from ..simulation.rules import rules_of
+from ..simulation.segment import SortieClock
 
 
 @dataclass
@@ -33,7 +33,8 @@ class UgvTrack:
 class PlanBuilder:
     def __init__(self, inst: Instance):
         self.inst = inst
-        self.rules = rules = rules_of(inst)
+        self.clock = SortieClock(inst)  # each leg's time and battery, each recharge's end
+        self.rules = rules = self.clock.rules
         self.energy_per_m = rules.energy_per_m
         self.fly = inst.flight_distances
         self.road = inst.roads.distances
@@ -78,8 +79,7 @@ class PlanBuilder:
     # ---- actions ----------------------------------------------------------------------------
     def visit(self, uav: str, j: int) -> None:
         u = self.uavs[uav]
-        u.t += self.rules.flight_s(self.fly[u.pos, j])
-        u.battery -= self.rules.energy_j(self.fly[u.pos, j])
+        u.t, u.battery = self.clock.landing(u.t, u.battery, self.fly[u.pos, j])
         u.pos = j
         u.needs_landing = True
         self.visited[j] = True
@@ -88,8 +88,7 @@ class PlanBuilder:
     def land(self, uav: str, point: int) -> float:
         """Fly to ground point `point`; returns the landing time (battery is drawn now)."""
         u = self.uavs[uav]
-        u.t += self.rules.flight_s(self.fly[u.pos, point])
-        u.battery -= self.rules.energy_j(self.fly[u.pos, point])
+        u.t, u.battery = self.clock.landing(u.t, u.battery, self.fly[u.pos, point])
         u.pos = point
         return u.t
 
@@ -97,7 +96,7 @@ class PlanBuilder:
         """Land `uav` at ground `point` (if not there yet) and recharge it on `ugv`; returns the end."""
         self.land(uav, point)  # a zero-length leg when already there, as the simulator flies it
         u, g = self.uavs[uav], self.ugvs[ugv]
-        _, end = self.rules.recharge(u.t, self.ugv_arrival(ugv, point), u.battery)
+        end = self.clock.recharge_end(u.t, self.ugv_arrival(ugv, point), u.battery)
         g.node, g.t = self.inst.tasks[point].road_node, end
         u.t, u.battery, u.needs_landing = end, self.rules.full_j, False
         self.visited[point] = True
