@@ -31,6 +31,18 @@ def test_the_kernel_keeps_the_reserve():
     assert rules_of(tiny_instance()).reserve_j == 0.0
 
 
+def test_the_kernel_says_which_tasks_are_within_reach():
+    """1000 J at 0.1 J/m, a 25 % reserve: 7.5 km usable, so a task may lie 3.75 km from its nearest
+    ground point (a margin takes from that); a task 3 km out allows a reserve of 1 - 6 km x 0.1 / 1000
+    = 40 %, and it is just reached with no reserve at 1000 J / 6 km = 0.1667 J/m."""
+    r = rules_of(tiny_instance(params={"battery_reserve": 0.25}))
+    assert r.within_reach(3750.0) and not r.within_reach(3750.01)
+    assert r.within_reach(3700.0, margin_m=50.0) and not r.within_reach(3700.01, margin_m=50.0)
+    assert r.within_reach(np.array([1000.0, 4000.0])).tolist() == [True, False]
+    assert r.largest_reserve(3000.0) == pytest.approx(0.4) and r.largest_reserve(6000.0) == 0.0
+    assert r.reaching_energy_per_m(3000.0) == pytest.approx(1000.0 / 6000.0)
+
+
 def test_a_landing_on_the_reserve_passes_and_one_below_it_breaks_the_rule():
     # a0 at (0, 3000): out and back from g0 is 6 km, 600 J, landing with 400 J
     on_limit = tiny_instance(aerial=((0.0, 3000.0),), params={"battery_reserve": 0.4})

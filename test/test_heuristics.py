@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 
 from builders import frozen_mid_mission
 
-from coroute_ros.heuristics.bilevel import plan_bilevel
+from coroute_ros.heuristics.bilevel import cover_radius_m, plan_bilevel
 from coroute_ros.heuristics.evrptw import VehicleStart, solve_evrptw
 from coroute_ros.heuristics.set_cover import CoverError, assign_to_stops, min_set_cover
 from coroute_ros.heuristics.tsp import order_stops, route_ugvs
@@ -20,7 +20,7 @@ from coroute_ros.simulation.simulator import simulate
 @given(seed=st.integers(0, 10**6), aerial=st.integers(0, 40), ground=st.integers(3, 20))
 def test_set_cover_covers_every_task(seed, aerial, ground):
     inst = generate(aerial, ground, seed=seed)
-    radius = inst.params.range_m / 2.0 - 0.5
+    radius = cover_radius_m(inst)
     dist = inst.flight_distances
     tasks = np.arange(len(inst.tasks))
     depot = inst.index(inst.depot)
@@ -74,7 +74,7 @@ def test_evrptw_sorties_fit_the_battery_and_end_at_the_stop():
     p = inst.params
     dist = inst.flight_distances
     depot = inst.index(inst.depot)
-    radius = p.range_m / 2 - 0.5
+    radius = cover_radius_m(inst)
     parts = assign_to_stops(dist, range(len(inst.tasks)), [int(g) for g in inst.ground_indices], radius)
     tasks = [t for t in parts[depot] if t != depot]
     vehicles = [VehicleStart(depot, 0.0, 0.0, False) for _ in range(2)]
@@ -187,7 +187,7 @@ def test_greedy_set_cover_covers_every_task():
     from coroute_ros.heuristics.set_cover import coverage_matrix, greedy_set_cover
 
     inst = generate(40, 12, seed=8)
-    radius = inst.params.range_m / 2.0 - 0.5
+    radius = cover_radius_m(inst)
     tasks, cands = np.arange(len(inst.tasks)), [int(g) for g in inst.ground_indices]
     depot = inst.index(inst.depot)
     stops = greedy_set_cover(coverage_matrix(inst.flight_distances, tasks, cands, radius), cands, [depot])

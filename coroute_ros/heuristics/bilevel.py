@@ -89,7 +89,7 @@ def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve=T
     if len(open_tasks) == 0 and not any(u.needs_landing for u in b0.uavs.values()):
         return b0.to_plan(dict(info))
     dist = inst.flight_distances
-    radius = rules_of(inst).task_radius_m - COVER_MARGIN_M
+    radius = cover_radius_m(inst)
     ground = inst.ground_indices
     forced = [inst.index(inst.depot)] if inst.state is None else []
     cover_tasks = np.array(sorted(set(open_tasks.tolist())), dtype=int)
@@ -127,6 +127,11 @@ def _best_of_covers(inst, metaheuristic, limit, t0, extra_stops, info, improve=T
     if improve:
         plan = _improve(inst, groups, plan, fixed, t0 + limit, seed)
     return plan  # the planner contract judges it
+
+
+def cover_radius_m(inst: Instance) -> float:
+    """The set cover's radius: the kernel's task radius, less the VRP's rounding margin."""
+    return rules_of(inst).task_radius_m - COVER_MARGIN_M
 
 
 def _improve(inst, groups, plan, fixed, deadline, seed):

@@ -218,8 +218,7 @@ class MissionModel:
         return Task(spec.id, GROUND, float(x), float(y), int(node))
 
     def _reachable(self, x, y, ground) -> bool:
-        half = rules_of(self.base).task_radius_m + 1e-6
-        return any(math.hypot(x - g.x, y - g.y) <= half for g in ground)
+        return rules_of(self.base).within_reach(min((math.hypot(x - g.x, y - g.y) for g in ground), default=math.inf))
 
     def submit_team(self, text, request_id: str | None = None) -> dict:
         with self.lock:
@@ -299,7 +298,7 @@ class MissionModel:
             p = dataclasses.replace(p, uav_power_w=p.uav_power_w * (1.0 + margin))
         if p is not self.base.params:
             # a world worse than every task allows is planned at the edge: the farthest task just reachable
-            edge_epm = 0.999 * p.uav_battery_j / max(2.0 * self._farthest_task_m(), 1e-9)
+            edge_epm = 0.999 * Rules(p).reaching_energy_per_m(self._farthest_task_m())
             if p.energy_per_m > edge_epm:
                 if notes is not None:
                     notes.append(f"the vehicles as measured draw {p.energy_per_m:.2f} J/m, more than the farthest task "
@@ -573,9 +572,7 @@ class MissionModel:
     def largest_reserve(self, params=None) -> float:
         """The largest battery reserve every task of the mission (queued ones too) can be served with
         (by the model's vehicles, or those of `params`)."""
-        p = params or self.base.params
-        # a round trip of 2 x the farthest task's metres must fit in (1 - r) of the battery
-        return max(0.0, 1.0 - 2.0 * self._farthest_task_m() * p.energy_per_m / p.uav_battery_j)
+        return Rules(params or self.base.params).largest_reserve(self._farthest_task_m())
 
     def _farthest_task_m(self) -> float:
         """Metres from the aerial task farthest from any ground point to its nearest one."""

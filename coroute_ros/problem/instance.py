@@ -472,13 +472,12 @@ def _check_reachable(inst: Instance) -> None:
         if not math.isfinite(road_d[depot_node, t.road_node]):
             raise InstanceError(f"tasks[{gi}].road_node", f"ground task {t.id!r} is not connected to the depot by road")
     rules = rules_of(inst)
-    half_range = rules.task_radius_m
     nearest = inst.flight_distances[:, ground].min(axis=1)
     keeping = f" keeping the {inst.params.battery_reserve:.0%} battery reserve" if rules.reserve_j else ""
     for i, t in enumerate(inst.tasks):
-        if not t.is_ground and nearest[i] > half_range + 1e-6:
+        if not t.is_ground and not rules.within_reach(nearest[i]):
             raise InstanceError(f"tasks[{i}]", f"aerial task {t.id!r} is unreachable: {nearest[i]:.0f} m from the "
-                                f"nearest ground point, a round trip{keeping} needs <= {half_range:.0f} m")
+                                f"nearest ground point, a round trip{keeping} needs <= {rules.task_radius_m:.0f} m")
     if inst.state is not None:
         for name, u in inst.state.uavs.items():
             need = nearest[inst.index(u.at)] * inst.params.energy_per_m

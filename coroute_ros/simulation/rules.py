@@ -1,13 +1,13 @@
 """The rules of the problem (docs/PROBLEM.md sections 1 and 5), written once.
 
-Every component that times a plan computes through this module: the simulator (the judge), the
-plan builder (constructive planners, the bilevel assembly), the search evaluators of polish.py and
-improve.py, mission commitment, the mock fleet and the ROS Path stamps. The evaluators keep their
-own loops for speed, but each rule they apply (a leg's time and energy, the battery check, a UGV's
-drive, a recharge's start, duration and refill, the start-airborne rule, recharge pairing) is a
-call or a constant from here, so changing a rule means editing this file only. The one allowed
-twin is the batched torch environment (learning/env.py), held to the simulator by a randomised
-test.
+Every component that times a plan computes through this module: the simulator (the judge), and
+through the sortie algebra of segment.py the plan builder (constructive planners, the bilevel
+assembly), the searches' timers and the split's dynamic program; mission commitment, the mock
+fleet and the ROS Path stamps. Each rule (a leg's time and energy, the battery check, what lies
+within reach, a UGV's drive, a recharge's start, duration and refill, the start-airborne rule,
+recharge pairing) is a call or a constant from here, so changing a rule means editing this file
+only. The one allowed twin is the batched torch environment (learning/env.py), held to the
+simulator by a randomised test.
 
 Timing, in short: a UAV leg of d metres takes d / uav_speed seconds and d * energy_per_m joules,
 and the battery may never drop below the reserve (battery_reserve x uav_battery_j; 0 by default)
@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 BATTERY_SLACK_J = 1e-6  # a leg may end this far below zero (float rounding of energy sums)
+REACH_SLACK_M = 1e-6  # a task this far beyond the task radius is still within it (float rounding)
 FIXED, LINEAR = "fixed", "linear"
 RECHARGE_MODELS = (FIXED, LINEAR)
 
@@ -81,6 +82,21 @@ class Rules:
         """How far an aerial task may lie from its nearest ground point: a UAV leaving that point with
         a full battery must be able to come back to it."""
         return self.usable_range_m / 2.0
+
+    def within_reach(self, ground_m, margin_m: float = 0.0):
+        """An aerial task `ground_m` metres from its nearest ground point can be served (within
+        `task_radius_m`, less `margin_m` a caller keeps to spare); floats or numpy arrays."""
+        return ground_m <= self.task_radius_m - margin_m + REACH_SLACK_M
+
+    def largest_reserve(self, farthest_m: float) -> float:
+        """The largest battery reserve (a share of the battery) that keeps an aerial task `farthest_m`
+        from its nearest ground point within reach (0 when even no reserve does not)."""
+        return max(0.0, 1.0 - 2.0 * farthest_m * self.energy_per_m / self.full_j)
+
+    def reaching_energy_per_m(self, farthest_m: float) -> float:
+        """The energy per metre at which an aerial task `farthest_m` from its nearest ground point is
+        just within reach of a full battery, with no reserve."""
+        return self.full_j / max(2.0 * farthest_m, 1e-9)
 
     # ---- UGV --------------------------------------------------------------------------------
     def drive_s(self, road_m: float) -> float:
