@@ -106,12 +106,13 @@ def task_points_within_reach(inst, count: int, seed: int) -> list:
     and inside the kernel's task radius with 5 % to spare: what a mission adds while it flies."""
     rng = np.random.default_rng(seed + 1000)
     ground = inst.positions[inst.is_ground]
-    half = rules_of(inst).task_radius_m
+    rules = rules_of(inst)
+    spare_m = 0.05 * rules.task_radius_m
     out = []
     while len(out) < count:
         c = ground[rng.integers(len(ground))]
         r, a = 4000 * np.sqrt(rng.random()), rng.random() * 2 * np.pi
         x, y = c[0] + r * np.cos(a), c[1] + r * np.sin(a)
-        if np.hypot(ground[:, 0] - x, ground[:, 1] - y).min() <= half * 0.95:
+        if rules.within_reach(np.hypot(ground[:, 0] - x, ground[:, 1] - y).min(), margin_m=spare_m):
             out.append({"id": f"new{len(out)}", "kind": "aerial", "x": round(float(x), 1), "y": round(float(y), 1)})
     return out
