@@ -25,6 +25,12 @@ from .summary import TEAM_ORDER, write_report
 
 README_BEGIN = "<!-- results table: made by bench/make_results_doc.py from bench/results/table1 -->"
 README_END = "<!-- end of results table -->"
+DISTURBANCES = "disturbances/U15G5-uniform-2-1"
+DIST_BEGIN = f"<!-- disturbances table: made by bench/make_results_doc.py from bench/results/{DISTURBANCES}/summary.md -->"
+DIST_END = "<!-- end of disturbances table -->"
+# the cells the README shows: (world, reserve, watch)
+DIST_CELLS = [("none", "0%", "off"), ("none", "10%", "on"), ("windy", "0%", "off"), ("windy", "10%", "off"),
+              ("windy", "10%", "on"), ("windy", "20%", "off"), ("gusty", "20%", "on")]
 DRL = "drl:samples=1024"
 GREEDY = "greedy-construct"
 LABELS = {GREEDY: "greedy-construct", "drl-greedy": "DRL greedy", DRL: "DRL(1024)",
@@ -318,6 +324,45 @@ def disturbances_section(root: Path, sec: Section) -> tuple[str, dict]:
                              "command": command}
 
 
+def _summary_cells(summary: str) -> tuple[list, list]:
+    """The sweep's summary.md table: (header, one dict per row)."""
+    header, cells = None, []
+    for line in summary.splitlines():
+        if line.startswith("|") and "world" in line and header is None:
+            header = [c.strip() for c in line.strip("|").split("|")]
+        elif line.startswith("|") and header and not line.startswith("|---"):
+            cells.append(dict(zip(header, (c.strip() for c in line.strip("|").split("|")))))
+    return header or [], cells
+
+
+def readme_disturbances(root="bench/results") -> str:
+    """The README's excerpt of the disturbance sweep: a few cells of its summary.md, its command."""
+    d = Path(root) / DISTURBANCES
+    if not (d / "summary.md").exists():
+        return "(the sweep has not been run)\n"
+    header, cells = _summary_cells((d / "summary.md").read_text())
+    lost = next((h for h in header if h.startswith("missions losing")), None)
+    cost = next((h for h in header if h.startswith("time vs")), None)
+    if not lost or not cost:
+        return f"See `bench/results/{DISTURBANCES}/summary.md`.\n"
+    lines = ["| world | reserve | watch | missions losing a UAV | mission time against undisturbed (missions that lost none) |",
+             "|---|---|---|---|---|"]
+    for world, reserve, watch in DIST_CELLS:
+        c = next((c for c in cells if c.get("world") == world and c.get("reserve", "").replace(" ", "") == reserve
+                  and c.get("watch", "").startswith(watch)), None)
+        if c:
+            n = c.get("complete", "?/?").split("/")[-1]
+            default = " (the defaults)" if (reserve, watch) == ("10%", "on") else ""
+            lines.append(f"| {world} | {reserve} | {watch}{default} | {c[lost]} of {n} | "
+                         f"{'-' if 'nan' in c[cost] else c[cost]} |")
+    rec = _latest_run(machine.read_runs(d))
+    cmd = rec.get("command") if rec else f"coroute bench --suite disturbances --configs U15G5 --out bench/results/disturbances"
+    where = f", on {machine.describe(rec)} ({rec.get('date', '?')})" if rec else ""
+    title = (d / "title.txt").read_text().strip() if (d / "title.txt").exists() else DISTURBANCES
+    return (f"{title}:\n\n" + "\n".join(lines) +
+            f"\n\nMade by `{cmd}`{where}; all {len(cells)} cells: docs/RESULTS.md.\n")
+
+
 def _disturbances_headline(summary: str) -> str:
     """From the sweep's table: missions losing a UAV in the windy world, with the planner's defaults
     (reserve 10 %, watch on) and with neither."""
@@ -438,10 +483,13 @@ def write(root="bench/results", doc="docs/RESULTS.md", readme="README.md") -> li
     written.append(doc)
     rp = Path(readme)
     if rp.exists():
-        text = rp.read_text()
-        if README_BEGIN in text and README_END in text:
-            head, rest = text.split(README_BEGIN, 1)
-            _old, tail = rest.split(README_END, 1)
-            rp.write_text(head + README_BEGIN + "\n" + readme_table(root) + README_END + tail)
+        text = original = rp.read_text()
+        for begin, end, make in ((README_BEGIN, README_END, readme_table), (DIST_BEGIN, DIST_END, readme_disturbances)):
+            if begin in text and end in text:
+                head, rest = text.split(begin, 1)
+                _old, tail = rest.split(end, 1)
+                text = head + begin + "\n" + make(root) + end + tail
+        if text != original:
+            rp.write_text(text)
             written.append(readme)
     return written
