@@ -29,7 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from coroute_ros.mission.soak import SoakResult, rss_mb, run_soak  # noqa: E402
+from coroute_ros.bench.soak import SoakResult, rss_mb, run_soak  # noqa: E402
 from coroute_ros.ros.processes import stop_processes  # noqa: E402
 
 

@@ -5,7 +5,7 @@ generous factor. The bounds are loose on purpose (shared, busy CPUs); they catch
 super-linear growth, not noise."""
 import math
 
-from coroute_ros.mission.soak import run_soak
+from coroute_ros.bench.soak import run_soak
 
 
 def test_soak_memory_flat_latency_bounded():

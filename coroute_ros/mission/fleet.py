@@ -420,6 +420,21 @@ class Fleet:
             return a.battery + f * (self._full_j() - a.battery)
         return a.battery
 
+    def agent_report(self, name: str) -> dict:
+        """What the fleet's state message says of one agent: kind, position, mode, the step of its
+        route under way and the route's length, and a UAV's battery (docs/ROS.md, fleet/state)."""
+        a = self.agents[name]
+        x, y = self.pose(name)[:2]
+        info = {"kind": a.kind, "x": round(x, 2), "y": round(y, 2), "mode": a.mode, "step": a.k, "steps": len(a.route)}
+        if a.kind == "uav":
+            info["battery_j"] = round(self.battery(name), 1)
+        return info
+
+    def state_report(self, hidden=()) -> dict:
+        """The fleet's state message (the mock fleet node adds its link's fields), every agent but `hidden`."""
+        return {"t": round(self.t, 3), "revision": self.revision, "stalled": self.stalled(),
+                "agents": {name: self.agent_report(name) for name in self.agents if name not in hidden}}
+
     def executed(self) -> Plan:
         """What the fleet has done so far, as a plan (times included)."""
         uavs = {n: [_step(d) for d in a.executed] for n, a in self.agents.items() if a.kind == "uav"}

@@ -300,10 +300,9 @@ class MockFleetNode(Node):
         frame = self.get_parameter("frame_id").value
         alt = self.get_parameter("uav_altitude").value
         cap = f.params.uav_battery_j
-        agents = {}
-        for name, a in f.agents.items():
-            if name in silent:
-                continue
+        report = f.state_report(hidden=silent)
+        for name in report["agents"]:
+            a = f.agents[name]
             x, y, yaw, vx, vy = f.pose(name)
             z = alt if (a.kind == "uav" and a.mode == FLYING) else 0.0
             if name not in self._odom:
@@ -318,8 +317,6 @@ class MockFleetNode(Node):
             od.pose.pose.orientation.z, od.pose.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
             od.twist.twist.linear.x = math.hypot(vx, vy)
             self._odom[name].publish(od)
-            info = {"kind": a.kind, "x": round(x, 2), "y": round(y, 2), "mode": a.mode, "step": a.k,
-                    "steps": len(a.route)}
             if a.kind == "uav":
                 e = f.battery(name)
                 b = self._BatteryState()
@@ -330,12 +327,9 @@ class MockFleetNode(Node):
                                          else b.POWER_SUPPLY_STATUS_DISCHARGING)
                 b.present = True
                 self._batt[name].publish(b)
-                info["battery_j"] = round(e, 1)
-            agents[name] = info
-        self.pub_state.publish(C.string_msg({"t": round(t, 3), "revision": f.revision, "agents": agents,
-                                             "violations": len(f.violations), "complete": self.complete,
-                                             "stalled": f.stalled(), "hold": self._hold_shown(),
-                                             "run": self.outbox.run, "unacked": len(self.outbox.unacked)}))
+        self.pub_state.publish(C.string_msg({**report, "violations": len(f.violations), "complete": self.complete,
+                                             "hold": self._hold_shown(), "run": self.outbox.run,
+                                             "unacked": len(self.outbox.unacked)}))
 
     # ---- the end ---------------------------------------------------------------------------------
     def _finish(self, verdict):

@@ -3,7 +3,8 @@ with task insertions at every recharge event and a team change every few replans
 greedy-construct (or any registry method). Records, per replan, the wall latency of the replan
 (the coordinator's whole replan job, as the planner node runs it) and the process's resident memory.
 
-Used by bench/soak.py (long, CSV and PNG) and test/test_soak.py (bounded)."""
+Used by bench/soak.py (long, CSV and PNG) and test/test_soak.py (bounded); the mission runs in
+process (bench/in_process.py)."""
 from __future__ import annotations
 
 import gc
@@ -13,11 +14,10 @@ import random
 import time
 from dataclasses import dataclass, field
 
+from ..mission.coordinator import MissionCoordinator, PlannerSettings
+from ..mission.model import MissionModel
 from ..problem.generator import generate
-from .coordinator import MissionCoordinator, Outbox, PlannerSettings
-from .fleet import Fleet
-from .link import EventOutbox
-from .model import MissionModel
+from .in_process import InProcessMission
 
 
 def rss_mb() -> float:
@@ -91,21 +91,8 @@ def run_soak(insertions: int = 300, team_changes: int = 30, per_event: int = 3, 
     base = generate(15, 6, 2, 1, seed=seed)
     coord = MissionCoordinator(MissionModel(base), PlannerSettings(method=method))
     m = coord.model
-    for job in coord.start().jobs:
-        coord.run_job(job, plan_fn)
-    cur = m.current
-    f = Fleet(cur.instance, cur.plan, cur.effective_s, cur.committed)
-    link = EventOutbox()  # numbers the fleet's events, as the mock fleet does
-
-    def tell(events) -> Outbox:
-        """The fleet's events to the coordinator, acknowledged as the planner node's timer does."""
-        out = Outbox()
-        for e in events:
-            out.extend(coord.on_event(link.add(e.to_dict())))
-        out.extend(coord.flush_acks())
-        for sync in out.syncs:
-            link.ack(sync["run"], sync["acked"])
-        return out
+    mission = InProcessMission(coord, plan_fn)
+    f, tell = mission.fleet, mission.tell
 
     ground = [t for t in base.tasks if t.is_ground]
     reach = 0.4 * base.params.range_m
@@ -160,9 +147,7 @@ def run_soak(insertions: int = 300, team_changes: int = 30, per_event: int = 3, 
         if answered.jobs:
             (job,) = answered.jobs
             horizon = job.horizon_s
-            w = time.perf_counter()
-            done = coord.run_job(job, plan_fn)
-            latency = time.perf_counter() - w
+            done, latency, problems = mission.replan(job)
             if not done.plans:
                 res.failed_replans += 1
                 res.failures.append(f"t={horizon:.0f} ({e.type}): {(m.last_refusal or {}).get('reason')}")
@@ -171,9 +156,6 @@ def run_soak(insertions: int = 300, team_changes: int = 30, per_event: int = 3, 
                     break
                 continue
             rev = done.plans[-1].revision
-            while f.next_event_time() is not None and f.next_event_time() < horizon - 1e-3:
-                tell(f.advance(horizon, before=True))
-            problems = f.load(rev.instance, rev.plan, rev.effective_s, rev.committed, rev.number)
             if problems:
                 res.stopped = f"fleet refused revision {rev.number}: {problems[0]['message']}"
                 break
