@@ -447,8 +447,9 @@ def readme_table(root="bench/results") -> str:
     d = Path(root) / "table1"
     rows = read_rows(d / CSV_NAME)
     runs = machine.read_runs(d)
-    drl_runs = {r.get("run") for r in rows if r["method"] == DRL}
-    rid = max(drl_runs) if drl_runs else None
+    drl_runs = ({r.get("run") for r in rows if r["method"] == DRL} or {r.get("run") for r in rows if r["method"].startswith("drl")}
+                or {r.get("run") for r in rows})  # the latest run of the learned planner
+    rid = max(drl_runs, key=lambda x: x or "") if drl_runs else None
     rec = runs.get(rid, {})
     mine = [r for r in rows if r.get("run") == rid]
     t, s, _ = _ok_by(mine)
