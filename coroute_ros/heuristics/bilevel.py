@@ -12,7 +12,7 @@ searches' one form (plan_forms.SearchPlan); `plan_bilevel` runs it under the pla
 the simulator judges, and if anything fails the greedy constructive plan is returned instead, with
 planner["fallback"] saying why).
 
-What differs from the paper (see docs/RESULTS.md):
+What differs from the paper (see docs/PLANNERS.md):
 - the UGV's route is an open path (the mission ends at the last recharge, no return to the depot);
 - a UAV with nothing to do in a subproblem stays on the ground where it is (battery full) instead
   of following the UGV and queueing for a pointless recharge, so UAVs can span subproblems;
