@@ -6,9 +6,13 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from coroute_ros.learning.train import (TrainConfig, Trainer, export_model, one_sided_paired_ttest,  # noqa: E402
-                                        student_t_cdf)
 from test_learning_policy_fake_env import FakeEnv  # noqa: E402
+
+from coroute_ros.learning.paired_ttest import (  # noqa: E402
+    one_sided_paired_ttest,
+    student_t_cdf,
+)
+from coroute_ros.learning.train import TrainConfig, Trainer, export_model  # noqa: E402
 
 torch.set_num_threads(1)
 

@@ -10,7 +10,7 @@
 Advantages are relative ((cost - baseline) / baseline) so mixed problem sizes weigh alike.
 Adam, LR decayed x`lr_decay` per epoch. Sizes and teams are drawn per batch (a curriculum that
 starts at U15G5 and mixes in larger sizes), so one model serves U15G5..U75G25 and teams 1-1..6-4.
-Checkpoints are written atomically (tmp file + os.replace) every few minutes, at each epoch end
+Checkpoints are written atomically (storage/atomic_file.py: tmp file, fsync, rename) every few minutes, at each epoch end
 and on exit; `--resume` continues from the latest. The training curve goes to curve.csv and
 curve.png in the run folder. Under `torchrun --nproc_per_node K` the policy is wrapped in
 DistributedDataParallel (gloo on CPU, NCCL on CUDA); rank 0 validates, logs and saves.
@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import copy
 import csv
-import math
 import os
 import random
 import signal
@@ -30,8 +29,10 @@ from pathlib import Path
 
 import torch
 
-from .rollout import PolicyRollout, rollout
+from ..storage.atomic_file import replace_atomic
+from .paired_ttest import one_sided_paired_ttest
 from .policy import CoroutePolicy
+from .rollout import PolicyRollout, rollout
 
 MINUTE = 60.0
 DEFAULT_SIZES = ((15, 5), (30, 10), (45, 15), (60, 20), (75, 25))
@@ -91,11 +92,8 @@ def pick_device(name: str) -> torch.device:
 
 
 def atomic_save(payload, path) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + f".tmp{os.getpid()}")
-    torch.save(payload, tmp)
-    os.replace(tmp, path)
+    """torch.save, crash-safe (a checkpoint is the old one or the whole new one)."""
+    replace_atomic(path, lambda tmp: torch.save(payload, tmp))
 
 
 def git_commit() -> str:
@@ -104,57 +102,6 @@ def git_commit() -> str:
                               cwd=Path(__file__).resolve().parent, timeout=5).stdout.strip() or "unknown"
     except (OSError, subprocess.SubprocessError):
         return "unknown"
-
-
-def _betacf(a, b, x):
-    """Continued fraction of the regularised incomplete beta (Numerical Recipes)."""
-    qab, qap, qam = a + b, a + 1.0, a - 1.0
-    c, d = 1.0, 1.0 - qab * x / qap
-    d = 1.0 / (d if abs(d) > 1e-30 else 1e-30)
-    h = d
-    for m in range(1, 300):
-        m2 = 2 * m
-        aa = m * (b - m) * x / ((qam + m2) * (a + m2))
-        d = 1.0 + aa * d
-        d = 1.0 / (d if abs(d) > 1e-30 else 1e-30)
-        c = 1.0 + aa / c if abs(1.0 + aa / c) > 1e-30 else 1e-30
-        h *= d * c
-        aa = -(a + m) * (qab + m) * x / ((a + m2) * (qap + m2))
-        d = 1.0 + aa * d
-        d = 1.0 / (d if abs(d) > 1e-30 else 1e-30)
-        c = 1.0 + aa / c if abs(1.0 + aa / c) > 1e-30 else 1e-30
-        delta = d * c
-        h *= delta
-        if abs(delta - 1.0) < 1e-10:
-            break
-    return h
-
-
-def student_t_cdf(t: float, df: float) -> float:
-    x = df / (df + t * t)
-    lbeta = math.lgamma(df / 2) + math.lgamma(0.5) - math.lgamma(df / 2 + 0.5)
-    front = math.exp(math.log(x) * df / 2 + math.log(1 - x) * 0.5 - lbeta) if 0 < x < 1 else 0.0
-    if x <= 0:
-        ib = 0.0
-    elif x < (df / 2 + 1) / (df / 2 + 0.5 + 2):
-        ib = front * _betacf(df / 2, 0.5, x) / (df / 2)
-    else:
-        ib = 1.0 - front * _betacf(0.5, df / 2, 1 - x) / 0.5
-    tail = 0.5 * ib  # P(T > |t|)
-    return 1.0 - tail if t > 0 else tail
-
-
-def one_sided_paired_ttest(candidate: torch.Tensor, reference: torch.Tensor) -> float:
-    """p-value of H1: candidate costs < reference costs (paired)."""
-    diff = (candidate.double() - reference.double()).cpu()
-    n = diff.numel()
-    if n < 2:
-        return 1.0
-    sd = float(diff.std())
-    if sd == 0.0:
-        return 0.0 if float(diff.mean()) < 0 else 1.0
-    t = float(diff.mean()) / (sd / math.sqrt(n))
-    return student_t_cdf(t, n - 1)
 
 
 # ---- the trainer ----------------------------------------------------------------------------
@@ -402,12 +349,14 @@ class Trainer:
         keys = []
         for row in self.curve:
             keys += [k for k in row if k not in keys]
-        tmp = self.out / "curve.csv.tmp"
-        with open(tmp, "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=keys)
-            w.writeheader()
-            w.writerows(self.curve)
-        os.replace(tmp, self.out / "curve.csv")
+
+        def write(tmp):
+            with open(tmp, "w", newline="") as f:
+                w = csv.DictWriter(f, fieldnames=keys)
+                w.writeheader()
+                w.writerows(self.curve)
+
+        replace_atomic(self.out / "curve.csv", write)
         try:
             plot_curve(self.curve, self.out / "curve.png")
         except Exception as e:  # plotting must never stop training
@@ -536,10 +485,8 @@ def plot_curve(curve: list, path) -> None:
     ax2.set_xlabel("step")
     ax2.set_ylabel("mean ratio to greedy-construct")
     fig.tight_layout()
-    tmp = Path(str(path) + ".tmp.png")
-    fig.savefig(tmp, dpi=90)
+    replace_atomic(path, lambda tmp: fig.savefig(tmp, dpi=90, format="png"))
     plt.close(fig)
-    os.replace(tmp, path)
 
 
 def export_model(checkpoint, out, note: dict | None = None) -> dict:
