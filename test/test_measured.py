@@ -1,10 +1,13 @@
 """Replans from what the fleet measured (mission/measured.py), hand-computed on the tiny line
 instance (10 m/s, 0.1 J/m, 1000 J): a0 at (0, 3000), out from g0 and back."""
+import math
+
 import pytest
 
 from builders import plan_doc, tiny_instance
 from coroute_ros.mission.measured import WorldEstimate, measured_state
 from coroute_ros.problem.instance import MissionState, UavState
+from coroute_ros.problem.params import VehicleParams
 from coroute_ros.simulation.plan import Plan
 from coroute_ros.simulation.simulator import simulate
 
@@ -69,3 +72,23 @@ def test_a_report_of_another_revision_or_too_few_legs_changes_nothing():
     assert len(est.legs) == 1
     out, notes = measured_state(inst, state, plan, tl, {"uav0": 1}, {"t": 0.0, "agents": {}}, inst.params)
     assert out.uavs == state.uavs and not notes
+
+
+def test_the_energy_margin_is_a_sortie_deviation_and_the_prior_until_the_noise_is_measured():
+    params = VehicleParams()
+    est = WorldEstimate()
+    assert est.energy_margin(params, 0.1) == 0.1  # nothing measured: the prior
+    epm = params.energy_per_m
+    # four legs whose energy per metre is e^-0.1, e^0, e^0, e^0.1 times the model's
+    for log_ratio in (-0.1, 0.0, 0.0, 0.1):
+        est.observe_event({"type": "visit", "agent": "uav0", "leg_m": 1000.0, "leg_s": 100.0,
+                           "leg_j": 1000.0 * epm * math.exp(log_ratio)})
+    sd = math.sqrt((0.01 + 0.0 + 0.0 + 0.01) / 3)  # sample deviation of the logs (mean 0)
+    assert est.noise(params) == pytest.approx(sd)
+    # a sortie of SORTIE_LEGS legs and the mean of 4 legs: sd * sqrt(1/4 + 1/4)
+    assert est.energy_margin(params, 0.1) == pytest.approx(sd * math.sqrt(0.5))
+    # a world with no noise at all needs no margin once measured
+    calm = WorldEstimate()
+    for _ in range(4):
+        calm.observe_event({"type": "visit", "agent": "uav0", "leg_m": 1000.0, "leg_s": 100.0, "leg_j": 1000.0 * epm})
+    assert calm.energy_margin(params, 0.1) == pytest.approx(0.0, abs=1e-9)

@@ -147,13 +147,18 @@ def legs_then_a_recharge(c, factor: float):
                                 "end_s": 950.0, "step": 4, "ugv_step": 0}))
 
 
-def test_a_world_that_draws_more_than_planned_replans_at_the_next_recharge_event():
+def test_a_world_that_draws_other_than_planned_replans_at_the_next_recharge_event():
     c, _ = coordinator(energy_margin=0.02)  # planned with 2 % more per metre until the noise is measured
     (job,) = legs_then_a_recharge(c, 1.15).jobs  # a 15 % headwind: the plan no longer holds
     assert job.horizon_s == 950.0
-    # a world kinder than planned (no wind, little noise) keeps its safe plan until the next replan
+    # no wind and little noise: the 10 % margin of the first plan is no longer needed, and costs time
     c2, _ = coordinator(energy_margin=0.1)
-    assert not legs_then_a_recharge(c2, 1.0).jobs
+    (job,) = legs_then_a_recharge(c2, 1.0).jobs
+    assert job.horizon_s == 950.0
+    # the world the plan was made for (2 % margin; legs drawing 1.0-1.02 of the model with a
+    # deviation near 1.6 %, a margin near 1.2 %): within WORLD_MOVED, nothing to replan for
+    c3, _ = coordinator(energy_margin=0.02)
+    assert not legs_then_a_recharge(c3, 1.0).jobs
 
 
 def test_the_battery_reserve_is_live_and_a_reserve_that_leaves_a_task_out_of_reach_is_refused():

@@ -3,7 +3,7 @@ and the mission's end (docs/ROS.md).
 
 `MissionCoordinator` takes what arrives (task and team messages, fleet events, fleet state, the
 periodic tick) and returns what to send as an `Outbox`; the planner node (ros/planner_node.py)
-turns outboxes into messages, an in-process harness (mission/soak.py) reads them directly. A replan
+turns outboxes into messages, an in-process harness (bench/in_process.py) reads them directly. A replan
 is a `ReplanJob` in an outbox, planned by `run_job`: on the node's worker thread, or inline.
 
 No threads here. Wall time comes from `clock` (monotonic seconds) or a `now` argument, so a test
@@ -40,7 +40,7 @@ FLEET_CLOCK_WINDOW_S = 5.0  # wall seconds of fleet-state samples the fleet's sp
 HOLD_WAIT_S = 1.0  # wall seconds a finished replan waits for the fleet state to show the hold
 HOLD_POLL_S = 0.02
 ALARM_STEP = 0.02  # the watch replans again for the same landing once its forecast is this share of the battery worse
-WORLD_MOVED = 0.03  # a measured energy per metre this far above the plan's replans at the next recharge event
+WORLD_MOVED = 0.03  # a measured energy per metre this far from the plan's replans at the next recharge event
 
 
 @dataclass
@@ -545,14 +545,16 @@ class MissionCoordinator:
         out.status = True
 
     def _world_moved(self) -> bool:
-        """The vehicles as measured now draw more than WORLD_MOVED above what the current revision was
-        planned for (a replan at this recharge event plans the rest of the mission for them). A world
-        kinder than planned waits for the next replan: the plan it has is safe."""
+        """The vehicles as measured now draw more than WORLD_MOVED above or below what the current
+        revision was planned for (with its margin): a replan at this recharge event plans the rest of
+        the mission for them. Above, the plan no longer holds; below, it flies with more battery
+        left than it needs (the first plan's margin, before the noise was measured) and is slower
+        than the world allows."""
         if not self.settings.learn_world or self._planned_epm is None:
             return False
         self.model.energy_margin = float(self.settings.energy_margin)
         now = self.model.planning_params(self.estimate).energy_per_m
-        return now > self._planned_epm * (1.0 + WORLD_MOVED)
+        return abs(now / self._planned_epm - 1.0) > WORLD_MOVED
 
     def _decide_end(self, out: Outbox):
         """The fleet has run every route and nothing is queued: the mission is complete if every task

@@ -26,7 +26,8 @@ from ..simulation.plan import RECHARGE
 WINDOW_LEGS = 24  # legs the estimate pools (the latest): enough to average the per-leg noise, short enough to follow
 MIN_LEGS = 4  # before this many legs the model stands (a leg's noise is no world)
 FACTOR_RANGE = (0.6, 2.0)  # an estimate outside this is a broken report, not a world
-NOISE_Z = 1.0  # the energy margin a plan keeps: this many standard deviations of a leg's measured energy ratio
+NOISE_Z = 1.0  # the energy margin a plan keeps: this many standard deviations of a sortie's energy ratio
+SORTIE_LEGS = 4  # a sortie averages the noise of about this many legs (U15G5..U45G15 plans: 3 to 6)
 NOTE_BATTERY_J = 500.0  # corrections smaller than these are not worth a note
 NOTE_LATE_S = 5.0
 
@@ -76,10 +77,14 @@ class WorldEstimate:
         return math.sqrt(sum((x - mean) ** 2 for x in logs) / (len(logs) - 1))
 
     def energy_margin(self, params: VehicleParams, prior: float) -> float:
-        """How much more per metre a plan should draw than the measured mean: NOISE_Z deviations of
-        the measured legs (`prior` until enough legs are in)."""
+        """How much more per metre a plan should draw than the measured mean (`prior` until enough
+        legs are in): NOISE_Z deviations of a sortie's energy, whose legs' noise partly cancels (a
+        leg's deviation / sqrt(SORTIE_LEGS)), and of the measured mean itself (/ sqrt(legs)). The
+        battery reserve takes the rest of a sortie's noise; the watch, the tail."""
         sd = self.noise(params)
-        return prior if sd is None else NOISE_Z * sd
+        if sd is None:
+            return prior
+        return NOISE_Z * sd * math.sqrt(1.0 / SORTIE_LEGS + 1.0 / len(self.legs))
 
     def battery_health(self, params: VehicleParams) -> float:
         """The lowest measured capacity over the rating (1 until a UAV reports)."""
