@@ -60,8 +60,8 @@ def run(args) -> int:
                                  f"{len(road_map.ground_nodes)} (coroute map import --ground)")
         configs = [dataclasses.replace(c, map_file=str(args.map)) for c in configs]
     out = args.out or f"bench_out/{suite.name}"
-    if suite.name == "disturbances":
-        return _disturbances(configs, n, specs, out, args)
+    if suite.name.startswith("disturbances"):
+        return _disturbances(configs, n, specs, out, args, defaults_only=suite.name == "disturbances-defaults")
     counts = run_bench(configs, n, specs, out, jobs=args.jobs, seed_base=args.seed_base,
                        progress=not args.no_progress, command=_command_line())
     title = f"coroute bench --suite {suite.name}"
@@ -95,12 +95,14 @@ def _gaps(out_dir) -> str:
             + best_known.append_to_report(out_dir, rows))
 
 
-def _disturbances(configs, missions: int, specs, out, args) -> int:
-    """Whole disturbed missions (coroute_ros/bench/disturbances.py): one folder a configuration."""
+def _disturbances(configs, missions: int, specs, out, args, defaults_only: bool = False) -> int:
+    """Whole disturbed missions (coroute_ros/bench/disturbances.py): one folder a configuration;
+    `defaults_only`: at the planner node's battery reserve alone."""
     from pathlib import Path
 
     from ..bench import machine
     from ..bench.disturbances import sweep
+    from ..planners.defaults import BATTERY_RESERVE
     from ..problem.errors import InputError
 
     if len(specs) != 1:
@@ -113,8 +115,9 @@ def _disturbances(configs, missions: int, specs, out, args) -> int:
                 print(f"\r{name}: {n}/{total} cells", end="", file=sys.stderr, flush=True)
         folder = Path(out) / c.name.replace(" ", "_")
         run = machine.start_run(folder, _command_line(), jobs=1)
+        reserves = {"reserves": (BATTERY_RESERVE,)} if defaults_only else {}
         text = sweep(c, missions, specs[0].method, specs[0].options, folder,
-                     seed_base=args.seed_base, progress=progress)
+                     seed_base=args.seed_base, progress=progress, **reserves)
         machine.write_run(folder, run)  # where the sweep ran (its times are this machine's)
         if not args.no_progress:
             print(file=sys.stderr)
