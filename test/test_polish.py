@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 from builders import tiny_instance
 
-from coroute_ros.heuristics.polish import SearchPlan, _Search, polish, read_plan
+from coroute_ros.heuristics.plan_forms import read_plan, write_plan
+from coroute_ros.heuristics.polish import polish, sortie_search
+from coroute_ros.heuristics.search.engine import run
+from coroute_ros.heuristics.search.moves.reassign import Reassign
+from coroute_ros.heuristics.search.moves.swap_ugvs import SwapUgvs
+from coroute_ros.heuristics.search.moves.two_opt import TwoOpt
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.generator import generate
 from coroute_ros.simulation.plan import Plan
@@ -61,11 +66,11 @@ def test_recharge_handed_to_the_other_ugv():
                         "uav1": [{"visit": "a1"}, {"recharge": "g0", "ugv": "ugv0"}]},
                  {"ugv0": [{"recharge": "g0", "uav": "uav1"}, {"recharge": "g1", "uav": "uav0"}], "ugv1": []})
     assert plan.mission_time_s == pytest.approx(620.0)
-    search = _Search(inst, read_plan(inst, plan), np.random.default_rng(0))
+    search = sortie_search(inst, read_plan(inst, plan), np.random.default_rng(0))
     assert search.cur[0] == pytest.approx(620.0)  # the fast timer agrees with the simulator
-    assert search.reassign(time.perf_counter() + 1.0)
+    assert run(Reassign(), search)
     assert search.cur[0] == pytest.approx(482.8427 + 100.0, abs=0.01)
-    assert sorted(len(o) for o in search.orders.values()) == [1, 1]  # either UGV may take either UAV
+    assert sorted(len(o) for o in search.plan.orders.values()) == [1, 1]  # either UGV may take either UAV
     # the whole search may take another way down: a1 moved into uav0's sortie, uav1 stays home
     # (depot -> a1 -> a0 -> g1, landing at 485.9 s on ugv0): 585.9 s; never worse than that
     better = polish(inst, plan, time.perf_counter() + 0.5)
@@ -111,8 +116,6 @@ def test_mid_mission_states_stay_feasible():
 def test_plan_read_back_pairs_recharges_per_ugv():
     """uav0 recharges on ugv0, then ugv1, then ugv0 again: each UGV's list pairs with that UAV's
     recharges on it, in order; written back, the plan is the same."""
-    from coroute_ros.heuristics.polish import write_plan
-
     inst = tiny_instance(aerial=((0.0, 2000.0), (2000.0, 2000.0), (0.0, -2000.0)), ugvs=("ugv0", "ugv1"))
     plan = _plan(inst, {"uav0": [{"visit": "a0"}, {"recharge": "g0", "ugv": "ugv0"},
                                  {"visit": "a1"}, {"recharge": "g1", "ugv": "ugv1"},
@@ -123,7 +126,7 @@ def test_plan_read_back_pairs_recharges_per_ugv():
     assert form.orders == {"ugv0": [("uav0", 0), ("uav0", 2)], "ugv1": [("uav0", 1)]}
     back = write_plan(inst, form, {})
     assert back.to_dict()["uavs"] == plan.to_dict()["uavs"] and back.to_dict()["ugvs"] == plan.to_dict()["ugvs"]
-    search = _Search(inst, form, np.random.default_rng(0))
+    search = sortie_search(inst, form, np.random.default_rng(0))
     assert search.cur[0] == pytest.approx(plan.mission_time_s)
 
 
@@ -132,17 +135,15 @@ def test_two_opt_uncrosses_a_sortie():
     crosses itself: 1000 + 2236.1 + 2000 + 1414.2 + 2000 = 8650.3 m, so the mission is 865.0 s of
     flight + 100 s of recharge (the UGV waits at the depot). 2-opt leaves no improving reversal,
     and the mission shrinks by exactly the metres saved / 10 m/s."""
-    from coroute_ros.heuristics.polish import write_plan
-
     inst = tiny_instance(aerial=((0.0, 1000.0), (1000.0, -1000.0), (1000.0, 1000.0)))
     plan = _plan(inst, {"uav0": [{"visit": "a0"}, {"visit": "a1"}, {"visit": "a2"}, {"visit": "g1"},
                                  {"recharge": "g0", "ugv": "ugv0"}]},
                  {"ugv0": [{"recharge": "g0", "uav": "uav0"}]})
     assert plan.mission_time_s == pytest.approx(865.03 + 100.0, abs=0.01)
-    search = _Search(inst, read_plan(inst, plan), np.random.default_rng(0))
-    assert search.two_opt()
+    search = sortie_search(inst, read_plan(inst, plan), np.random.default_rng(0))
+    assert run(TwoOpt(), search)
     fly = inst.flight_distances
-    tasks, land, _ = search.sorties["uav0"][0]
+    tasks, land, _ = search.plan.sorties["uav0"][0]
     path = [inst.index("g0")] + tasks + [land]
     length = sum(fly[a, b] for a, b in zip(path, path[1:]))
     assert search.cur[0] == pytest.approx(length / 10.0 + 100.0)
@@ -150,7 +151,7 @@ def test_two_opt_uncrosses_a_sortie():
     for a in range(len(path) - 3):
         for b in range(a + 2, len(path) - 1):
             assert fly[path[a], path[b]] + fly[path[a + 1], path[b + 1]] >= fly[path[a], path[a + 1]] + fly[path[b], path[b + 1]] - 1e-6
-    r = simulate(inst, write_plan(inst, SearchPlan(search.sorties, search.orders), {}))
+    r = simulate(inst, write_plan(inst, search.plan, {}))
     assert r.feasible and r.mission_time_s == pytest.approx(search.cur[0], abs=0.1)
 
 
@@ -174,7 +175,6 @@ def test_two_recharges_trade_ugvs_back():
     two, trading back to the other is among the move's candidates: it finds a trade, ends no later
     than the other, and the plan stays feasible."""
     from coroute_ros.heuristics.pair_split import pair_plan
-    from coroute_ros.heuristics.plan_forms import write_plan
 
     for seed in (2, 3):
         inst = generate(15, 5, 2, 2, seed=seed)
@@ -185,12 +185,12 @@ def test_two_recharges_trade_ugvs_back():
         (u, j), (u2, j2) = crossed.orders["ugv0"][-1], crossed.orders["ugv1"][-1]
         crossed.orders["ugv0"][-1], crossed.orders["ugv1"][-1] = (u2, j2), (u, j)
         crossed.sorties[u][j][2], crossed.sorties[u2][j2][2] = "ugv1", "ugv0"
-        timer = _Search(inst, paired, np.random.default_rng(0)).timer
-        slow, fast = sorted((paired, crossed), key=lambda f: timer.evaluate(f.sorties, f.orders), reverse=True)
-        target = timer.evaluate(fast.sorties, fast.orders)
-        assert timer.evaluate(slow.sorties, slow.orders)[0] > target[0] + 1.0  # the trade matters here
-        search = _Search(inst, slow, np.random.default_rng(0))
-        assert search.swap_ugvs(time.perf_counter() + 1.0)
+        timer = sortie_search(inst, paired, np.random.default_rng(0)).timer
+        slow, fast = sorted((paired, crossed), key=timer.evaluate, reverse=True)
+        target = timer.evaluate(fast)
+        assert timer.evaluate(slow)[0] > target[0] + 1.0  # the trade matters here
+        search = sortie_search(inst, slow, np.random.default_rng(0))
+        assert run(SwapUgvs(), search)
         assert search.cur <= target
-        res = simulate(inst, write_plan(inst, SearchPlan(search.sorties, search.orders), {}))
+        res = simulate(inst, write_plan(inst, search.plan, {}))
         assert res.feasible and res.mission_time_s == pytest.approx(search.cur[0], abs=0.1)

@@ -28,7 +28,7 @@ from coroute_ros.heuristics.plan_forms import (
     start_builder,
     write_plan,
 )
-from coroute_ros.heuristics.polish import PlanTimer
+from coroute_ros.heuristics.search.plan_timer import PlanTimer
 from coroute_ros.planners.greedy_construct import construct
 from coroute_ros.planners.plan_builder import PlanBuilder
 from coroute_ros.problem.generator import generate
@@ -111,7 +111,7 @@ def test_plan_timer_agrees_with_the_simulator():
             sorties, orders = form.sorties, form.orders
             for _ in range(int(rng.integers(0, 4))):
                 sorties, orders = mutate(sorties, orders, rng)
-            res = timer.evaluate(sorties, orders)
+            res = timer.evaluate(SearchPlan(sorties, orders))
             r = simulate(inst, write_plan(inst, SearchPlan(sorties, orders), {}))
             broken = {v.rule for v in r.violations} & TIMING_RULES
             if res is None:

@@ -23,9 +23,7 @@ import numpy as np
 
 from ..simulation.segment import SortieClock
 from .plan_forms import SearchPlan, start_builder
-
-EPS_T = 1e-6
-
+from .search.engine import improves, searches_on
 
 class GroupTimer:
     """(finish, flown metres) of one UGV's group from the state of PlanBuilder `b0` (the form's
@@ -151,19 +149,6 @@ def _write_group(form: SearchPlan, g, uavs, timer: GroupTimer, part: dict) -> No
         order.append((u, count[u]))
         count[u] += 1
     form.orders[g] = order
-
-
-def searches_on(deadline: float, rounds: int | None, done: int, patience: int | None, idle: int) -> bool:
-    """The iterated searches' stopping rule (here and polish.py): go on before the deadline, while
-    fewer than `rounds` perturbations are done and fewer than `patience` in a row found nothing
-    better (each None: no such bound)."""
-    return (time.perf_counter() < deadline and (rounds is None or done < rounds)
-            and (patience is None or idle < patience))
-
-
-def improves(res, cur) -> bool:
-    """`res` (finish, flown) beats `cur`: sooner, or as soon and fewer metres flown."""
-    return res is not None and (res[0] < cur[0] - EPS_T or (res[0] <= cur[0] + EPS_T and res[1] < cur[1] - 1e-6))
 
 
 def _starts(timer, seqs, routes):

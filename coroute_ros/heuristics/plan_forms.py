@@ -22,6 +22,7 @@ from ..planners.plan_builder import PlanBuilder
 from ..problem.instance import Instance
 from ..simulation.plan import RECHARGE, VISIT, Plan, Step
 from ..simulation.rules import pair_recharges
+from ..simulation.simulator import simulate
 
 
 @dataclass
@@ -33,6 +34,14 @@ class SearchPlan:
     def copy(self) -> "SearchPlan":
         return SearchPlan({u: [[list(t), l, g] for t, l, g in ss] for u, ss in self.sorties.items()},
                           {g: list(o) for g, o in self.orders.items()}, dict(self.fixed))
+
+    def edited(self, uavs=(), orders: bool = False) -> "SearchPlan":
+        """A copy in which the sorties of `uavs` (and with `orders`, the recharge orders) may be
+        changed in place; the rest is shared with this plan, which must then stay as it is."""
+        sorties = dict(self.sorties)
+        for u in uavs:
+            sorties[u] = [[list(t), l, g] for t, l, g in sorties[u]]
+        return SearchPlan(sorties, {g: list(o) for g, o in self.orders.items()} if orders else self.orders, self.fixed)
 
 
 def read_plan(inst: Instance, plan: Plan, fixed: dict | None = None) -> SearchPlan | None:
@@ -78,6 +87,16 @@ def write_plan(inst: Instance, form: SearchPlan, planner: dict) -> Plan:
             for u, ss in sorties.items()}
     ugvs = {g: [Step(RECHARGE, ids[sorties[u][j][1]], u) for u, j in order] for g, order in form.orders.items()}
     return Plan(inst.name, uavs, ugvs, None, dict(planner))
+
+
+def timed_plan(inst: Instance, form: SearchPlan, planner: dict) -> Plan | None:
+    """The SearchPlan as a Plan timed by the simulator, or None when the simulator refuses it."""
+    new = write_plan(inst, form, planner)
+    r = simulate(inst, new)
+    if not r.feasible:
+        return None
+    new.mission_time_s = r.mission_time_s
+    return new
 
 
 def groups_of(sorties: dict):

@@ -32,7 +32,7 @@ class Rules:
     """The timing rules bound to one set of vehicle parameters (problem/params.py)."""
 
     __slots__ = ("params", "uav_speed", "ugv_speed", "energy_per_m", "full_j", "reserve_j", "floor_j", "recharge_s",
-                 "recharge_min_s", "recharge_model", "recharge_duration")
+                 "recharge_min_s", "recharge_model", "recharge_duration", "recharge_end")
 
     def __init__(self, params):
         self.params = params
@@ -46,9 +46,9 @@ class Rules:
         self.recharge_min_s = params.recharge_min_s
         self.recharge_model = params.recharge_model
         if self.recharge_model == FIXED:
-            self.recharge_duration = self._fixed_duration
+            self.recharge_duration, self.recharge_end = self._fixed_duration, self._fixed_end
         elif self.recharge_model == LINEAR:
-            self.recharge_duration = self._linear_duration
+            self.recharge_duration, self.recharge_end = self._linear_duration, self._linear_end
         else:
             raise ValueError(f"recharge_model must be one of {RECHARGE_MODELS}, got {self.recharge_model!r}")
 
@@ -136,6 +136,14 @@ class Rules:
     def _linear_duration(self, battery_j: float) -> float:
         missing = min(max(self.full_j - battery_j, 0.0), self.full_j)
         return max(self.recharge_min_s, self.recharge_s * missing / self.full_j)
+
+    # recharge_end(landing_s, ugv_arrival_s, battery_j): `recharge`'s end alone, the searches' hot path
+    # (the later of the two, as recharge_start, without a call)
+    def _fixed_end(self, landing_s: float, ugv_arrival_s: float, battery_j: float) -> float:
+        return (landing_s if landing_s > ugv_arrival_s else ugv_arrival_s) + self.recharge_s
+
+    def _linear_end(self, landing_s: float, ugv_arrival_s: float, battery_j: float) -> float:
+        return (landing_s if landing_s > ugv_arrival_s else ugv_arrival_s) + self._linear_duration(battery_j)
 
     @property
     def longest_recharge_s(self) -> float:

@@ -21,7 +21,7 @@ from .rules import rules_of
 class SortieClock:
     """The algebra bound to one instance (its rules and flight distances)."""
 
-    __slots__ = ("rules", "fly", "_fly", "speed", "epm", "full_j", "floor_j", "_recharge")
+    __slots__ = ("rules", "fly", "_fly", "speed", "epm", "full_j", "floor_j", "recharge_end")
 
     def __init__(self, inst):
         self.rules = rules = rules_of(inst)
@@ -29,7 +29,7 @@ class SortieClock:
         self._fly = self.fly.tolist()  # nested lists: scalar lookups 3x cheaper than numpy's, same floats
         self.speed, self.epm = rules.uav_speed, rules.energy_per_m
         self.full_j, self.floor_j = rules.full_j, rules.floor_j
-        self._recharge = rules.recharge
+        self.recharge_end = rules.recharge_end  # (landing_s, ugv_arrival_s, battery_j) -> end (the battery is then full)
 
     def metres(self, start: int, tasks, landing: int) -> float:
         """Metres of the sortie start -> tasks -> landing, legs added in flight order."""
@@ -51,10 +51,6 @@ class SortieClock:
         """Metres a sortie of `metres` taking off with `battery_j` could still add, keeping the reserve."""
         return (battery_j - self.floor_j) / self.epm - metres
 
-    def recharge_end(self, landing_s: float, ugv_arrival_s: float, battery_j: float) -> float:
-        """When the recharge after a landing ends (the battery is then full)."""
-        return self._recharge(landing_s, ugv_arrival_s, battery_j)[1]
-
     def recharge_ends(self, landing_s, ugv_arrival_s, battery_j):
         """`recharge_end` over arrays (broadcast)."""
         return self.rules.recharge_ends(landing_s, ugv_arrival_s, battery_j)
@@ -65,7 +61,7 @@ class SortieClock:
         landed = battery_j - metres * self.epm
         if landed < self.floor_j:
             return None
-        return self._recharge(t + metres / self.speed, ugv_arrival_s, landed)[1]
+        return self.recharge_end(t + metres / self.speed, ugv_arrival_s, landed)
 
     def spares_m(self, start: int, battery_j: float, sorties) -> list:
         """Per sortie of one UAV's (tasks, landing) in flight order, taking off from `start` with

@@ -1,0 +1,69 @@
+"""PlanTimer: a SearchPlan's (mission time, metres flown), its recharge orders fixed."""
+from __future__ import annotations
+
+from ...problem.instance import Instance
+from ...simulation.segment import SortieClock
+
+
+class PlanTimer:
+    """(mission time, metres flown) of a SearchPlan, or None when infeasible.
+
+    A fast path of the simulator for this form: each sortie timed by the one sortie algebra
+    (simulation/segment.py), each UGV's recharges in its order; test_search_timers.py holds it to
+    `simulate` on random plans."""
+
+    def __init__(self, inst: Instance):
+        self.clock = clock = SortieClock(inst)
+        self.rules = clock.rules
+        self.fly, self.ground = inst.flight_distances, inst.ground_indices
+        self._node_of = inst.road_nodes.tolist()
+        self._drive = clock.rules.drive_s(inst.roads.distances).tolist()  # [node][node] seconds
+        self.uav0 = {u: (inst.index(inst.uav_start(u).at), inst.uav_start(u).ready_s, inst.uav_start(u).battery_j)
+                     for u in inst.team.uavs}
+        self.ugv0 = {g: (inst.ugv_start(g).at_node, inst.ugv_start(g).ready_s) for g in inst.team.ugvs}
+        self.t0 = inst.start_time()
+
+    def start_of(self, u) -> int:
+        return self.uav0[u][0]
+
+    def start_battery(self, u) -> float:
+        return self.uav0[u][2]
+
+    def evaluate(self, plan):
+        sorties, orders = plan.sorties, plan.orders
+        drive, node_of, full = self._drive, self._node_of, self.clock.full_j
+        metres, recharged = self.clock.metres, self.clock.recharged
+        pos = {u: s[0] for u, s in self.uav0.items()}
+        t = {u: s[1] for u, s in self.uav0.items()}
+        bat = {u: s[2] for u, s in self.uav0.items()}
+        gnode = {g: s[0] for g, s in self.ugv0.items()}
+        gt = {g: s[1] for g, s in self.ugv0.items()}
+        nxt = {u: 0 for u in sorties}
+        ptr = {g: 0 for g in orders}
+        left = sum(len(o) for o in orders.values())
+        finish, flown = self.t0, 0.0
+        while left:
+            progressed = False
+            for g, order in orders.items():
+                while ptr[g] < len(order):
+                    u, j = order[ptr[g]]
+                    if nxt[u] != j:
+                        break
+                    tasks, land, _ = sorties[u][j]
+                    d = metres(pos[u], tasks, land)
+                    node = node_of[land]
+                    end = recharged(t[u], bat[u], d, gt[g] + drive[gnode[g]][node])
+                    if end is None:
+                        return None
+                    flown += d
+                    pos[u], t[u], bat[u] = land, end, full
+                    gnode[g], gt[g] = node, end
+                    nxt[u] += 1
+                    ptr[g] += 1
+                    left -= 1
+                    if end > finish:
+                        finish = end
+                    progressed = True
+            if not progressed:
+                return None  # agents waiting on each other
+        return finish, flown
