@@ -40,7 +40,7 @@ def record(out: Path, count: int, bilevel_limit: float) -> None:
 
     torch.set_num_threads(1)
     from coroute_ros.heuristics.polish import polish
-    from coroute_ros.planners.registry import plan as plan_method
+    from coroute_ros.methods.registry import plan as plan_method
     from coroute_ros.problem.generator import generate
     from coroute_ros.learning.planner import load_model
 
@@ -79,7 +79,7 @@ def serve() -> None:
 
     torch.set_num_threads(1)
     from coroute_ros.heuristics.polish import polish
-    from coroute_ros.planners.registry import plan as plan_method
+    from coroute_ros.methods.registry import plan as plan_method
     from coroute_ros.problem.generator import generate
     from coroute_ros.learning.planner import load_model
 
@@ -173,7 +173,7 @@ def inprocess(before: Path, count: int, reps: int) -> None:
     import coroute_base.simulation.plan as old_plan_mod
     from coroute_ros.heuristics.polish import polish as new_polish
     from coroute_ros.learning.planner import load_model
-    from coroute_ros.planners.registry import plan as new_plan
+    from coroute_ros.methods.registry import plan as new_plan
     from coroute_ros.problem import generator as new_gen
 
     model = str(Path(__file__).resolve().parents[1] / "models" / "coroute_drl.pt")

@@ -10,7 +10,7 @@ import sys
 
 import torch
 
-from coroute_ros.planners.registry import plan
+from coroute_ros.methods.registry import plan
 from coroute_ros.problem.generator import generate
 from coroute_ros.problem.instance import Instance
 from coroute_ros.simulation.simulator import simulate

@@ -28,7 +28,7 @@ def main(argv=None) -> int:
     torch.set_num_threads(1)
     from coroute_ros.maps.roads_file import RoadMap
     from coroute_ros.maps.scenario import generate_on_map
-    from coroute_ros.planners.registry import plan
+    from coroute_ros.methods.registry import plan
     from coroute_ros.simulation.simulator import simulate
     road_map = RoadMap.load(a.map)
     warm = generate_on_map(road_map, 45, 15, 2, 1, "uniform", 1)

@@ -81,7 +81,7 @@ def serve() -> None:
     torch.set_num_threads(1)
     from coroute_ros.heuristics.polish import polish
     from coroute_ros.learning.planner import load_model
-    from coroute_ros.planners.registry import plan as plan_method
+    from coroute_ros.methods.registry import plan as plan_method
     from coroute_ros.problem.generator import generate
 
     load_model()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from builders import plan_doc, tiny_doc, tiny_instance
-from coroute_ros.planners import registry
+from coroute_ros.methods import registry
 from coroute_ros.problem.errors import InstanceError
 from coroute_ros.problem.generator import generate
 from coroute_ros.problem.instance import Instance

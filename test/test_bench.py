@@ -7,7 +7,7 @@ from coroute_ros.bench import runner, summary
 from coroute_ros.bench.runner import parse_methods
 from coroute_ros.bench.suites import SUITES, Config
 from coroute_ros.cli.main import main
-from coroute_ros.planners import registry
+from coroute_ros.methods import registry
 from coroute_ros.problem.errors import InputError
 from coroute_ros.simulation.plan import Plan, visit
 

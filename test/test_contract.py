@@ -3,7 +3,7 @@ replaced by greedy-construct's plan, once, with the reason recorded; bad options
 import pytest
 
 from builders import tiny_instance
-from coroute_ros.planners import registry
+from coroute_ros.methods import registry
 from coroute_ros.planners.contract import NoPlan, checked
 from coroute_ros.problem.errors import InputError
 from coroute_ros.simulation.plan import Plan, recharge, visit

@@ -11,7 +11,7 @@ from builders import tiny_instance
 from coroute_ros.exact.one_ugv import search
 from coroute_ros.exact.planner import _flight_s, one_uav_optimum, one_ugv_lower_bound, plan_exact, plan_lower_bound
 from coroute_ros.exact.sorties import build_sortie_table
-from coroute_ros.planners import registry
+from coroute_ros.methods import registry
 from coroute_ros.problem.errors import InputError
 from coroute_ros.problem.generator import generate
 from coroute_ros.simulation.plan import Plan, recharge, visit

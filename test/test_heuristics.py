@@ -10,7 +10,7 @@ from coroute_ros.heuristics.bilevel import cover_radius_m, plan_bilevel
 from coroute_ros.heuristics.evrptw import VehicleStart, solve_evrptw
 from coroute_ros.heuristics.set_cover import CoverError, assign_to_stops, min_set_cover
 from coroute_ros.heuristics.tsp import order_stops, route_ugvs
-from coroute_ros.planners import registry
+from coroute_ros.methods import registry
 from coroute_ros.problem.errors import InputError
 from coroute_ros.problem.generator import generate
 from coroute_ros.simulation.simulator import simulate

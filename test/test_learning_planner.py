@@ -108,7 +108,7 @@ def test_model_file_cached_and_bad_input(model_file):
 
 
 def test_registry_methods(model_file):
-    from coroute_ros.planners.registry import plan as run
+    from coroute_ros.methods.registry import plan as run
 
     inst = generate(6, 3, 2, 1, seed=10)
     for method in ("drl", "drl-greedy", "drl-mf"):
@@ -119,7 +119,7 @@ def test_registry_methods(model_file):
 def test_warm_up_loads_the_policy_a_first_plan_then_finds(model_file):
     """registry.warm_up (what a restarted planner node does at once): the model is in the cache
     before any plan, and the plan uses that same policy object."""
-    from coroute_ros.planners import registry
+    from coroute_ros.methods import registry
 
     key = str(model_file.resolve())
     drl._MODELS.pop(key, None)

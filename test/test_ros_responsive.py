@@ -14,7 +14,7 @@ SCENARIO = {"scenario": "U15G5-uniform-s1"}
 
 
 def test_messages_are_answered_while_planning(monkeypatch):
-    from coroute_ros.planners import registry
+    from coroute_ros.methods import registry
     from coroute_ros.planners.greedy_construct import plan_greedy_construct
 
     release, started = threading.Event(), threading.Event()
@@ -51,7 +51,7 @@ def test_replan_with_no_feasible_plan_is_refused_and_keeps_the_changes(monkeypat
     the status says why."""
     from std_msgs.msg import String
 
-    from coroute_ros.planners import registry
+    from coroute_ros.methods import registry
     from coroute_ros.planners.greedy_construct import plan_greedy_construct
     from coroute_ros.ros import common as C
     from coroute_ros.simulation.plan import Plan

@@ -134,7 +134,7 @@ def linear_instance(aerial, ground, uavs, ugvs, seed, minimum=180.0):
 def test_planners_plan_linear_instances_feasibly(method, options):
     """The shipped policy was trained on the fixed model; it plans linear instances without
     retraining (the env times them by the rule), and no planner falls back."""
-    from coroute_ros.planners.registry import plan as run
+    from coroute_ros.methods.registry import plan as run
 
     for inst in (linear_instance(15, 5, 2, 1, 31), linear_instance(20, 8, 2, 2, 32)):
         plan = run(inst, method, **options)

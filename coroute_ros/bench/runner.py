@@ -51,7 +51,7 @@ def parse_methods(text: str, time_limit: float | None = None) -> list:
     """'greedy-construct,bilevel-gls:time_limit=5,drl:samples=1024' -> MethodSpecs.
 
     Unknown method names are an InputError (a typo should not start an hour-long run)."""
-    from ..planners import registry
+    from ..methods import registry
 
     specs = []
     for item in [s.strip() for s in (text or "").split(",") if s.strip()]:
@@ -77,7 +77,7 @@ def parse_methods(text: str, time_limit: float | None = None) -> list:
 
 def availability(specs) -> dict:
     """label -> None if the planner imports, else a one-line reason."""
-    from ..planners import registry
+    from ..methods import registry
 
     out = {}
     for s in specs:
@@ -93,7 +93,7 @@ def availability(specs) -> dict:
 
 def run_one(config: Config, k: int, spec: MethodSpec, seed_base: int = SEED_BASE) -> dict:
     """Plan one instance with one method and judge it; never raises."""
-    from ..planners import registry
+    from ..methods import registry
     from ..simulation.simulator import simulate
 
     row = {"config": config.name, "group": config.group, "team": config.team, "instance": k,

@@ -76,7 +76,7 @@ def run_soak(insertions: int = 300, team_changes: int = 30, per_event: int = 3, 
     `team_changes` team changes (add/remove a UAV or a UGV, the team kept within 2..4 UAVs and 1..3
     UGVs), one every `team_every` replans (default: spread over the insertions). Stops when both
     budgets are spent and the mission completes, or at `wall_limit_s`."""
-    from ..planners import registry
+    from ..methods import registry
 
     planner = registry.get_planner(method)
     plan_s = [0.0]  # of the last replan: the planner's own time

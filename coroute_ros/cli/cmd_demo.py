@@ -43,7 +43,7 @@ def run(args) -> int:
     parse_disturbance(args.disturbance, "--disturbance")  # refused here, with the field, before any process starts
     if not 0 <= args.disturbance_seed < 2**31:
         raise InputError("--disturbance-seed", f"must be 0..{2**31 - 1}, got {args.disturbance_seed}")
-    from ..planners.registry import available_methods
+    from ..methods.registry import available_methods
     if args.method not in available_methods():
         raise InputError("--method", f"unknown method {args.method!r}; choose from {', '.join(available_methods())}")
     road_map, model = None, args.model

@@ -5,7 +5,7 @@ from pathlib import Path
 
 from ..planners.defaults import (PAIR_SEARCH_MAX_TASKS, PAIR_SEARCH_S, POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S,
                                  RESAMPLE_MAX_TASKS, RESAMPLE_ROUNDS, RESPLIT_MAX_TASKS, RESPLIT_MIN_S, RESPLIT_SHARE)
-from ..planners.registry import METHODS, plan as run_planner
+from ..methods.registry import METHODS, plan as run_planner
 from ..problem.errors import InputError
 from ..problem.instance import Instance
 from ..simulation.simulator import simulate

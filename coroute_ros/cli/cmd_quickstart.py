@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..planners.registry import get_planner
+from ..methods.registry import get_planner
 from ..problem.errors import InputError
 from ..problem.generator import generate
 from ..simulation.simulator import simulate

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import importlib
 
+from ..planners.contract import checked
 from ..problem.errors import InputError
-from .contract import checked
 
 # method -> (module, proposer, fixed options)
 METHODS = {
@@ -78,8 +78,8 @@ def plan_or_fallback(inst, method: str, **options):
     """(plan, method used): `method` under the contract, or, when it cannot even start (unknown or
     unavailable method, bad options), the fallback's plan with planner["fallback"] saying why.
     What a caller that must always have a plan (the planner node) needs, in one call."""
-    from .contract import fallback_plan
-    from .defaults import FALLBACK_METHOD
+    from ..planners.contract import fallback_plan
+    from ..planners.defaults import FALLBACK_METHOD
 
     try:
         plan = get_planner(method)(inst, **options)

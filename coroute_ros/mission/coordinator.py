@@ -22,7 +22,7 @@ import time
 import types
 from dataclasses import dataclass, field
 
-from ..planners import registry
+from ..methods import registry
 from ..planners.contract import fallback_plan
 from ..planners.defaults import FALLBACK_METHOD, node_defaults
 from ..problem.errors import InputError

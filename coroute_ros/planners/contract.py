@@ -4,7 +4,7 @@ in plan.planner["fallback"]. No planner may return an infeasible plan (docs/PROB
 
 A proposer is any callable returning a Plan; it raises `NoPlan` when it has nothing to propose and
 `InputError` for bad options (which pass through: they are the caller's to fix). The registry's
-planners (planners/registry.py) and the public entry points plan_drl / plan_bilevel run through
+planners (methods/registry.py) and the public entry points plan_drl / plan_bilevel run through
 `checked`; `coroute bench` times the bare proposals, to judge each planner on its own.
 """
 from __future__ import annotations

@@ -28,7 +28,7 @@ from std_msgs.msg import String
 from ..storage.atomic_file import write_text_atomic
 from ..mission.coordinator import MissionCoordinator, Outbox, PlannerSettings
 from ..mission.model import MissionModel
-from ..planners import registry
+from ..methods import registry
 from ..problem.errors import InputError
 from ..problem.generator import DISTRIBUTIONS, generate
 from ..problem.instance import Instance
