@@ -3,7 +3,6 @@ the greedy-construct fallback, the model cache and the registry methods."""
 import pytest
 
 torch = pytest.importorskip("torch")
-pytest.importorskip("coroute_ros.learning.env")
 
 from coroute_ros.learning import planner as drl  # noqa: E402
 from coroute_ros.learning.policy import CoroutePolicy  # noqa: E402

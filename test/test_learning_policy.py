@@ -9,7 +9,7 @@ from coroute_ros.learning.rollout import PolicyRollout, rollout  # noqa: E402
 from coroute_ros.learning.instance_batch import InstanceBatch  # noqa: E402
 from coroute_ros.learning.policy import CoroutePolicy  # noqa: E402
 from coroute_ros.problem.generator import generate  # noqa: E402
-from test_learning_policy_fake_env import FakeEnv  # noqa: E402
+from fake_env import FakeEnv  # noqa: E402
 
 torch.set_num_threads(1)
 
@@ -314,3 +314,60 @@ def test_uav_bias_equals_its_formula_entry_by_entry(ugv_aware):
                 assert torch.allclose(torch.stack([bias[r, i], bias[r, n + i]]), want, atol=1e-4), (r, i)
                 checked += 1
     assert checked > 20
+
+
+def test_vehicle_aware_warm_start_equals_the_model_it_starts_from():
+    """New vehicle inputs start at zero: the warm-started model decodes exactly like the shipped one
+    on any vehicles; after a change to the new weights it differs only off the paper's vehicles."""
+    from coroute_ros.learning.rollout import rollout
+    from coroute_ros.learning.env import CorouteEnv
+    from coroute_ros.learning.instance_batch import InstanceBatch
+
+    from coroute_ros.learning.policy import CoroutePolicy
+
+    old = CoroutePolicy(d=32, heads=4, layers=1, ff=64).eval()
+    new = CoroutePolicy(d=32, heads=4, layers=1, ff=64, vehicle_aware=True).eval()
+    new.load_compatible(old.state_dict())
+    assert new.config["vehicle_aware"] and "vehicle_aware" not in old.config
+    batch = InstanceBatch.random(12, 15, 5, 2, 1, torch.Generator().manual_seed(4), vehicles="random",
+                                 paper_share=0.5)
+    env = CorouteEnv()
+    with torch.no_grad():
+        before, _, _ = rollout(old, env, batch, old.encode(batch), 1, "greedy")
+        same, _, _ = rollout(new, env, batch, new.encode(batch), 1, "greedy")
+        torch.nn.init.normal_(new.vehicle_embed.weight, std=1.0)
+        new.node_bias_vehicle.weight.normal_(std=1.0)
+        changed, _, _ = rollout(new, env, batch, new.encode(batch), 1, "greedy")
+    assert torch.equal(before, same)
+    paper = ~batch.vehicle.any(1)
+    assert 0 < int(paper.sum()) < 12
+    assert not torch.equal(before[~paper], changed[~paper])
+    # the paper's rows see zero features, but batch norm mixes rows in training only: eval is per row
+    assert torch.equal(before[paper], changed[paper])
+
+
+def test_ugv_aware_warm_start_equals_the_model_it_starts_from():
+    """The UGV inputs start at zero too: the warm start decodes exactly like its model, and a change
+    to their weights changes the rollouts of teams whose UGVs are away from the UAV."""
+    from coroute_ros.learning.rollout import rollout
+    from coroute_ros.learning.env import CorouteEnv
+    from coroute_ros.learning.instance_batch import InstanceBatch
+
+    from coroute_ros.learning.policy import CoroutePolicy
+
+    old = CoroutePolicy(d=32, heads=4, layers=1, ff=64, vehicle_aware=True).eval()
+    with torch.no_grad():  # a bias MLP whose output layer is trained (not its zero start)
+        old.node_bias[2].weight.normal_(std=1.0, generator=torch.Generator().manual_seed(5))
+    new = CoroutePolicy(d=32, heads=4, layers=1, ff=64, vehicle_aware=True, ugv_aware=True).eval()
+    new.load_compatible(old.state_dict())
+    assert new.config["ugv_aware"] and "ugv_aware" not in old.config
+    assert CoroutePolicy.from_checkpoint({"config": new.config, "model": new.state_dict()}).ugv_aware
+    batch = InstanceBatch.random(12, 15, 5, 2, 1, torch.Generator().manual_seed(4))
+    env = CorouteEnv()
+    with torch.no_grad():
+        before, _, _ = rollout(old, env, batch, old.encode(batch), 1, "greedy")
+        same, _, _ = rollout(new, env, batch, new.encode(batch), 1, "greedy")
+        new.node_bias_ugv.weight.normal_(std=3.0)
+        changed, _, _ = rollout(new, env, batch, new.encode(batch), 1, "greedy")
+    assert torch.equal(before, same)
+    assert not torch.equal(before, changed)

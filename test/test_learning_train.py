@@ -6,7 +6,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from test_learning_policy_fake_env import FakeEnv  # noqa: E402
+from fake_env import FakeEnv  # noqa: E402
 
 from coroute_ros.learning.paired_ttest import (  # noqa: E402
     one_sided_paired_ttest,

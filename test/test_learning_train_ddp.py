@@ -21,7 +21,7 @@ SCRIPT = textwrap.dedent("""
         from coroute_ros.learning.env import CorouteEnv
         env = CorouteEnv()
     except ImportError:
-        from test_learning_policy_fake_env import FakeEnv
+        from fake_env import FakeEnv
         env = FakeEnv()
     cfg = TrainConfig(out={out!r}, steps=2, epoch_steps=1, samples=2, batch_nodes=7 * 2 * 3,
                       sizes=((4, 3),), size_weights=(1.0,), teams=((1, 1),), team_weights=(1.0,),

@@ -22,7 +22,7 @@ names = st.one_of(st.sampled_from(["uav0", "uav1", "uav2", "ugv0", "ugv1", "ugv2
 @st.composite
 def task(draw):
     d = {}
-    if draw(st.booleans()) or True:
+    if draw(st.integers(0, 9)) > 0:  # now and then a task with no id at all
         d["id"] = draw(ids)
     d["kind"] = draw(st.sampled_from(["aerial", "ground", "ground", "drone", None]))
     if draw(st.booleans()):
