@@ -106,7 +106,10 @@ def run_method(inst, method: str, k: int):
     import numpy as np
 
     from coroute_ros.heuristics.plan_forms import groups_of, read_plan, write_plan
-    from coroute_ros.methods.registry import plan as plan_method
+    try:
+        from coroute_ros.methods.registry import plan as plan_method
+    except ImportError:  # a tree from before the registry left planners/
+        from coroute_ros.planners.registry import plan as plan_method
 
     deadline = lambda: time.perf_counter() + DEADLINE_S  # noqa: E731 (a deadline no run reaches)
     base = plan_method(inst, "greedy-construct")

@@ -1,7 +1,8 @@
 """The search evaluators are fast paths of the simulator: randomised comparisons hold them to it.
 
-PlanTimer (polish.py) and GroupTimer (improve.py) replay the kernel's rules (simulation/rules.py)
-on the searches' one plan form (plan_forms.SearchPlan; GroupTimer on its index of one UGV's group). If either drifts from `simulate`, the local searches would
+PlanTimer and GroupTimer (heuristics/search/) replay the kernel's rules (simulation/rules.py) on
+the searches' one plan form (plan_forms.SearchPlan; GroupTimer on one UGV's group read as a stop
+plan). If either drifts from `simulate`, the local searches would
 silently optimise the wrong thing; these tests fail instead. Plans come from the randomised greedy
 construction and from random mutations of them (tasks moved between sorties, recharge orders
 swapped, recharges handed to another UGV), under both recharge models, with and without
@@ -15,12 +16,7 @@ import pytest
 from builders import frozen_mid_mission
 
 from coroute_ros.heuristics.bilevel import plan_bilevel
-from coroute_ros.heuristics.improve import (
-    GroupTimer,
-    _stops,
-    _write_group,
-    improve_groups,
-)
+from coroute_ros.heuristics.improve import GroupTimer, improve_groups, stop_plan, write_group
 from coroute_ros.heuristics.plan_forms import (
     SearchPlan,
     groups_of,
@@ -131,40 +127,40 @@ def _steps(plan):
 
 
 def _mutate_group(part, rng):
-    """Move a random task of one group's index to another sortie of the group (may break a battery)."""
-    cells = [(k, ui, si) for k, rk in enumerate(part["routes"]) for ui, r in enumerate(rk) for si in range(len(r))]
-    full = [c for c in cells if part["routes"][c[0]][c[1]][c[2]]]
+    """Move a random task of one group's stop plan to another sortie of the group (may break a battery)."""
+    cells = [(u, j) for u, ss in part.sorties.items() for j in range(len(ss))]
+    full = [(u, j) for u, j in cells if part.sorties[u][j][0]]
     if full and rng.random() < 0.3:
-        k, ui, si = full[rng.integers(len(full))]
-        task = part["routes"][k][ui][si].pop()
-        k2, ui2, si2 = cells[rng.integers(len(cells))]
-        part["routes"][k2][ui2][si2].insert(0, task)
+        u, j = full[rng.integers(len(full))]
+        task = part.sorties[u][j][0].pop()
+        u2, j2 = cells[rng.integers(len(cells))]
+        part.sorties[u2][j2][0].insert(0, task)
 
 
 def _stop_major(form, groups, parts):
-    """The groups' indexes written back with each stop's recharges in UAV order (no timer)."""
+    """The groups' stop plans written back with each stop's recharges in UAV order (no timer)."""
     out = form.copy()
     for g, uavs in groups.items():
-        seqs, routes = parts[g]["seqs"], parts[g]["routes"]
-        for ui, u in enumerate(uavs):
-            out.sorties[u] = [[list(x), seqs[k], g] for k in range(len(seqs)) for x in routes[k][ui]]
+        stops = parts[g].stops[g]
+        for u in uavs:
+            out.sorties[u] = [[list(t), land, g] for t, land, _ in parts[g].sorties[u]]
         count, out.orders[g] = {u: 0 for u in uavs}, []
-        for k in range(len(seqs)):
-            for ui, u in enumerate(uavs):
-                for _ in routes[k][ui]:
+        for k in range(len(stops)):
+            for u in uavs:
+                for _ in (s for s in parts[g].sorties[u] if s[2] == k):
                     out.orders[g].append((u, count[u]))
                     count[u] += 1
     return out
 
 
 def _time_mutated_groups(inst, form, groups, seen, rng):
-    """Each UGV group's stops read from the form and mutated, and GroupTimer's result on them."""
-    parts = {g: _stops(form, g, uavs, seen) for g, uavs in groups.items()}
+    """Each UGV group's stop plan read from the form and mutated, and GroupTimer's result on it."""
+    parts = {g: stop_plan(form, g, uavs, seen) for g, uavs in groups.items()}
     for part in parts.values():
         _mutate_group(part, rng)
     b0 = start_builder(inst, form)
     timers = {g: GroupTimer(inst, b0, g, uavs) for g, uavs in groups.items()}
-    results = {g: timers[g].evaluate(parts[g]["seqs"], parts[g]["routes"], parts[g]["required"]) for g in groups}
+    results = {g: timers[g].evaluate(parts[g]) for g in groups}
     return parts, timers, results
 
 
@@ -172,7 +168,7 @@ def _written_back(inst, form, groups, timers, parts, results):
     """The groups written back into a copy of the form; its plan must simulate feasibly to the timers' finish."""
     out = form.copy()
     for g, uavs in groups.items():
-        _write_group(out, g, uavs, timers[g], parts[g])
+        write_group(out, g, uavs, timers[g], parts[g])
     r = simulate(inst, write_plan(inst, out, {}))
     assert r.feasible, (inst.name, [str(v) for v in r.violations[:2]])
     assert max(res[0] for res in results.values()) == pytest.approx(r.mission_time_s, abs=1e-6), inst.name
@@ -268,7 +264,7 @@ def test_group_search_keeps_form_and_simulator_in_step():
         out = improve_groups(inst, form, groups, float("inf"), np.random.default_rng(0), rounds=1)
         seen = {inst.index(inst.depot)}
         b0 = start_builder(inst, out)
-        finish = max(GroupTimer(inst, b0, g, uavs).evaluate(**{k: v for k, v in _stops(out, g, uavs, seen).items()})[0]
+        finish = max(GroupTimer(inst, b0, g, uavs).evaluate(stop_plan(out, g, uavs, seen))[0]
                      for g, uavs in groups.items())
         r = simulate(inst, write_plan(inst, out, {}))
         assert r.feasible

@@ -5,14 +5,18 @@ A SearchPlan is a plan as the local searches see it:
   each sortie ending with a recharge at ground point `landing` on `ugv`;
 - orders {ugv: [(uav, sortie index)]}: each UGV's recharges in the order it serves them;
 - fixed {ugv: n}: the first n recharges of each UGV stay as they are (the landings of UAVs airborne
-  at a mid-mission start, which the bilevel heuristic makes first); the searches start after them.
+  at a mid-mission start, which the bilevel heuristic makes first); the searches start after them;
+- stops, in a stop plan only (the group search's: one UGV's group after its fixed recharges):
+  {ugv: [[point, required]]}, the UGV's refuel stops in order, each with whether it must keep a
+  landing (its point is flown over by nothing else); each sortie names its stop by index in place
+  of the UGV, and the orders are left empty (GroupTimer serves each stop first come, first served).
 
-polish.py searches it directly (PlanTimer times it); improve.py's group search (the bilevel
-heuristic's and polish's first stage) reads one UGV's group from it, searches the group's stops,
-and writes the group back (GroupTimer times the group and says in which order each stop's
-recharges come, first come, first served); the bilevel heuristic builds its plan with PlanBuilder
-and hands it over as a SearchPlan. `read_plan` (Plan -> SearchPlan) and `write_plan`
-(SearchPlan -> Plan) are the only conversions.
+Both searches run on it with one engine and one set of moves (search/): polish.py on the plan
+(PlanTimer times it), improve.py's group search (the bilevel heuristic's and polish's first
+stage) on each UGV's group read as a stop plan and written back (GroupTimer times it and says in
+which order each stop's recharges come); the split and pair searches hand their plans over as
+SearchPlans, and the bilevel heuristic its PlanBuilder plan. `read_plan` (Plan -> SearchPlan) and
+`write_plan` (SearchPlan -> Plan; `timed_plan` with the simulator's time) are the only conversions.
 """
 from __future__ import annotations
 
@@ -27,21 +31,26 @@ from ..simulation.simulator import simulate
 
 @dataclass
 class SearchPlan:
-    sorties: dict  # uav -> [[tasks], landing, ugv]
+    sorties: dict  # uav -> [[tasks], landing, ugv (or, in a stop plan, the index of its stop)]
     orders: dict  # ugv -> [(uav, sortie index)]
     fixed: dict = field(default_factory=dict)  # ugv -> leading recharges the searches keep
+    stops: dict = field(default_factory=dict)  # a stop plan's {ugv: [[point, must keep a landing]]}
 
     def copy(self) -> "SearchPlan":
         return SearchPlan({u: [[list(t), l, g] for t, l, g in ss] for u, ss in self.sorties.items()},
-                          {g: list(o) for g, o in self.orders.items()}, dict(self.fixed))
+                          {g: list(o) for g, o in self.orders.items()}, dict(self.fixed), self._stops_copy())
 
     def edited(self, uavs=(), orders: bool = False) -> "SearchPlan":
-        """A copy in which the sorties of `uavs` (and with `orders`, the recharge orders) may be
-        changed in place; the rest is shared with this plan, which must then stay as it is."""
+        """A copy in which the sorties of `uavs`, the stops (and with `orders`, the recharge orders)
+        may be changed in place; the rest is shared with this plan, which must then stay as it is."""
         sorties = dict(self.sorties)
         for u in uavs:
             sorties[u] = [[list(t), l, g] for t, l, g in sorties[u]]
-        return SearchPlan(sorties, {g: list(o) for g, o in self.orders.items()} if orders else self.orders, self.fixed)
+        return SearchPlan(sorties, {g: list(o) for g, o in self.orders.items()} if orders else self.orders, self.fixed,
+                          self._stops_copy())
+
+    def _stops_copy(self) -> dict:
+        return {g: [list(x) for x in st] for g, st in self.stops.items()} if self.stops else self.stops
 
 
 def read_plan(inst: Instance, plan: Plan, fixed: dict | None = None) -> SearchPlan | None:

@@ -26,7 +26,7 @@ from .improve import improve_groups
 from .plan_forms import groups_of, read_plan, timed_plan
 from .search.engine import Search, iterate
 from .search.moves.exchange import Exchange
-from .search.moves.kick import kick
+from .search.moves.kick import Kick
 from .search.moves.merge import Merge
 from .search.moves.move_landing import MoveLanding
 from .search.moves.move_pair import MovePair
@@ -41,6 +41,7 @@ __all__ = ["polish", "sortie_search", "MOVES", "TIDY"]
 
 MOVES = (Merge(), Relocate(), MoveLanding(), Reorder(), Reassign(), SwapUgvs(), Exchange(), MovePair())
 TIDY = (TwoOpt(),)
+KICK = Kick()
 
 
 def sortie_search(inst: Instance, form, rng, deadline: float = float("inf")) -> Search:
@@ -82,7 +83,7 @@ def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, roun
     search = sortie_search(inst, form, np.random.default_rng(seed), deadline)
     if search.cur is None:
         return None
-    best = iterate(search, MOVES, kick, TIDY, rounds, patience)
+    best = iterate(search, MOVES, KICK, TIDY, rounds, patience)
     return _faster(inst, best.plan, plan)
 
 

@@ -56,3 +56,10 @@ def spare_m(search) -> dict:
         return {u: clock.spares_m(timer.start_of(u), timer.start_battery(u), [(s[0], s[1]) for s in ss])
                 for u, ss in plan.sorties.items()}
     return search.memo("spare_m", compute)
+
+
+def stop_block(ss: list, k: int) -> tuple:
+    """(first, end) places of the sorties at stop k among one UAV's sorties of a stop plan (both
+    where they would go when it has none there)."""
+    first = next((i for i, s in enumerate(ss) if s[2] >= k), len(ss))
+    return first, next((i for i, s in enumerate(ss) if s[2] > k), len(ss))

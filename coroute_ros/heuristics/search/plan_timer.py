@@ -1,8 +1,10 @@
-"""PlanTimer: a SearchPlan's (mission time, metres flown), its recharge orders fixed."""
+"""PlanTimer: a SearchPlan's (mission time, metres flown), its recharge orders fixed, and what its
+sorties mean to the moves (the same questions GroupTimer answers for a stop plan)."""
 from __future__ import annotations
 
 from ...problem.instance import Instance
 from ...simulation.segment import SortieClock
+from .edits import drop_sortie, visits
 
 
 class PlanTimer:
@@ -67,3 +69,26 @@ class PlanTimer:
             if not progressed:
                 return None  # agents waiting on each other
         return finish, flown
+
+    # ---- what the sorties mean to the moves ---------------------------------------------------
+    @staticmethod
+    def sortie_order(plan) -> list:
+        """(uav, sortie) by UAV, then in flight order."""
+        return [(u, j) for u, ss in plan.sorties.items() for j in range(len(ss))]
+
+    @staticmethod
+    def ranker(plan):
+        """(uav, sortie) -> its tie-break rank among candidates."""
+        return lambda u, j: (u, j)
+
+    @staticmethod
+    def only_visit(search, u, j) -> bool:
+        """Sortie j of u lands at a point nothing else visits (nor was visited at the start)."""
+        land = search.plan.sorties[u][j][1]
+        return search.memo("visits", visits)[land] == 1 and land not in search.always
+
+    @staticmethod
+    def fly_over(plan, u, j) -> None:
+        """Nothing to note: a point flown over is visited."""
+
+    drop = staticmethod(drop_sortie)
