@@ -1,11 +1,11 @@
 """Across machines (docs/ROS.md, Deployment): the planner on a ground station and the mock fleet on
 the vehicles, each in a network namespace of its own, joined by a veth pair with private addresses,
 so DDS runs over a real interface and discovers by multicast (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET).
-Mid-mission the link is cut for longer than the fleet's hold_timeout and the planner's lost_timeout,
-and a task is added at the ground station meanwhile: the fleet flies on alone and keeps its events,
-the planner keeps the task queued and marks nobody lost, and once the link is back the events
-arrive, the task is folded in at the next recharge event, and the mission completes with no task
-visited twice and an executed mission that passes `coroute check`.
+Mid-mission the link is cut for longer than the fleet's hold_timeout, the planner's lost_timeout and
+Fast DDS's participant lease, and a task is added at the ground station meanwhile: the fleet flies
+on alone and keeps its events, the planner keeps the task queued and marks nobody lost, and once
+the link is back the events arrive, the task is folded in at the next recharge event, and the
+mission completes with no task visited twice and an executed mission that passes `coroute check`.
 
 Needs root (ip netns). Without it the test is skipped, except under CI (CI is set), which runs as
 root: there it fails rather than skip."""
@@ -18,16 +18,16 @@ import uuid
 
 import pytest
 
-from ros_faults import PY, ROOT, Mission, aerial_visits
 from coroute_ros.problem.generator import generate
 from coroute_ros.problem.params import VehicleParams
+from ros_faults import PY, ROOT, Mission, aerial_visits
 
 pytest.importorskip("rclpy")
 
 SUBNET = "10.213.0"  # the veth pair's own /24, inside the two namespaces this test makes (nothing else is there)
 HOLD_TIMEOUT_S = 4.0
 LOST_TIMEOUT_S = 3.0
-CUT_S = 12.0  # longer than both
+CUT_S = 25.0  # longer than both, and than Fast DDS's participant lease (20 s): each side forgets the other
 CUT_AT_S = 3000.0  # mission seconds: well into the 255-min mission, well before its end
 # U15G5 seed 1, 2-1, greedy-construct: 255 mission minutes, about 50 wall seconds at this speed
 FLEET = {"speedup": 300.0, "ack_timeout": 2.0, "hold_timeout": HOLD_TIMEOUT_S}
@@ -126,8 +126,15 @@ def test_a_mission_across_two_networks_survives_a_cut_longer_than_hold_timeout(h
         started = time.monotonic()
         m.start("fleet")  # waits for the first plan
         m.start("planner")
-        m.wait(lambda: fleet()["fleet"]["revision"] == 1 and fleet()["fleet"]["t"] > CUT_AT_S, 60.0,
-               "the mission under way at the fleet (discovered across the link)")
+        # cut between two replans: a cut while the fleet holds for one is the case the link does not survive
+        # (docs/ROS.md, Deployment)
+        def between_replans():
+            f, hold = fleet(), _json(planner_file)["link"]["hold"]
+            return f["fleet"]["t"] > CUT_AT_S and f["hold"] is None and (hold is None
+                                                                        or hold["revision"] <= f["fleet"]["revision"])
+
+        m.wait(between_replans, 60.0, "the mission under way at the fleet (discovered across the link), no replan "
+               "under way")
         before = fleet()
         hosts.cut()
         cut = time.monotonic()
@@ -138,13 +145,18 @@ def test_a_mission_across_two_networks_survives_a_cut_longer_than_hold_timeout(h
             time.sleep(0.5)
         during, acked = fleet(), _json(planner_file)["link"]["inbox"]["acked"]
         hosts.restore()
-        cut_s = time.monotonic() - cut
+        back = time.monotonic()
+        cut_s = back - cut
+        m.wait(lambda: _json(planner_file)["link"]["inbox"]["acked"] >= during["outbox"]["seq"], 60.0,
+               "the events of the cut acknowledged")
+        caught_up = time.monotonic() - back
         assert m.procs["fleet"].wait(120.0) == 0, m.log_tails()
         status = operator("status", "--json")
         took = time.monotonic() - started
     finally:
         m.close()
-    print(f"mission across two networks: {took:.1f} s wall, link down {cut_s:.1f} s")
+    print(f"mission across two networks: {took:.1f} s wall, link down {cut_s:.1f} s, the events of the cut "
+          f"acknowledged {caught_up:.1f} s after it")
     # the ground station's own network kept working: the task was queued during the cut
     assert added.returncode == 0 and "queued" in added.stdout, added.stdout + added.stderr
     # the cut was real: the fleet flew on alone, and the events it sent meanwhile did not reach the planner
