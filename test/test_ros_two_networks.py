@@ -12,6 +12,7 @@ root: there it fails rather than skip."""
 import json
 import os
 import shutil
+import signal
 import subprocess
 import time
 import uuid
@@ -76,10 +77,18 @@ class TwoHosts:
         _ip("-n", self.ns["ground"], "link", "set", self.dev["ground"], "up")
 
     def close(self):
+        """Remove the namespaces; a process of this test still in one is killed first, then named."""
+        left = []
         for ns in self.made:
             r = subprocess.run(["ip", "netns", "pids", ns], capture_output=True, text=True, timeout=30)
-            assert not r.stdout.split(), f"processes left in {ns}: {r.stdout.split()}"
+            for pid in r.stdout.split():
+                left.append(f"{ns}: {pid}")
+                try:
+                    os.kill(int(pid), signal.SIGKILL)
+                except (ProcessLookupError, ValueError):
+                    pass
             subprocess.run(["ip", "netns", "del", ns], capture_output=True, timeout=30)
+        assert not left, f"processes left running in the namespaces: {left}"
 
 
 @pytest.fixture
