@@ -137,7 +137,7 @@ def test_suites_match_the_paper_experiments():
 
 def test_vehicle_report_ratios_by_hand(tmp_path):
     """Two vehicle sets, two instances: the means, ratios and per-size rows computed by hand."""
-    from coroute_ros.bench import vehicles
+    from coroute_ros.bench import vehicle_report
 
     def row(group, config, k, method, minutes, status="ok"):
         return {"config": config, "group": group, "team": "2-1", "instance": k, "method": method, "status": status,
@@ -150,11 +150,11 @@ def test_vehicle_report_ratios_by_hand(tmp_path):
             rows += [row(group, config, k, "greedy-construct", g), row(group, config, k, "bilevel-ts", b),
                      row(group, config, k, "drl:samples=1024", d)]
     rows.append(row("U15G5-uniform-uav-14mps", "U15G5-uniform-uav-14mps-2-1", 2, "drl:samples=1024", "", "infeasible"))
-    t = {r["vehicles"]: r for r in vehicles.table(rows)}
+    t = {r["vehicles"]: r for r in vehicle_report.table(rows)}
     assert set(t) == {"paper", "uav-14mps"}
     assert t["paper"]["vs_bilevel"] == pytest.approx(80 / 100) and t["paper"]["vs_greedy"] == pytest.approx(80 / 150)
     assert t["uav-14mps"]["vs_bilevel"] == pytest.approx(60 / 65) and t["uav-14mps"]["failed"] == 1
     assert t["uav-14mps"]["per_instance"] == pytest.approx([50 / 60, 1.0])
-    text = vehicles.markdown(vehicles.table(rows))
+    text = vehicle_report.markdown(vehicle_report.table(rows))
     assert "| U15G5 2-1 | the others (1) | 0.923 | 0.600 |" in text
-    assert vehicles.plot(vehicles.table(rows), tmp_path / "v.png").stat().st_size > 1000
+    assert vehicle_report.plot(vehicle_report.table(rows), tmp_path / "v.png").stat().st_size > 1000

@@ -454,7 +454,7 @@ def test_random_vehicle_batches_match_their_instances_and_the_simulator():
 def test_paper_vehicles_have_zero_features_and_other_sets_do_not():
     import dataclasses
 
-    from coroute_ros.learning.vehicles import features_of
+    from coroute_ros.learning.vehicle_features import features_of
 
     paper = VehicleParams()
     assert features_of(paper) == [0.0] * 5

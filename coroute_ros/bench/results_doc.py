@@ -17,7 +17,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import best_known, machine, optimum, vehicles
+from . import best_known, machine, optimum, vehicle_report
 from .paper import PAPER
 from .runner import CSV_NAME, OK, read_rows
 from .suites import SUITES
@@ -222,10 +222,10 @@ def headline(folder: str, rows) -> str:
                              f"the optimum on average, {st['at_ref']:.0f} % of instances at it")
         return "; ".join(parts) or "-"
     if folder == "vehicles":
-        tab = vehicles.table(rows)
+        tab = vehicle_report.table(rows)
         parts = []
         for key in ("U45G15 2-1", "U45G15 1-1", "U15G5 2-1"):
-            sel = [r for r in tab if r["vehicles"] != "paper" and vehicles._size_team(r["config"]) == key and r["vs_bilevel"]]
+            sel = [r for r in tab if r["vehicles"] != "paper" and vehicle_report._size_team(r["config"]) == key and r["vs_bilevel"]]
             if sel:
                 parts.append(f"{key}, the {len(sel)} non-paper vehicle sets: DRL(1024) / bilevel-ts "
                              f"{statistics.fmean(r['vs_bilevel'] for r in sel):.3f}, DRL(1024) / greedy-construct "
@@ -263,7 +263,7 @@ def bench_section(root: Path, sec: Section, doc_dir: Path) -> tuple[str, dict]:
     runs = machine.read_runs(d)
     write_report(d, include_paper=sec.folder.startswith("table"))
     optimum.append_to_report(d, rows)
-    vehicles.append_to_report(d, rows)
+    vehicle_report.append_to_report(d, rows)
     best_known.append_to_report(d, rows)
     used = {r.get("run") or "" for r in rows}
     head = headline(sec.folder, rows)
@@ -278,7 +278,7 @@ def bench_section(root: Path, sec: Section, doc_dir: Path) -> tuple[str, dict]:
     if sec.folder == "optimum":
         text += [_optimum_table(rows), ""]
     if sec.folder == "vehicles":
-        text += [vehicles.markdown(vehicles.table(rows)).replace("## DRL under other vehicles\n", ""), ""]
+        text += [vehicle_report.markdown(vehicle_report.table(rows)).replace("## DRL under other vehicles\n", ""), ""]
     if sec.folder == "best_known":
         text += [best_known.markdown(best_known.table(rows)).split("\n", 2)[2], ""]
     pngs = sorted((d / "plots").glob("*.png"))
@@ -356,7 +356,7 @@ def readme_disturbances(root="bench/results") -> str:
             lines.append(f"| {world} | {reserve} | {watch}{default} | {c[lost]} of {n} | "
                          f"{'-' if 'nan' in c[cost] else c[cost]} |")
     rec = _latest_run(machine.read_runs(d))
-    cmd = rec.get("command") if rec else f"coroute bench --suite disturbances --configs U15G5 --out bench/results/disturbances"
+    cmd = rec.get("command") if rec else "coroute bench --suite disturbances --configs U15G5 --out bench/results/disturbances"
     where = f", on {machine.describe(rec)} ({rec.get('date', '?')})" if rec else ""
     title = (d / "title.txt").read_text().strip() if (d / "title.txt").exists() else DISTURBANCES
     return (f"{title}:\n\n" + "\n".join(lines) +

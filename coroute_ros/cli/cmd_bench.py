@@ -87,11 +87,11 @@ def _gaps(out_dir) -> str:
     """The optimality-gap table, when the results hold an exact or lower-bound reference, the
     vehicle-set table, when they hold more than one vehicle set, and the gaps to the best known plan,
     when they hold its reference methods."""
-    from ..bench import best_known, optimum, vehicles
+    from ..bench import best_known, optimum, vehicle_report
     from ..bench.runner import CSV_NAME, read_rows
 
     rows = read_rows(f"{out_dir}/{CSV_NAME}")
-    return (optimum.append_to_report(out_dir, rows) + vehicles.append_to_report(out_dir, rows)
+    return (optimum.append_to_report(out_dir, rows) + vehicle_report.append_to_report(out_dir, rows)
             + best_known.append_to_report(out_dir, rows))
 
 

@@ -475,7 +475,7 @@ class CorouteEnv:
         uav_phase = s.phase == 0
         a, v = s.active_uav.clamp(min=0), s.active_ugv.clamp(min=0)
         cur = torch.where(uav_phase, _take(s.uav_pos, a), _take(s.ugv_node, v))
-        # the policy sees the battery above the reserve as its whole battery (learning/vehicles.py)
+        # the policy sees the battery above the reserve as its whole battery (learning/vehicle_features.py)
         fuel = torch.where(uav_phase, (_take(s.uav_battery, a) - s.row_reserve) / s.row_usable, 1.0)
         clock = torch.where(uav_phase, _take(s.uav_clock, a), _take(s.ugv_clock, v)) / HOUR
         return {

@@ -26,7 +26,7 @@ from ..problem.instance import AERIAL, GROUND, Instance, Task
 from ..problem.params import VehicleParams
 from ..problem.roads import PAPER_ROAD_ENDS_KM, paper_road_network
 from ..simulation.rules import BATTERY_SLACK_J, LINEAR, rules_of  # noqa: F401 (BATTERY_SLACK_J: re-exported)
-from .vehicles import features_of, params_from_row, random_vehicles, vehicle_features
+from .vehicle_features import features_of, params_from_row, random_vehicles, vehicle_features
 
 COORD_SCALE_M = 20000.0  # the paper's area is about 20 km across
 # Centre of the box of the paper's road network (x 3-10 km, y 5-12 km). The encoder's coordinates are
@@ -66,7 +66,7 @@ class InstanceBatch:
     ugv_clock0: torch.Tensor  # [B, V] s
     ugv_near_node0: torch.Tensor  # [B, V] long: task node at (or nearest) each UGV's start, for observations
     source_index: torch.Tensor  # [B] long index into `instances`
-    vehicle: torch.Tensor  # [B, K] float32 dimensionless vehicle features (learning/vehicles.py), 0 = the paper's
+    vehicle: torch.Tensor  # [B, K] float32 dimensionless vehicle features (learning/vehicle_features.py), 0 = the paper's
 
     def __init__(self, instances: list, tensors: dict):
         self.instances = instances  # Instance objects, or None entries for random batches built lazily
@@ -183,7 +183,7 @@ class InstanceBatch:
         Task order as there: ground points g0.. (road ends first), then aerial a0..
 
         `vehicles="paper"`: every row has the default VehicleParams; `"random"`: each row draws its
-        own vehicle set (learning/vehicles.py), a share `paper_share` of them the paper's, and its
+        own vehicle set (learning/vehicle_features.py), a share `paper_share` of them the paper's, and its
         aerial radius shrinks with a short range as generate() does."""
         roads = paper_road_network()
         if vehicles not in ("paper", "random"):

@@ -42,7 +42,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from .bool_ops import additive_mask, any_rows
-from .vehicles import VEHICLE_FEATURES
+from .vehicle_features import VEHICLE_FEATURES
 
 # UGV time features are in hours; missions run up to ~15 h, so scale them down a little.
 TIME_SCALE = 0.1
@@ -163,7 +163,7 @@ class CoroutePolicy(nn.Module):
         # flight time, fuel left after the leg, the way home, and, for landings, when the nearest
         # UGV can be there (wait). Zero-initialised, so a model trained without them is unchanged.
         self.dynamic = dynamic
-        # extra (ours, `vehicle_aware`): the vehicle features of learning/vehicles.py (0 for the paper's
+        # extra (ours, `vehicle_aware`): the vehicle features of learning/vehicle_features.py (0 for the paper's
         # vehicles) added to every node's input embedding and fed to the dynamic biases. All their
         # weights start at zero, so a warm start from a model without them is that model exactly.
         self.vehicle_aware = vehicle_aware

@@ -65,7 +65,7 @@ class TrainConfig:
     dist: str = "uniform"
     agent_selection: str = "sortie"
     assignment: str = "proximity"  # or "earliest", or "mixed": drawn per batch
-    vehicles: str = "paper"  # or "random": each instance draws a vehicle set (learning/vehicles.py)
+    vehicles: str = "paper"  # or "random": each instance draws a vehicle set (learning/vehicle_features.py)
     paper_share: float = 0.3  # with vehicles="random": the share of instances with the paper's vehicles
     new_lr_scale: float = 1.0  # learning-rate factor of the vehicle inputs (CoroutePolicy.VEHICLE_PARAMETERS)
     ugv_aware: bool = False  # grow (or keep) the UAV bias's UGV inputs (CoroutePolicy ugv_aware)
