@@ -50,7 +50,7 @@ def run_ros(insertions: int, team_changes: int, wall_s: float, seed: int, out: P
     os.environ.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain))
     import rclpy
 
-    from coroute_ros.ros import common as C
+    from coroute_ros.ros import interfaces
     from coroute_ros.ros.client import Client
 
     py = sys.executable
@@ -61,7 +61,7 @@ def run_ros(insertions: int, team_changes: int, wall_s: float, seed: int, out: P
     fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args", "-p", "speedup:=1500.0",
                               "-p", "ack_timeout:=5.0"], cwd=ROOT, env=env, stdout=logs[1], stderr=subprocess.STDOUT)
     rclpy.init(args=[])
-    node = Client("coroute_soak", follow=(C.STATUS, C.FLEET_STATE))
+    node = Client("coroute_soak", follow=(interfaces.STATUS, interfaces.FLEET_STATE))
     res = SoakResult()
     rnd = random.Random(seed)
     t0 = time.perf_counter()

@@ -49,13 +49,14 @@ class Mission:
         self.starts = {"planner": 0, "fleet": 0}
         import rclpy
 
-        from coroute_ros.ros import common as C
+        from coroute_ros.ros import interfaces
         from coroute_ros.ros.client import Client
-        self.C = C
+        self.interfaces = interfaces
         self.owns_rclpy = not rclpy.ok()  # several missions in one test share one rclpy context
         if self.owns_rclpy:
             rclpy.init(args=[])
-        self.client = Client(f"coroute_test_faults_{salt}", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE),
+        self.client = Client(f"coroute_test_faults_{salt}", follow=(interfaces.STATUS, interfaces.PLAN,
+                                                                    interfaces.EXECUTED, interfaces.FLEET_STATE),
                              namespace=namespace)
 
     def start(self, role: str):
@@ -71,7 +72,7 @@ class Mission:
     def fleet_heard(self) -> bool:
         """Whether this client's fleet-state subscription is matched with a publisher (the fleet's)."""
         return any(s.get_publisher_count() > 0 for s in self.client.subscriptions
-                   if s.topic_name.endswith(self.C.FLEET_STATE.lstrip("/")))
+                   if s.topic_name.endswith(self.interfaces.FLEET_STATE.lstrip("/")))
 
     def start_fleet_first(self, timeout: float = 30.0):
         """The fleet, then the planner once this client hears the fleet: the fleet waits for the first
@@ -95,7 +96,7 @@ class Mission:
 
     @property
     def fleet_state(self) -> dict:
-        return self.client.last.get(self.C.FLEET_STATE) or {}
+        return self.client.last.get(self.interfaces.FLEET_STATE) or {}
 
     def wait(self, pred, timeout: float, what: str):
         assert self.client.wait_for(pred, timeout), f"timed out ({timeout:.0f} s) waiting for {what}; " \
@@ -115,7 +116,7 @@ class Mission:
     @property
     def executed_revision(self) -> int:
         """The revision of the fleet's executed mission (0 until the fleet has finished)."""
-        return int((self.client.last.get(self.C.EXECUTED) or {}).get("revision") or 0)
+        return int((self.client.last.get(self.interfaces.EXECUTED) or {}).get("revision") or 0)
 
     def add_task(self, task: dict):
         for _ in range(10):  # a killed planner may still look subscribed for a while; a repeated id is harmless
@@ -149,10 +150,10 @@ class Mission:
             self.client.destroy_client(cli)
 
     def executed(self, timeout: float = 90.0) -> dict:
-        C = self.C
-        self.wait(lambda: C.EXECUTED in self.client.last, timeout, "the executed mission")
+        interfaces = self.interfaces
+        self.wait(lambda: interfaces.EXECUTED in self.client.last, timeout, "the executed mission")
         self.client.spin_for(0.5)  # the planner's last status
-        return self.client.last[C.EXECUTED]
+        return self.client.last[interfaces.EXECUTED]
 
     def check_executed(self) -> subprocess.CompletedProcess:
         return subprocess.run([PY, "-m", "coroute_ros.cli.main", "check", str(self.tmp / "executed_instance.json"),

@@ -316,14 +316,15 @@ def test_task_messages_in_latitude_and_longitude(road_map):
 
 def test_the_planner_node_plans_a_scenario_on_a_map_file(road_map, tmp_path):
     rclpy = pytest.importorskip("rclpy")  # noqa: F841
-    from coroute_ros.ros import common as C
+    from coroute_ros.ros import interfaces
     from ros_in_process import planner_in_process
 
     roads = tmp_path / "helsinki.json"
     road_map.save(roads)
     params = {"method": "greedy-construct", "scenario": "U12G6-uniform-s2", "map_file": str(roads)}
-    with planner_in_process(59, params, "coroute_test_map_node", follow=(C.STATUS, C.PLAN)) as (node, client):
-        assert client.wait_for(lambda: C.PLAN in client.last, 30.0)
-        plan = client.last[C.PLAN]
+    with planner_in_process(59, params, "coroute_test_map_node", follow=(interfaces.STATUS, interfaces.PLAN)) as (node,
+                                                                                                                  client):
+        assert client.wait_for(lambda: interfaces.PLAN in client.last, 30.0)
+        plan = client.last[interfaces.PLAN]
         assert plan["instance"]["geo"] and len(plan["instance"]["tasks"]) == 12 + 6
         assert plan["instance"]["roads"]["nodes"] == road_map.roads.to_dict()["nodes"]

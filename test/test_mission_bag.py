@@ -15,7 +15,7 @@ from coroute_ros.ros.processes import stop_processes
 
 rclpy = pytest.importorskip("rclpy")
 rosbags = pytest.importorskip("rosbags")
-from coroute_ros.ros import common as C  # noqa: E402  (needs rclpy)
+from coroute_ros.ros import interfaces  # noqa: E402  (needs rclpy)
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = int(os.environ.get("ROS_DOMAIN_ID") or 1 + (os.getpid() * 7 + 29) % 100)
@@ -47,24 +47,25 @@ def recorded(tmp_path_factory):
     from coroute_ros.ros.client import Client
 
     rclpy.init(args=[])
-    node = Client("coroute_bag_test", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE, C.EVENTS))
+    node = Client("coroute_bag_test", follow=(interfaces.STATUS, interfaces.PLAN, interfaces.EXECUTED,
+                                              interfaces.FLEET_STATE, interfaces.EVENTS))
     res = {"out": out, "bag": bag}
     try:
-        assert node.wait_for(lambda: C.PLAN in node.last and node.wait_planner(0.0), 40.0), "no plan"
-        t1 = node.last[C.PLAN]["mission_time_s"]
+        assert node.wait_for(lambda: interfaces.PLAN in node.last and node.wait_planner(0.0), 40.0), "no plan"
+        t1 = node.last[interfaces.PLAN]["mission_time_s"]
         added = False
         deadline = time.monotonic() + 60.0
-        while time.monotonic() < deadline and C.EXECUTED not in node.last:
+        while time.monotonic() < deadline and interfaces.EXECUTED not in node.last:
             node.spin_for(0.05)
-            if not added and node.last.get(C.FLEET_STATE, {}).get("t", 0.0) >= 0.3 * t1:
+            if not added and node.last.get(interfaces.FLEET_STATE, {}).get("t", 0.0) >= 0.3 * t1:
                 # agents that join mid-mission: their topics appear then and must be found
                 change = json.dumps({"op": "add", "uavs": ["uav2"], "ugvs": ["ugv1"]})
                 assert node.send("team", change, 10.0)["accepted"]
                 added = True
-        assert C.EXECUTED in node.last, f"the mission did not finish; logs in {out}"
+        assert interfaces.EXECUTED in node.last, f"the mission did not finish; logs in {out}"
         node.spin_for(0.5)
-        res["plans"] = node.received.get(C.PLAN, [])
-        res["events"] = node.received.get(C.EVENTS, [])
+        res["plans"] = node.received.get(interfaces.PLAN, [])
+        res["events"] = node.received.get(interfaces.EVENTS, [])
     finally:
         node.destroy_node()
         rclpy.shutdown()
@@ -211,7 +212,7 @@ def test_sigterm_on_an_idle_domain_leaves_an_empty_readable_bag(tmp_path):
         assert reader.message_count == 0 and list(reader.messages()) == []
 
 
-@pytest.mark.skipif(C.STATUS.startswith("/"),
+@pytest.mark.skipif(interfaces.STATUS.startswith("/"),
                     reason="topic names are still absolute (relative names make them movable)")
 def test_namespace_records_that_mission_only(tmp_path):
     from nav_msgs.msg import Path as PathMsg
@@ -231,8 +232,9 @@ def test_namespace_records_that_mission_only(tmp_path):
         assert any("coroute record: recording" in line for line in iter(p.stdout.readline, ""))
         for ns in ("/team_a", "/team_b", "/"):  # two missions beside ours, one in the root
             node = rclpy.create_node("fake_planner", namespace=ns)
-            node.create_publisher(String, C.STATUS, C.LATCHED).publish(String(data=f'{{"ns": "{ns}"}}'))
-            node.create_publisher(PathMsg, C.path_topic("uav0"), C.LATCHED).publish(PathMsg())
+            node.create_publisher(String, interfaces.STATUS,
+                                  interfaces.LATCHED).publish(String(data=f'{{"ns": "{ns}"}}'))
+            node.create_publisher(PathMsg, interfaces.path_topic("uav0"), interfaces.LATCHED).publish(PathMsg())
             nodes.append(node)
         end = time.monotonic() + 3.0  # the recorder finds the paths by polling, every 0.2 s
         while time.monotonic() < end:

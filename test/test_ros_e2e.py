@@ -26,10 +26,12 @@ def _bad_messages(far_xy):
         ("tasks", nan_task, "finite"),
         ("tasks", inf_task, "finite"),
         ("tasks", json.dumps({"op": "add", "tasks": [{"id": "bad3", "kind": "drone", "x": 1, "y": 1}]}), "kind"),
-        ("tasks", json.dumps({"op": "add", "tasks": [{"id": "bad4", "kind": "ground", "road_node": 999}]}), "off the road"),
+        ("tasks", json.dumps({"op": "add", "tasks": [{"id": "bad4", "kind": "ground", "road_node": 999}]}),
+         "off the road"),
         ("tasks", json.dumps({"op": "add", "tasks": [{"id": "bad5", "kind": "ground", "x": 123.0, "y": 456.0}]}),
          "off the road"),
-        ("tasks", json.dumps({"op": "add", "tasks": [{"id": "bad6", "kind": "aerial", "x": far_xy[0], "y": far_xy[1]}]}),
+        ("tasks", json.dumps({"op": "add", "tasks": [{"id": "bad6", "kind": "aerial", "x": far_xy[0],
+                                                      "y": far_xy[1]}]}),
          "reach"),
         ("tasks", json.dumps({"op": "add", "tasks": [{"id": "a0", "kind": "aerial", "x": 1.0, "y": 2.0}]}),
          "other coordinates"),
@@ -70,20 +72,22 @@ def mission(tmp_path_factory):
     ]
     from nav_msgs.msg import Path as PathMsg
 
-    from coroute_ros.ros import common as C
+    from coroute_ros.ros import interfaces
     from coroute_ros.ros.client import Client
 
     rclpy.init(args=[])
-    node = Client("coroute_test", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE))
+    node = Client("coroute_test", follow=(interfaces.STATUS, interfaces.PLAN, interfaces.EXECUTED,
+                                          interfaces.FLEET_STATE))
     paths = {}
     for agent in ("uav0", "uav1", "ugv0"):
-        node.create_subscription(PathMsg, C.path_topic(agent), lambda m, a=agent: paths.setdefault(a, m), C.LATCHED)
+        node.create_subscription(PathMsg, interfaces.path_topic(agent), lambda m, a=agent: paths.setdefault(a, m),
+                                 interfaces.LATCHED)
     res = {"out": out, "refusals": [], "paths": paths}
     try:
-        assert node.wait_for(lambda: C.PLAN in node.last and (node.status or {}).get("revision") == 1
+        assert node.wait_for(lambda: interfaces.PLAN in node.last and (node.status or {}).get("revision") == 1
                              and node.wait_planner(0.0), 40.0), "no plan from the planner"
         assert node.wait_for(lambda: len(paths) == 3, 10.0), "paths missing"
-        first = node.last[C.PLAN]
+        first = node.last[interfaces.PLAN]
         res["first_plan"] = first
         t1 = first["mission_time_s"]
         # parameters: descriptors with ranges, read-only where a live change makes no sense
@@ -117,10 +121,10 @@ def mission(tmp_path_factory):
         verdicts = []
         sped_up = None
         deadline = time.monotonic() + 60.0
-        while time.monotonic() < deadline and C.EXECUTED not in node.last:
+        while time.monotonic() < deadline and interfaces.EXECUTED not in node.last:
             node.spin_for(0.05)
-            t = node.last.get(C.FLEET_STATE, {}).get("t", 0.0)
-            rev = node.last[C.PLAN]["revision"]
+            t = node.last.get(interfaces.FLEET_STATE, {}).get("t", 0.0)
+            rev = node.last[interfaces.PLAN]["revision"]
             if not script and rev >= sent_rev and sped_up is None and fleet_params.wait_for_services(5.0):
                 # every change folded in: the rest of the mission at twice the speed (live, as `ros2 param set`)
                 sped_up = fleet_params.set_parameters([Parameter("speedup", value=2 * SPEEDUP)])
@@ -140,8 +144,8 @@ def mission(tmp_path_factory):
                 for args in (["status", "--json"], ["tasks", "add", "--aerial", "far", "90000", "90000"],
                              ["team", "set", "--uavs", "uav0", "--ugvs", ""])]
         res["cli"] = [_completed(p, 60) for p in runs]
-        res.update(verdicts=verdicts, executed=node.last.get(C.EXECUTED), status=node.status,
-                   plans=node.received.get(C.PLAN, []))
+        res.update(verdicts=verdicts, executed=node.last.get(interfaces.EXECUTED), status=node.status,
+                   plans=node.received.get(interfaces.PLAN, []))
     finally:
         node.destroy_node()
         rclpy.shutdown()

@@ -61,11 +61,12 @@ def test_hostile_input_dead_ugv_and_restarts(tmp_path):
     py = sys.executable
     logs = [open(tmp_path / n, "w") for n in ("planner1.log", "fleet1.log", "fleet2.log", "planner2.log")]
     procs = [_planner(py, env, pstate, logs[0])]
-    from coroute_ros.ros import common as C
+    from coroute_ros.ros import interfaces
     from coroute_ros.ros.client import Client
 
     rclpy.init(args=[])
-    node = Client("coroute_test_reliability", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE))
+    node = Client("coroute_test_reliability", follow=(interfaces.STATUS, interfaces.PLAN, interfaces.EXECUTED,
+                                                      interfaces.FLEET_STATE))
     try:
         assert node.wait_for(lambda: (node.status or {}).get("revision") == 1 and node.wait_planner(0.0), 40.0)
         # 1. hostile strings: every one refused and named, nothing accepted changes
@@ -81,25 +82,25 @@ def test_hostile_input_dead_ugv_and_restarts(tmp_path):
         procs.append(_fleet(py, env, fstate, tmp_path, logs[1]))
         assert node.wait_for(lambda: "ugv1" in node.status["lost"] and node.status["revision"] >= 2
                              and node.status["team"]["ugvs"] == ["ugv0"], 40.0), node.status
-        assert any("lost UGV" in n or "released" in n for st in node.received[C.STATUS] for n in st["notes"])
+        assert any("lost UGV" in n or "released" in n for st in node.received[interfaces.STATUS] for n in st["notes"])
         # 3. SIGKILL the fleet mid-mission, start it again from its state file
-        assert node.wait_for(lambda: fstate.exists() and node.last[C.FLEET_STATE]["revision"] >= 2, 20.0)
-        t_kill = node.last[C.FLEET_STATE]["t"]
+        assert node.wait_for(lambda: fstate.exists() and node.last[interfaces.FLEET_STATE]["revision"] >= 2, 20.0)
+        t_kill = node.last[interfaces.FLEET_STATE]["t"]
         procs[1].send_signal(signal.SIGKILL)
         procs[1].wait(10)
         procs.append(_fleet(py, env, fstate, tmp_path, logs[2]))
         pid = procs[2].pid
-        assert node.wait_for(lambda: node.last[C.FLEET_STATE]["t"] > t_kill + 60.0 and C.EXECUTED not in node.last,
+        assert node.wait_for(lambda: node.last[interfaces.FLEET_STATE]["t"] > t_kill + 60.0 and interfaces.EXECUTED not in node.last,
                              30.0), "the fleet did not resume"
         # 4. SIGKILL the planner, start it again from its state file
         procs[0].send_signal(signal.SIGKILL)
         procs[0].wait(10)
         procs.append(_planner(py, env, pstate, logs[3]))
         pid = procs[3].pid
-        assert node.wait_for(lambda: node.status.get("pid") == pid or C.EXECUTED in node.last, 40.0)
-        assert node.wait_for(lambda: C.EXECUTED in node.last, 60.0), "mission did not finish"
+        assert node.wait_for(lambda: node.status.get("pid") == pid or interfaces.EXECUTED in node.last, 40.0)
+        assert node.wait_for(lambda: interfaces.EXECUTED in node.last, 60.0), "mission did not finish"
         node.spin_for(0.3)
-        ex = node.last[C.EXECUTED]
+        ex = node.last[interfaces.EXECUTED]
     finally:
         node.destroy_node()
         rclpy.shutdown()
@@ -123,15 +124,15 @@ def test_last_ugv_lost_is_an_error_in_status_and_diagnostics():
     from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import String
 
-    from coroute_ros.ros import common as C
+    from coroute_ros.ros import interfaces
     from ros_in_process import planner_in_process
 
     params = {"method": "greedy-construct", "scenario": "U15G5-uniform-s1", "uavs": 2, "ugvs": 1,
               "lost_timeout": 0.5, "status_period": 0.1}
     with planner_in_process(97, params, "coroute_test_last_ugv") as (node, client):
         diags = []
-        client.create_subscription(DiagnosticArray, C.DIAGNOSTICS, lambda m: diags.append(m.status[0]), 10)
-        state = client.create_publisher(String, C.FLEET_STATE, C.STREAM)
+        client.create_subscription(DiagnosticArray, interfaces.DIAGNOSTICS, lambda m: diags.append(m.status[0]), 10)
+        state = client.create_publisher(String, interfaces.FLEET_STATE, interfaces.STREAM)
         assert client.wait_for(lambda: (client.status or {}).get("revision") == 1, 30.0)
         end = time.monotonic() + 20.0
         t = 0.0
@@ -156,13 +157,14 @@ def test_a_change_queued_after_every_route_ended_is_still_planned():
     revision 2 has the task, nothing stays queued."""
     from std_msgs.msg import String
 
-    from coroute_ros.ros import common as C
+    from coroute_ros.ros import interfaces
     from ros_in_process import planner_in_process
 
     params = {"method": "greedy-construct", "scenario": "U15G5-uniform-s1", "uavs": 2, "ugvs": 1,
               "lost_timeout": 0.0, "status_period": 0.1}
-    with planner_in_process(98, params, "coroute_test_stalled", follow=(C.STATUS, C.PLAN)) as (node, client):
-        state = client.create_publisher(String, C.FLEET_STATE, C.STREAM)
+    with planner_in_process(98, params, "coroute_test_stalled", follow=(interfaces.STATUS, interfaces.PLAN)) as (node,
+                                                                                                                 client):
+        state = client.create_publisher(String, interfaces.FLEET_STATE, interfaces.STREAM)
         assert client.wait_for(lambda: (client.status or {}).get("revision") == 1, 30.0)
         t = float(client.status["predicted_mission_s"]) + 10.0
         agents = {"uav0": {"kind": "uav", "step": 0}, "uav1": {"kind": "uav", "step": 0},
@@ -185,4 +187,4 @@ def test_a_change_queued_after_every_route_ended_is_still_planned():
             fleet_states(0.2)
         st = client.status
         assert st["revision"] == 2 and st["pending_changes"] == 0 and st["tasks"] == 21, st
-        assert client.wait_for(lambda: "late0" in json.dumps(client.last.get(C.PLAN, {}).get("plan", {})), 5.0)
+        assert client.wait_for(lambda: "late0" in json.dumps(client.last.get(interfaces.PLAN, {}).get("plan", {})), 5.0)

@@ -53,7 +53,7 @@ def test_replan_with_no_feasible_plan_is_refused_and_keeps_the_changes(monkeypat
 
     from coroute_ros.methods import registry
     from coroute_ros.planners.greedy_construct import plan_greedy_construct
-    from coroute_ros.ros import common as C
+    from coroute_ros.ros import interfaces
     from coroute_ros.simulation.plan import Plan
 
     broken = {"on": False}
@@ -66,8 +66,8 @@ def test_replan_with_no_feasible_plan_is_refused_and_keeps_the_changes(monkeypat
     monkeypatch.setattr(registry, "get_planner", lambda method: planner)
     monkeypatch.setattr(coordinator, "fallback_plan", planner)  # the coordinator's own second try
     with planner_in_process(53, {"method": "greedy-construct", **SCENARIO}, "coroute_test_refused",
-                            follow=(C.STATUS, C.SYNC)) as (node, client):
-        events = client.create_publisher(String, C.EVENTS, C.RELIABLE)
+                            follow=(interfaces.STATUS, interfaces.SYNC)) as (node, client):
+        events = client.create_publisher(String, interfaces.EVENTS, interfaces.RELIABLE)
         assert client.wait_for(lambda: client.status["revision"] == 1 and client.pub_tasks.get_subscription_count() > 0
                                and events.get_subscription_count() > 0, 20.0)
         ok = client.send("tasks", json.dumps({"op": "add", "tasks": [{"id": "n0", "kind": "aerial",
@@ -82,8 +82,8 @@ def test_replan_with_no_feasible_plan_is_refused_and_keeps_the_changes(monkeypat
                                                "agent": uav, "ugv": ugv, "point": t.point, "end_s": t.end_s})))
         # the latched sync: first the hold for revision 2, then no hold with revision 1 still current (released)
         assert client.wait_for(lambda: any(m["hold"] is None and m["answer"] and m["revision"] == 1
-                                           for m in client.received.get(C.SYNC, [])), 20.0)
-        acks = [m for m in client.received[C.SYNC] if (m.get("answer") or {}).get("event") == 1]
+                                           for m in client.received.get(interfaces.SYNC, [])), 20.0)
+        acks = [m for m in client.received[interfaces.SYNC] if (m.get("answer") or {}).get("event") == 1]
         assert acks and acks[0]["answer"]["hold_s"] == pytest.approx(t.end_s) and acks[0]["answer"]["revision"] == 2
         assert acks[0]["hold"]["t"] == pytest.approx(t.end_s) and acks[0]["acked"] == 1
         assert client.wait_for(lambda: not client.status["planning"] and client.status["last_refusal"]
@@ -100,12 +100,12 @@ def test_replan_is_dropped_when_the_fleet_went_past_the_horizon():
     the fleet reports the hold, the same change becomes revision 2."""
     from std_msgs.msg import String
 
-    from coroute_ros.ros import common as C
+    from coroute_ros.ros import interfaces
 
     with planner_in_process(71, {"method": "greedy-construct", **SCENARIO}, "coroute_test_past_horizon",
-                            follow=(C.STATUS, C.SYNC)) as (node, client):
-        events = client.create_publisher(String, C.EVENTS, C.RELIABLE)
-        state = client.create_publisher(String, C.FLEET_STATE, C.STREAM)
+                            follow=(interfaces.STATUS, interfaces.SYNC)) as (node, client):
+        events = client.create_publisher(String, interfaces.EVENTS, interfaces.RELIABLE)
+        state = client.create_publisher(String, interfaces.FLEET_STATE, interfaces.STREAM)
         assert client.wait_for(lambda: client.status["revision"] == 1 and events.get_subscription_count() > 0
                                and state.get_subscription_count() > 0, 20.0)
         ok = client.send("tasks", json.dumps({"op": "add", "tasks": [{"id": "n0", "kind": "aerial",
@@ -123,7 +123,7 @@ def test_replan_is_dropped_when_the_fleet_went_past_the_horizon():
         events.publish(String(data=json.dumps({"run": "f1", "seq": 1, "type": "recharge_start", "t": t.start_s,
                                                "agent": "uav0", "ugv": "ugv0", "point": t.point, "end_s": t.end_s})))
         assert client.wait_for(lambda: any((m.get("answer") or {}).get("event") == 1
-                                           for m in client.received.get(C.SYNC, [])), 20.0)
+                                           for m in client.received.get(interfaces.SYNC, [])), 20.0)
         assert client.wait_for(lambda: not node.coordinator.planning, 20.0)  # set before the answer went out
         assert node.model.current.number == 1 and node.model.has_pending()
 

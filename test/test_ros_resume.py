@@ -35,11 +35,12 @@ def test_lost_agent_and_resume_after_sigkill(tmp_path):
                               "-p", "ack_timeout:=2.0"],
                              cwd=ROOT, env=env, stdout=logs[0], stderr=subprocess.STDOUT)
     procs = [fleet, _planner(py, env, state, logs[1])]
-    from coroute_ros.ros import common as C
+    from coroute_ros.ros import interfaces
     from coroute_ros.ros.client import Client
 
     rclpy.init(args=[])
-    node = Client("coroute_test_resume", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE))
+    node = Client("coroute_test_resume", follow=(interfaces.STATUS, interfaces.PLAN, interfaces.EXECUTED,
+                                                 interfaces.FLEET_STATE))
     try:
         assert node.wait_for(lambda: (node.status or {}).get("revision") or 0, 40.0)
         # uav1 publishes nothing: marked lost, removed at the next recharge event
@@ -67,9 +68,9 @@ def test_lost_agent_and_resume_after_sigkill(tmp_path):
         if fleet_params.wait_for_services(5.0):
             rclpy.spin_until_future_complete(node, fleet_params.set_parameters([Parameter("speedup", value=3200.0)]),
                                              timeout_sec=5.0)
-        assert node.wait_for(lambda: C.EXECUTED in node.last, 60.0), "mission did not finish"
+        assert node.wait_for(lambda: interfaces.EXECUTED in node.last, 60.0), "mission did not finish"
         node.spin_for(0.3)
-        ex = node.last[C.EXECUTED]
+        ex = node.last[interfaces.EXECUTED]
         assert ex["check_feasible"], ex["check_violations"]
         assert ex["unvisited"] == [] and ex["fleet_violations"] == []
         visits = {s["visit"]: u for u, steps in ex["plan"]["uavs"].items() for s in steps if "visit" in s}

@@ -29,11 +29,12 @@ def _set(client, node_name, params, timeout=10.0):
 def test_every_command_gets_one_result_and_a_folded_one_once_planned():
     from std_msgs.msg import String
 
-    from coroute_ros.ros import common as C
+    from coroute_ros.ros import interfaces
     from ros_in_process import planner_in_process
 
-    with planner_in_process(31, SCENARIO, "coroute_test_results", follow=(C.STATUS, C.SYNC)) as (node, client):
-        events = client.create_publisher(String, C.EVENTS, C.RELIABLE)
+    with planner_in_process(31, SCENARIO, "coroute_test_results", follow=(interfaces.STATUS,
+                                                                          interfaces.SYNC)) as (node, client):
+        events = client.create_publisher(String, interfaces.EVENTS, interfaces.RELIABLE)
         assert client.wait_for(lambda: (client.status or {}).get("revision") == 1 and client.wait_planner(0.0)
                                and events.get_subscription_count() > 0, 30.0)
         task = {"id": "n0", "kind": "aerial", "x": 7200.0, "y": 9400.0}
@@ -63,10 +64,10 @@ def test_the_team_as_parameters_and_rviz_input():
     from geometry_msgs.msg import Point, Pose, PoseArray, PointStamped
     from rclpy.parameter import Parameter
 
-    from coroute_ros.ros import common as C
+    from coroute_ros.ros import interfaces
     from ros_in_process import planner_in_process
 
-    with planner_in_process(37, SCENARIO, "coroute_test_params", follow=(C.STATUS,)) as (node, client):
+    with planner_in_process(37, SCENARIO, "coroute_test_params", follow=(interfaces.STATUS,)) as (node, client):
         assert client.wait_for(lambda: (client.status or {}).get("revision") == 1 and client.wait_planner(0.0), 30.0)
         # reading returns the team in force
         assert node.get_parameter("team.uavs").value == ["uav0", "uav1"]
@@ -86,8 +87,8 @@ def test_the_team_as_parameters_and_rviz_input():
         assert client.wait_for(lambda: node.get_parameter("team.uavs").value == ["uav0", "uav1"], 5.0), \
             "not the team in force"
         # RViz: a click in the planner's frame is an aerial task; another frame is refused
-        clicks = client.create_publisher(PointStamped, C.CLICKED_POINT, C.RELIABLE)
-        poses = client.create_publisher(PoseArray, C.TASK_POSES, C.RELIABLE)
+        clicks = client.create_publisher(PointStamped, interfaces.CLICKED_POINT, interfaces.RELIABLE)
+        poses = client.create_publisher(PoseArray, interfaces.TASK_POSES, interfaces.RELIABLE)
         assert client.wait_for(lambda: clicks.get_subscription_count() > 0 and poses.get_subscription_count() > 0, 10.0)
         seen = len(client.results)
         msg = PointStamped(point=Point(x=7200.0, y=9400.0))

@@ -1,6 +1,6 @@
 """Which topics a mission bag records, by name: the namespace resolution and the per-agent patterns.
 
-The names themselves come from the caller (ros/common.py, the one place that defines them); this
+The names themselves come from the caller (ros/interfaces.py, the one place that defines them); this
 module only puts them under a namespace and recognises per-agent names such as `coroute/uav3/path`.
 """
 from __future__ import annotations

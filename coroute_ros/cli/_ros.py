@@ -46,12 +46,12 @@ def ros_client(args, name="coroute_cli", follow=None, waits=1):
     if not getattr(args, "follow", False):
         watchdog.arm(waits * args.timeout + STARTUP_GRACE_S)
     import rclpy
-    from ..ros import common as C
+    from ..ros import interfaces
     from ..ros.client import Client
     rclpy.init(args=[])
     node = None
     try:
-        node = Client(name, follow=follow or (C.STATUS,), namespace=namespace(args))
+        node = Client(name, follow=follow or (interfaces.STATUS,), namespace=namespace(args))
         node.exit_code = 2
         watchdog.doing = "waiting for an answer"
         yield node

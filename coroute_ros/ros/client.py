@@ -9,23 +9,24 @@ import rclpy
 from rclpy.node import Node
 from std_msgs.msg import String
 
-from . import common as C
+from . import interfaces
 
 
 class Client(Node):
-    def __init__(self, name: str = "coroute_client", follow=(C.STATUS,), namespace: str = ""):
+    def __init__(self, name: str = "coroute_client", follow=(interfaces.STATUS,), namespace: str = ""):
         super().__init__(name, namespace=namespace or "")
         self.results = []  # every result the planner published since we started
-        self.create_subscription(String, C.RESULTS, self._on_result, C.RELIABLE)
+        self.create_subscription(String, interfaces.RESULTS, self._on_result, interfaces.RELIABLE)
         self.status = None
         self.status_count = 0
         self.last = {}
         self.received = {}  # topic -> list of decoded messages
-        self.pub_tasks = self.create_publisher(String, C.TASKS, C.RELIABLE)
-        self.pub_team = self.create_publisher(String, C.TEAM, C.RELIABLE)
+        self.pub_tasks = self.create_publisher(String, interfaces.TASKS, interfaces.RELIABLE)
+        self.pub_team = self.create_publisher(String, interfaces.TEAM, interfaces.RELIABLE)
         for topic in follow:
-            qos = C.LATCHED_READER if topic in (C.STATUS, C.PLAN, C.EXECUTED, C.SYNC) else (
-                C.STREAM if topic == C.FLEET_STATE else C.RELIABLE)
+            qos = interfaces.LATCHED_READER if topic in (interfaces.STATUS, interfaces.PLAN, interfaces.EXECUTED,
+                                                         interfaces.SYNC) else (
+                interfaces.STREAM if topic == interfaces.FLEET_STATE else interfaces.RELIABLE)
             self.create_subscription(String, topic, self._cb(topic), qos)
 
     def _cb(self, topic):
@@ -35,9 +36,9 @@ class Client(Node):
             except ValueError:
                 return
             self.last[topic] = d
-            if topic != C.FLEET_STATE:
+            if topic != interfaces.FLEET_STATE:
                 self.received.setdefault(topic, []).append(d)
-            if topic == C.STATUS:
+            if topic == interfaces.STATUS:
                 self.status = d
                 self.status_count += 1
         return cb

@@ -21,7 +21,7 @@ from ..problem.generator import generate, task_points_within_reach
 from ..problem.params import VehicleParams
 from ..simulation.plan import Plan
 from ..simulation.simulator import simulate
-from . import common as C
+from . import interfaces
 from .demo_recording import DemoRecording
 from .processes import stop_processes
 
@@ -43,7 +43,7 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
     """`road_map` (a maps.roads_file.RoadMap): play the case study on that real map instead;
     `disturbance`: the world the mock fleet plays (mission/disturbance.py)."""
     out.mkdir(parents=True, exist_ok=True)
-    env = C.local_env(domain_id)
+    env = interfaces.local_env(domain_id)
     os.environ.update({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": str(domain_id)})
     if road_map is not None:
         from ..maps.scenario import generate_on_map
@@ -59,28 +59,32 @@ def run_demo(out: Path, domain_id: int, speedup: float, method: str, samples: in
     fleet_log, planner_log = open(out / "fleet.log", "w"), open(out / "planner.log", "w")
     recording = DemoRecording(out, env, namespace or "/") if record else None
     in_ns = ["-r", f"__ns:={namespace}"] if namespace else []  # every topic of the mission under it
-    planner = subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args"] + in_ns + ["-p", f"instance_file:={inst_path}",
+    planner = subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args"] + in_ns + ["-p",
+                                                                                                   f"instance_file:={inst_path}",
                                 "-p", f"method:={method}", "-p", f"samples:={int(samples)}",
-                                "-p", f"replan_time_budget:={float(budget)}"] + (["-p", f"model:={model}"] if model else []),
+                                "-p", f"replan_time_budget:={float(budget)}"] + (["-p",
+                                                                                  f"model:={model}"] if model else []),
                                env=env, stdout=planner_log, stderr=subprocess.STDOUT)
     import rclpy
 
     from .client import Client
 
     rclpy.init(args=[])
-    node = Client("coroute_demo", follow=(C.STATUS, C.PLAN, C.EXECUTED, C.FLEET_STATE), namespace=namespace)
+    node = Client("coroute_demo", follow=(interfaces.STATUS, interfaces.PLAN, interfaces.EXECUTED,
+                                          interfaces.FLEET_STATE), namespace=namespace)
     code = 1
     fleet = None
     try:
         # the fleet starts once the first plan is known, fast enough to play the mission in about a minute
-        if not node.wait_for(lambda: C.PLAN in node.last or planner.poll() is not None, min(60.0, timeout / 2)):
+        if not node.wait_for(lambda: interfaces.PLAN in node.last or planner.poll() is not None, min(60.0,
+                                                                                                     timeout / 2)):
             print("demo: the planner published no plan in time (see planner.log)", file=sys.stderr)
             return 1
-        if C.PLAN not in node.last:
+        if interfaces.PLAN not in node.last:
             print(f"demo: the planner exited ({planner.poll()}); see {out / 'planner.log'}", file=sys.stderr)
             return 1
         if speedup is None:
-            speedup = min(3000.0, max(100.0, node.last[C.PLAN]["mission_time_s"] * 1.3 / 65.0))
+            speedup = min(3000.0, max(100.0, node.last[interfaces.PLAN]["mission_time_s"] * 1.3 / 65.0))
         fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args"] + in_ns + [
                                   "-p", f"speedup:={float(speedup)}", "-p", f"out_dir:={out}",
                                   "-p", "exit_on_complete:=true", "-p", f"disturbance:={disturbance}",
@@ -104,12 +108,13 @@ def _play(node, inst, out, timeout, t_wall0, seed, quiet, fleet, planner, record
     def say(s, progress=False):
         if not (quiet and progress):
             print(s, file=sys.stderr, flush=True)
-    first = node.last[C.PLAN]
+    first = node.last[interfaces.PLAN]
     t1 = first["mission_time_s"]
     say(f"demo: revision 1 by {first['method']}: {len(inst.team.uavs)} UAV-{len(inst.team.ugvs)} UGV on {inst.name}, "
         f"predicted {t1 / 60:.1f} min")
     script = [
-        ("tasks", 0.20, json.dumps({"op": "add", "tasks": task_points_within_reach(inst, 6, seed)}), "6 new task points"),
+        ("tasks", 0.20, json.dumps({"op": "add", "tasks": task_points_within_reach(inst, 6, seed)}),
+         "6 new task points"),
         ("team", 0.35, json.dumps({"op": "set", "uavs": ["uav0"], "ugvs": ["ugv0"]}), "team -> 1 UAV-1 UGV"),
         ("team", 0.50, json.dumps({"op": "set", "uavs": ["uav0", "uav2", "uav3", "uav4"], "ugvs": ["ugv0", "ugv1"]}),
          "team -> 4 UAV-2 UGV"),
@@ -120,9 +125,9 @@ def _play(node, inst, out, timeout, t_wall0, seed, quiet, fleet, planner, record
     while time.monotonic() < deadline:
         node.spin_for(0.1)
         st = node.status or {}
-        fs = node.last.get(C.FLEET_STATE, {})
+        fs = node.last.get(interfaces.FLEET_STATE, {})
         t = fs.get("t", 0.0)
-        rev = (node.last.get(C.PLAN) or {}).get("revision", 1)
+        rev = (node.last.get(interfaces.PLAN) or {}).get("revision", 1)
         if script and rev >= sent_rev and t >= script[0][1] * t1:
             topic, _, text, what = script.pop(0)
             verdict = node.send(topic, text, 5.0)
@@ -130,7 +135,7 @@ def _play(node, inst, out, timeout, t_wall0, seed, quiet, fleet, planner, record
             say(("\n" if tty else "") + f"demo: at {t / 60:.1f} min sent {what}: "
                 + ("queued" if ok else f"REFUSED {verdict['detail']}"))
             sent_rev = rev + 1
-        if C.EXECUTED in node.last:
+        if interfaces.EXECUTED in node.last:
             break
         now = time.monotonic()
         if st and now - last_print > (0.25 if tty else 5.0):
@@ -145,7 +150,7 @@ def _play(node, inst, out, timeout, t_wall0, seed, quiet, fleet, planner, record
             return 1
     if tty:
         print(file=sys.stderr)
-    if C.EXECUTED not in node.last:
+    if interfaces.EXECUTED not in node.last:
         say(f"demo: not finished within {timeout:.0f} s")
         return 1
     node.spin_for(0.3)
@@ -156,14 +161,14 @@ def _summary(node, out, t_wall0, say, recording=None, geo=None) -> int:
     from ..mission.report import mission_figure
     from ..problem.instance import Instance
 
-    ex = node.last[C.EXECUTED]
+    ex = node.last[interfaces.EXECUTED]
     inst = Instance.from_dict(ex["instance"])
     plan = _plan_with_timings(ex["plan"])
     res = simulate(inst, plan)
     plan.mission_time_s = ex["mission_time_s"]  # for the figure: what the fleet measured
     st = node.status or {}
     revs = []
-    for d in node.received.get(C.PLAN, []):
+    for d in node.received.get(interfaces.PLAN, []):
         if any(r["number"] == d["revision"] for r in revs):
             continue
         revs.append({"number": d["revision"], "effective_s": d["effective_s"],

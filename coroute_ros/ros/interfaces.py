@@ -64,6 +64,11 @@ STREAM = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=Relia
                     durability=DurabilityPolicy.VOLATILE)
 
 
+# the parameter types the nodes declare
+DOUBLE, INTEGER, STRING, BOOL = (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER,
+                                 ParameterType.PARAMETER_STRING, ParameterType.PARAMETER_BOOL)
+
+
 def parameter_descriptor(text: str, kind: int, read_only: bool = False, lo=None, hi=None, step=None):
     """A node parameter's descriptor: its description, type, and for numbers the range [lo, hi]
     (`ros2 param describe` shows it; a value outside is refused)."""

@@ -14,7 +14,6 @@ import time
 from pathlib import Path
 
 import rclpy
-from rcl_interfaces.msg import ParameterType
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
@@ -28,30 +27,34 @@ from ..problem.errors import InputError
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
 from ..simulation.simulator import simulate
-from . import common as C
+from . import interfaces
+from .interfaces import BOOL, DOUBLE, INTEGER, STRING
 
-D, I, S, B = (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER, ParameterType.PARAMETER_STRING,
-              ParameterType.PARAMETER_BOOL)
 
 PARAMS = {
-    "speedup": (240.0, ("simulated seconds per wall second (240: a 4-hour mission in a minute)", D, False, 0.01, 1e6)),
-    "rate_hz": (10.0, ("publication rate of clock, odometry, battery and fleet state (wall Hz)", D, False, 0.5, 200.0)),
+    "speedup": (240.0, ("simulated seconds per wall second (240: a 4-hour mission in a minute)", DOUBLE, False, 0.01,
+                        1e6)),
+    "rate_hz": (10.0, ("publication rate of clock, odometry, battery and fleet state (wall Hz)", DOUBLE, False, 0.5,
+                       200.0)),
     "ack_timeout": (5.0, ("wall seconds to wait for the planner's answer to a recharge event (the event is sent "
-                          "again until the planner acknowledges it)", D, False, 0.0, 600.0)),
-    "hold_timeout": (60.0, ("wall seconds to hold the clock for a new plan the planner announced", D, False, 0.0, 3600.0)),
-    "wait_for_plan": (120.0, ("wall seconds to wait for the first plan before giving up", D, False, 1.0, 86400.0)),
-    "out_dir": ("", ("write executed_instance.json and executed_plan.json here at the end; empty: don't", S)),
-    "exit_on_complete": (False, ("exit once the mission is complete", B)),
-    "frame_id": ("map", ("frame of odometry", S, True)),
-    "uav_altitude": (50.0, ("z of flying UAVs in odometry", D, False, 0.0, 10000.0)),
-    "silent": ("", ("comma-separated agents that stop publishing (to test lost-agent handling)", S)),
+                          "again until the planner acknowledges it)", DOUBLE, False, 0.0, 600.0)),
+    "hold_timeout": (60.0, ("wall seconds to hold the clock for a new plan the planner announced", DOUBLE, False, 0.0,
+                            3600.0)),
+    "wait_for_plan": (120.0, ("wall seconds to wait for the first plan before giving up", DOUBLE, False, 1.0, 86400.0)),
+    "out_dir": ("", ("write executed_instance.json and executed_plan.json here at the end; empty: don't", STRING)),
+    "exit_on_complete": (False, ("exit once the mission is complete", BOOL)),
+    "frame_id": ("map", ("frame of odometry", STRING, True)),
+    "uav_altitude": (50.0, ("z of flying UAVs in odometry", DOUBLE, False, 0.0, 10000.0)),
+    "silent": ("", ("comma-separated agents that stop publishing (to test lost-agent handling)", STRING)),
     "dead": ("", ("comma-separated agents that fail for good: stop moving (after a recharge under way) and "
-                  "publishing", S)),
-    "state_file": ("", ("persist the fleet's record here atomically and resume from it at start; empty: off", S, True)),
+                  "publishing", STRING)),
+    "state_file": ("", ("persist the fleet's record here atomically and resume from it at start; empty: off", STRING,
+                        True)),
     # a world that is not the model (mission/disturbance.py): none flies the model exactly
     "disturbance": ("none", ("the world the fleet plays: a preset (none, calm, windy, gusty), optionally with "
-                             "NAME=VALUE overrides after it, or NAME=VALUE pairs alone", S, True)),
-    "disturbance_seed": (0, ("seed of the disturbed world (the same seed plays the same world)", I, True, 0, 2**31 - 1)),
+                             "NAME=VALUE overrides after it, or NAME=VALUE pairs alone", STRING, True)),
+    "disturbance_seed": (0, ("seed of the disturbed world (the same seed plays the same world)", INTEGER, True, 0,
+                             2**31 - 1)),
 }
 
 
@@ -59,7 +62,7 @@ class MockFleetNode(Node):
     def __init__(self, parameter_overrides=None):
         super().__init__("coroute_mock_fleet", parameter_overrides=parameter_overrides or [])
         for name, (default, args) in PARAMS.items():
-            self.declare_parameter(name, default, C.parameter_descriptor(*args))
+            self.declare_parameter(name, default, interfaces.parameter_descriptor(*args))
         self.world = World(parse_disturbance(self.get_parameter("disturbance").value),
                            self.get_parameter("disturbance_seed").value)  # InputError: main says which field
         self.fleet: Fleet | None = None
@@ -77,13 +80,13 @@ class MockFleetNode(Node):
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import BatteryState
         self._Odometry, self._BatteryState = Odometry, BatteryState
-        self.pub_clock = self.create_publisher(Clock, C.CLOCK, C.STREAM)
-        self.pub_events = self.create_publisher(String, C.EVENTS, C.RELIABLE)
-        self.pub_state = self.create_publisher(String, C.FLEET_STATE, C.STREAM)
-        self.pub_exec = self.create_publisher(String, C.EXECUTED, C.LATCHED)
+        self.pub_clock = self.create_publisher(Clock, interfaces.CLOCK, interfaces.STREAM)
+        self.pub_events = self.create_publisher(String, interfaces.EVENTS, interfaces.RELIABLE)
+        self.pub_state = self.create_publisher(String, interfaces.FLEET_STATE, interfaces.STREAM)
+        self.pub_exec = self.create_publisher(String, interfaces.EXECUTED, interfaces.LATCHED)
         self._odom, self._batt = {}, {}
-        self.create_subscription(String, C.PLAN, self._on_plan, C.LATCHED)
-        self.create_subscription(String, C.SYNC, self._on_sync, C.LATCHED)
+        self.create_subscription(String, interfaces.PLAN, self._on_plan, interfaces.LATCHED)
+        self.create_subscription(String, interfaces.SYNC, self._on_sync, interfaces.LATCHED)
         self._timer = self.create_timer(1.0 / self.get_parameter("rate_hz").value, self._tick)
         self.state_file = self.get_parameter("state_file").value
         self._last_ack_event = None  # the event we wait an answer for (asked again after a restart)
@@ -200,7 +203,8 @@ class MockFleetNode(Node):
             self.get_logger().info(f"released: revision {self.hold['revision']} will not come")
             self.hold = None  # the replan we held for was refused or dropped: carry on
         verdict = d.get("verdict")
-        if isinstance(verdict, dict) and f.stalled() and not self.complete and int(d.get("revision") or 0) <= f.revision:
+        if isinstance(verdict,
+                      dict) and f.stalled() and not self.complete and int(d.get("revision") or 0) <= f.revision:
             self._finish(verdict)
 
     _past_hold = None
@@ -278,7 +282,7 @@ class MockFleetNode(Node):
 
     def _resend(self, now):
         for d in self.outbox.due(now):
-            self.pub_events.publish(C.string_msg(d))
+            self.pub_events.publish(interfaces.string_msg(d))
 
     def _names(self, param) -> set:
         return {s.strip() for s in self.get_parameter(param).value.split(",") if s.strip()}
@@ -289,13 +293,13 @@ class MockFleetNode(Node):
     def _send_event(self, d):
         if d.get("type") == "violation":
             self.get_logger().error(f"BROKEN RULE {d.get('agent')}: {d.get('rule')}: {d.get('message')}")
-        self.pub_events.publish(C.string_msg(d))
+        self.pub_events.publish(interfaces.string_msg(d))
 
     def _publish_streams(self):
         from rosgraph_msgs.msg import Clock
         f = self.fleet
         t = f.t
-        self.pub_clock.publish(Clock(clock=C.stamp(t)))
+        self.pub_clock.publish(Clock(clock=interfaces.stamp(t)))
         silent = self._silent()
         frame = self.get_parameter("frame_id").value
         alt = self.get_parameter("uav_altitude").value
@@ -306,11 +310,12 @@ class MockFleetNode(Node):
             x, y, yaw, vx, vy = f.pose(name)
             z = alt if (a.kind == "uav" and a.mode == FLYING) else 0.0
             if name not in self._odom:
-                self._odom[name] = self.create_publisher(self._Odometry, C.odom_topic(name), C.SENSOR)
+                self._odom[name] = self.create_publisher(self._Odometry, interfaces.odom_topic(name), interfaces.SENSOR)
                 if a.kind == "uav":
-                    self._batt[name] = self.create_publisher(self._BatteryState, C.battery_topic(name), C.SENSOR)
+                    self._batt[name] = self.create_publisher(self._BatteryState, interfaces.battery_topic(name),
+                                                             interfaces.SENSOR)
             od = self._Odometry()
-            od.header.stamp = C.stamp(t)
+            od.header.stamp = interfaces.stamp(t)
             od.header.frame_id = frame
             od.child_frame_id = f"{name}/base_link"
             od.pose.pose.position.x, od.pose.pose.position.y, od.pose.pose.position.z = float(x), float(y), float(z)
@@ -320,14 +325,15 @@ class MockFleetNode(Node):
             if a.kind == "uav":
                 e = f.battery(name)
                 b = self._BatteryState()
-                b.header.stamp = C.stamp(t)
+                b.header.stamp = interfaces.stamp(t)
                 b.header.frame_id = f"{name}/base_link"
                 b.percentage = float(max(0.0, min(1.0, e / cap)))
                 b.power_supply_status = (b.POWER_SUPPLY_STATUS_CHARGING if a.mode == RECHARGING
                                          else b.POWER_SUPPLY_STATUS_DISCHARGING)
                 b.present = True
                 self._batt[name].publish(b)
-        self.pub_state.publish(C.string_msg({**report, "violations": len(f.violations), "complete": self.complete,
+        self.pub_state.publish(interfaces.string_msg({**report, "violations": len(f.violations),
+                                                      "complete": self.complete,
                                              "hold": self._hold_shown(), "run": self.outbox.run,
                                              "unacked": len(self.outbox.unacked)}))
 
@@ -347,7 +353,8 @@ class MockFleetNode(Node):
         visited = f.visited()
         missing = [t.id for t in f.instance.tasks if t.id not in visited]
         report = {"instance": f.instance.to_dict(), "plan": executed.to_dict(),
-                  "mission_time_s": measured, "check_mission_time_s": res.mission_time_s, "check_feasible": res.feasible,
+                  "mission_time_s": measured, "check_mission_time_s": res.mission_time_s,
+                  "check_feasible": res.feasible,
                   "check_violations": [str(v) for v in res.violations], "fleet_violations": f.violations,
                   "unvisited": missing, "revision": f.revision,
                   "mission_complete": bool(verdict and verdict.get("complete")), "verdict": verdict}
@@ -356,7 +363,7 @@ class MockFleetNode(Node):
             Path(out).mkdir(parents=True, exist_ok=True)
             f.instance.save(Path(out) / "executed_instance.json")
             executed.save(Path(out) / "executed_plan.json")
-        self.pub_exec.publish(C.string_msg(_finite(report)))
+        self.pub_exec.publish(interfaces.string_msg(_finite(report)))
         done = bool(verdict and verdict.get("complete"))
         d = self.outbox.add(_finite(Event(f.t, "mission_complete" if done else "mission_failed", "fleet",
                                           {"mission_time_s": measured, "check_feasible": res.feasible,
@@ -399,7 +406,7 @@ def main(args=None):
     if any(a in ("-h", "--help") for a in args[1:args.index("--ros-args") if "--ros-args" in args else None]):
         print(USAGE)
         return 0
-    C.ensure_local_discovery()
+    interfaces.ensure_local_discovery()
     # our own handlers, as the planner's: with rclpy's, a signal shuts the context down from another
     # thread, and an executor that is between two waits then fails to build its wait set (exit 1)
     stop = []

@@ -34,7 +34,8 @@ from ..problem.generator import DISTRIBUTIONS, generate
 from ..problem.instance import Instance
 from ..planners.defaults import node_defaults
 from ..problem.params import PARAM_HELP, VehicleParams
-from . import common as C
+from . import interfaces
+from .interfaces import BOOL, DOUBLE, INTEGER, STRING
 
 SCENARIO_RE = re.compile(r"^U(\d+)G(\d+)(?:-(uniform|gaussian|rayleigh))?(?:-s(\d+))?$")
 DEFAULTS = node_defaults()  # planners/defaults.py and problem/params.py: the one place defaults live
@@ -57,47 +58,47 @@ def parse_scenario(text: str, uavs: int, ugvs: int, params: VehicleParams, map_f
     return generate(a, g, uavs, ugvs, dist, seed, params=params)
 
 
-D, I, S, B = (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER, ParameterType.PARAMETER_STRING,
-              ParameterType.PARAMETER_BOOL)
 
 # name -> (default, descriptor args); defaults mirror config/planner.yaml
 PARAMS = {
     "method": (DEFAULTS["method"], ("planning method from the registry; falls back to greedy-construct if unavailable",
-                                    S)),
-    "samples": (DEFAULTS["samples"], ("samples for sampling decoders (drl)", I, False, 1, 100000)),
+                                    STRING)),
+    "samples": (DEFAULTS["samples"], ("samples for sampling decoders (drl)", INTEGER, False, 1, 100000)),
     "replan_time_budget": (DEFAULTS["replan_time_budget"], ("wall-clock seconds a whole replan may take (a deadline)",
-                                                            D, False, 0.05, 600.0)),
-    "model": ("", ("model file for the drl methods; empty: the shipped model", S)),
-    "frame_id": ("map", ("frame of every pose and marker", S, True)),
-    "instance_file": ("", ("coroute.instance/1 file to plan; empty: use scenario", S, True)),
-    "scenario": ("U45G15-uniform-s0", ("generated scenario UxGy[-dist][-sSEED] when no instance_file", S, True)),
+                                                            DOUBLE, False, 0.05, 600.0)),
+    "model": ("", ("model file for the drl methods; empty: the shipped model", STRING)),
+    "frame_id": ("map", ("frame of every pose and marker", STRING, True)),
+    "instance_file": ("", ("coroute.instance/1 file to plan; empty: use scenario", STRING, True)),
+    "scenario": ("U45G15-uniform-s0", ("generated scenario UxGy[-dist][-sSEED] when no instance_file", STRING, True)),
     "map_file": ("", ("roads file (coroute.roads/1, `coroute map import`) the scenario is generated on; empty: the "
-                      "paper's roads", S, True)),
-    "uavs": (2, ("UAVs of the initial team (scenario only)", I, True, 1, 64)),
-    "ugvs": (1, ("UGVs of the initial team (scenario only)", I, True, 1, 64)),
+                      "paper's roads", STRING, True)),
+    "uavs": (2, ("UAVs of the initial team (scenario only)", INTEGER, True, 1, 64)),
+    "ugvs": (1, ("UGVs of the initial team (scenario only)", INTEGER, True, 1, 64)),
     # vehicle parameters of a scenario (an instance file brings its own): docs/PROBLEM.md section 2
-    **{k: (DEFAULTS[k], (f"{PARAM_HELP[k][1]} ({PARAM_HELP[k][0]}; scenario only)", D, True, lo, hi))
+    **{k: (DEFAULTS[k], (f"{PARAM_HELP[k][1]} ({PARAM_HELP[k][0]}; scenario only)", DOUBLE, True, lo, hi))
        for k, lo, hi in (("uav_speed", 0.1, 100.0), ("ugv_speed", 0.1, 100.0), ("uav_battery_j", 1.0, 1e9),
                          ("uav_power_w", 1.0, 1e6), ("recharge_s", 0.0, 1e6), ("recharge_min_s", 0.0, 1e6))},
-    "recharge_model": (DEFAULTS["recharge_model"], (f"{PARAM_HELP['recharge_model'][1]} (scenario only)", S, True)),
-    "uav_altitude": (50.0, ("z of UAV poses between take-off and landing (display only)", D, False, 0.0, 10000.0)),
-    "status_period": (1.0, ("seconds between periodic status messages", D, True, 0.05, 60.0)),
-    "state_file": ("", ("persist the mission here on every change and resume from it at start; empty: off", S, True)),
+    "recharge_model": (DEFAULTS["recharge_model"], (f"{PARAM_HELP['recharge_model'][1]} (scenario only)", STRING,
+                                                    True)),
+    "uav_altitude": (50.0, ("z of UAV poses between take-off and landing (display only)", DOUBLE, False, 0.0, 10000.0)),
+    "status_period": (1.0, ("seconds between periodic status messages", DOUBLE, True, 0.05, 60.0)),
+    "state_file": ("", ("persist the mission here on every change and resume from it at start; empty: off", STRING,
+                        True)),
     "lost_timeout": (0.0, ("wall seconds without fleet state for an agent before it is marked lost (0: off)",
-                           D, False, 0.0, 3600.0)),
+                           DOUBLE, False, 0.0, 3600.0)),
     # a world that is not the model (docs/ROS.md): the reserve every landing keeps, and the watch
     "battery_reserve": (DEFAULTS["battery_reserve"], ("share of the UAV battery every landing keeps, for every "
                                                       "later revision (a scenario is drawn within its reach)",
-                                                      D, False, 0.0, 0.499)),
-    "watch": (True, ("replan between recharge events when a landing is predicted low or late", B)),
+                                                      DOUBLE, False, 0.0, 0.499)),
+    "watch": (True, ("replan between recharge events when a landing is predicted low or late", BOOL)),
     "reserve_alarm": (DEFAULTS["reserve_alarm"], ("the watch replans when a UAV is predicted to land with less than "
-                                                  "this share of its battery", D, False, 0.0, 0.5)),
+                                                  "this share of its battery", DOUBLE, False, 0.0, 0.5)),
     "max_delay_s": (DEFAULTS["max_delay_s"], ("the watch replans when a UAV is predicted to land this many mission "
-                                              "seconds behind the plan", D, False, 1.0, 86400.0)),
+                                              "seconds behind the plan", DOUBLE, False, 1.0, 86400.0)),
     "energy_margin": (DEFAULTS["energy_margin"], ("plans draw this share more per metre than the model until the "
-                                                  "fleet's legs have measured the noise", D, False, 0.0, 1.0)),
+                                                  "fleet's legs have measured the noise", DOUBLE, False, 0.0, 1.0)),
     "learn_world": (True, ("replan from the fleet's reported state and the vehicles as measured, not the plan's "
-                           "prediction", B)),
+                           "prediction", BOOL)),
 }
 
 
@@ -108,7 +109,7 @@ class PlannerNode(Node):
     def __init__(self, parameter_overrides=None):
         super().__init__("coroute_planner", parameter_overrides=parameter_overrides or [])
         for name, (default, args) in PARAMS.items():
-            self.declare_parameter(name, default, C.parameter_descriptor(*args))
+            self.declare_parameter(name, default, interfaces.parameter_descriptor(*args))
         self.add_on_set_parameters_callback(self._on_params)
         self.add_post_set_parameters_callback(self._follow_settings)
         self.frame_id = self.get_parameter("frame_id").value
@@ -121,27 +122,27 @@ class PlannerNode(Node):
         self.model = self.coordinator.model
         self._jobs = queue.Queue()
         self._paths = {}
-        self.pub_status = self.create_publisher(String, C.STATUS, C.LATCHED)
-        self.pub_plan = self.create_publisher(String, C.PLAN, C.LATCHED)
-        self.pub_sync = self.create_publisher(String, C.SYNC, C.LATCHED)
+        self.pub_status = self.create_publisher(String, interfaces.STATUS, interfaces.LATCHED)
+        self.pub_plan = self.create_publisher(String, interfaces.PLAN, interfaces.LATCHED)
+        self.pub_sync = self.create_publisher(String, interfaces.SYNC, interfaces.LATCHED)
         from visualization_msgs.msg import MarkerArray
         from diagnostic_msgs.msg import DiagnosticArray
-        self.pub_markers = self.create_publisher(MarkerArray, C.MARKERS, C.LATCHED)
-        self.pub_diag = self.create_publisher(DiagnosticArray, C.DIAGNOSTICS, 10)
-        self.pub_results = self.create_publisher(String, C.RESULTS, C.RELIABLE)
-        self.create_subscription(String, C.TASKS, self._on_tasks, C.RELIABLE)
-        self.create_subscription(String, C.TEAM, self._on_team, C.RELIABLE)
+        self.pub_markers = self.create_publisher(MarkerArray, interfaces.MARKERS, interfaces.LATCHED)
+        self.pub_diag = self.create_publisher(DiagnosticArray, interfaces.DIAGNOSTICS, 10)
+        self.pub_results = self.create_publisher(String, interfaces.RESULTS, interfaces.RELIABLE)
+        self.create_subscription(String, interfaces.TASKS, self._on_tasks, interfaces.RELIABLE)
+        self.create_subscription(String, interfaces.TEAM, self._on_team, interfaces.RELIABLE)
         from geometry_msgs.msg import PointStamped, PoseArray
-        self.create_subscription(PointStamped, C.CLICKED_POINT, self._on_clicked_point, C.RELIABLE)
-        self.create_subscription(PoseArray, C.TASK_POSES, self._on_task_poses, C.RELIABLE)
+        self.create_subscription(PointStamped, interfaces.CLICKED_POINT, self._on_clicked_point, interfaces.RELIABLE)
+        self.create_subscription(PoseArray, interfaces.TASK_POSES, self._on_task_poses, interfaces.RELIABLE)
         self._showing_team = True  # declared with the team in force; no change queued
         for name, key in TEAM_PARAMS.items():
             self.declare_parameter(name, list(getattr(self.model.team, key)), ParameterDescriptor(
                 description=f"the {key[:-1].upper()}s in force; set it to queue a team change (as a team `set`)",
                 type=ParameterType.PARAMETER_STRING_ARRAY), ignore_override=True)
         self._showing_team = False
-        self.create_subscription(String, C.EVENTS, self._on_event, C.RELIABLE)
-        self.create_subscription(String, C.FLEET_STATE, self._on_fleet_state, C.STREAM)
+        self.create_subscription(String, interfaces.EVENTS, self._on_event, interfaces.RELIABLE)
+        self.create_subscription(String, interfaces.FLEET_STATE, self._on_fleet_state, interfaces.STREAM)
         self._timer = self.create_timer(self.get_parameter("status_period").value, self._periodic)
         self._ack_timer = self.create_timer(0.1, lambda: self._send(self.coordinator.flush_acks()))
         self._worker = threading.Thread(target=self._work, name="coroute-planner", daemon=True)
@@ -271,14 +272,15 @@ class PlannerNode(Node):
                 self._publish_plan(release, alt)
             for m in out.markers:
                 rev = m.revision
-                self.pub_markers.publish(C.markers(rev.instance, rev.plan, rev.timelines, m.visited, self.frame_id,
+                self.pub_markers.publish(interfaces.markers(rev.instance, rev.plan, rev.timelines, m.visited,
+                                                            self.frame_id,
                                                    alt, m.t_s))
             for sync in out.syncs:
                 if sync["seq"] > self._sync_sent:
                     self._sync_sent = sync["seq"]
-                    self.pub_sync.publish(C.string_msg(sync))
+                    self.pub_sync.publish(interfaces.string_msg(sync))
             for result in out.results:
-                self.pub_results.publish(C.string_msg(result))
+                self.pub_results.publish(interfaces.string_msg(result))
         if out.status:
             self._publish_status()
         for job in out.jobs:
@@ -299,22 +301,23 @@ class PlannerNode(Node):
     def _publish_plan(self, release, alt):
         from nav_msgs.msg import Path as PathMsg
         rev = release.revision
-        paths = C.agent_paths(rev.instance, rev.plan, rev.timelines, self.frame_id, alt)
+        paths = interfaces.agent_paths(rev.instance, rev.plan, rev.timelines, self.frame_id, alt)
         for name, path in paths.items():
             if name not in self._paths:
-                self._paths[name] = self.create_publisher(PathMsg, C.path_topic(name), C.LATCHED)
+                self._paths[name] = self.create_publisher(PathMsg, interfaces.path_topic(name), interfaces.LATCHED)
             self._paths[name].publish(path)
-        self.pub_plan.publish(C.string_msg(release.message()))
-        self.pub_markers.publish(C.markers(rev.instance, rev.plan, rev.timelines, release.visited, self.frame_id,
+        self.pub_plan.publish(interfaces.string_msg(release.message()))
+        self.pub_markers.publish(interfaces.markers(rev.instance, rev.plan, rev.timelines, release.visited,
+                                                    self.frame_id,
                                            alt, rev.effective_s))
 
     def _publish_status(self):
         if self._stopping.is_set():
             return
         st = self.coordinator.status()
-        self.pub_status.publish(C.string_msg(st))
+        self.pub_status.publish(interfaces.string_msg(st))
         level, message, values = self.coordinator.health(st)
-        self.pub_diag.publish(C.diagnostics("coroute planner", level, message, values, self.coordinator.sim_t))
+        self.pub_diag.publish(interfaces.diagnostics("coroute planner", level, message, values, self.coordinator.sim_t))
 
     def _write_state(self, state: dict):
         try:
@@ -345,7 +348,7 @@ def main(args=None):
     if any(a in ("-h", "--help") for a in args[1:args.index("--ros-args") if "--ros-args" in args else None]):
         print(USAGE)
         return 0
-    C.ensure_local_discovery()
+    interfaces.ensure_local_discovery()
     stop = threading.Event()
     # our own handlers: rclpy's would raise inside the executor while the worker thread is in torch,
     # and tearing the process down under a running torch thread aborts it

@@ -18,16 +18,16 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, LivelinessPolicy, QoSProf
 
 from ..bags.names import AGENT, TopicSelection, resolve
 from ..bags.writer import BagError, MissionBag, OfferedQos
-from . import common as C
+from . import interfaces
 
-# The planner's per-command results, beside the status until common names them.
-RESULTS = getattr(C, "RESULTS", C.STATUS.rsplit("/", 1)[0] + "/results")
+RESULTS = interfaces.RESULTS  # the planner's per-command results
 
 STRING = "std_msgs/msg/String"
-RECORDED = {C.CLOCK: "rosgraph_msgs/msg/Clock", C.STATUS: STRING, C.PLAN: STRING, C.EVENTS: STRING,
-            RESULTS: STRING, C.MARKERS: "visualization_msgs/msg/MarkerArray"}
-LATCHED_TOPICS = {C.STATUS, C.PLAN, C.MARKERS}
-PER_AGENT = [C.path_topic(AGENT), C.odom_topic(AGENT), C.battery_topic(AGENT)]
+RECORDED = {interfaces.CLOCK: "rosgraph_msgs/msg/Clock", interfaces.STATUS: STRING, interfaces.PLAN: STRING,
+            interfaces.EVENTS: STRING,
+            RESULTS: STRING, interfaces.MARKERS: "visualization_msgs/msg/MarkerArray"}
+LATCHED_TOPICS = {interfaces.STATUS, interfaces.PLAN, interfaces.MARKERS}
+PER_AGENT = [interfaces.path_topic(AGENT), interfaces.odom_topic(AGENT), interfaces.battery_topic(AGENT)]
 RECORD_DEPTH = 1000  # the recorder's queue: it must not drop what a burst brings
 POLL_S = 0.2
 
