@@ -147,12 +147,12 @@ class EnvState:
         setattr(self, name, buf[:, :-1])
 
 
-def _take(t: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+def _at_each_row(t: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     """t[r, idx[r]] for a [S, K] tensor and [S] index."""
     return t.gather(1, idx[:, None]).squeeze(1)
 
 
-def _put(buf: torch.Tensor, idx: torch.Tensor, value) -> None:
+def _set_at_each_row(buf: torch.Tensor, idx: torch.Tensor, value) -> None:
     """buf[r, idx[r]] = value[r] (idx = the spare last column for rows that must not change)."""
     if not isinstance(value, torch.Tensor):
         buf.scatter_(1, idx[:, None], value)
@@ -160,7 +160,7 @@ def _put(buf: torch.Tensor, idx: torch.Tensor, value) -> None:
         buf.scatter_(1, idx[:, None], value[:, None])
 
 
-def _put_where(t: torch.Tensor, idx: torch.Tensor, value: torch.Tensor, rows: torch.Tensor) -> None:
+def _set_at_each_row_where(t: torch.Tensor, idx: torch.Tensor, value: torch.Tensor, rows: torch.Tensor) -> None:
     """t[r, idx[r]] = value[r] where rows[r] (in place; for small or rare updates)."""
     old = t.gather(1, idx[:, None]).squeeze(1)
     t.scatter_(1, idx[:, None], torch.where(rows, value, old)[:, None])
@@ -242,7 +242,7 @@ class CorouteEnv:
         action = action.to(s.inst.device).long().reshape(-1)
         live = ~s.done
         clamped = action.clamp(0, 2 * N - 1)
-        bad = live & ~(_take(s.mask, clamped) & (clamped == action))
+        bad = live & ~(_at_each_row(s.mask, clamped) & (clamped == action))
         if bool(bad.any()):
             r = int(torch.nonzero(bad)[0])
             raise ValueError(f"row {r}: action {int(action[r])} is not allowed (masked)")
@@ -253,24 +253,24 @@ class CorouteEnv:
         # --- the active UAV visits or lands at `node` (rows without one write to the spare column)
         a = s.active_uav.clamp(min=0)
         ia = torch.where(uav_rows, a, U)
-        pos = _take(s.uav_pos, a)
+        pos = _at_each_row(s.uav_pos, a)
         leg = (s.inst * N + pos) * N + node  # flat index into the [B, N, N] tables
-        land_t = _take(s.uav_clock, a) + b.fly_time.reshape(-1)[leg]
-        _put(bufs["uav_clock"], ia, land_t)
-        _put(bufs["uav_battery"], ia, _take(s.uav_battery, a) - b.energy.reshape(-1)[leg])
-        _put(bufs["uav_pos"], ia, node)
-        _put(bufs["uav_airborne"], ia, True)
-        s.open_count -= (uav_rows & ~_take(s.visited, node)).long()
+        land_t = _at_each_row(s.uav_clock, a) + b.fly_time.reshape(-1)[leg]
+        _set_at_each_row(bufs["uav_clock"], ia, land_t)
+        _set_at_each_row(bufs["uav_battery"], ia, _at_each_row(s.uav_battery, a) - b.energy.reshape(-1)[leg])
+        _set_at_each_row(bufs["uav_pos"], ia, node)
+        _set_at_each_row(bufs["uav_airborne"], ia, True)
+        s.open_count -= (uav_rows & ~_at_each_row(s.visited, node)).long()
         iv = torch.where(uav_rows, node, N)
-        _put(bufs["visited"], iv, True)
-        _put(bufs["unvisited"], iv, False)
+        _set_at_each_row(bufs["visited"], iv, True)
+        _set_at_each_row(bufs["unvisited"], iv, False)
         landing_rows = uav_rows & is_land
         actor = torch.where(uav_rows, a, -1)
         if self.agent_selection == "sortie":
             il = torch.where(landing_rows, a, U)
-            _put(bufs["uav_landed"], il, True)
-            _put(bufs["uav_flown"], il, True)
-            _put(bufs["uav_ugv"], il, self._assign_landing(s, node, land_t, landing_rows))
+            _set_at_each_row(bufs["uav_landed"], il, True)
+            _set_at_each_row(bufs["uav_flown"], il, True)
+            _set_at_each_row(bufs["uav_ugv"], il, self._assign_landing(s, node, land_t, landing_rows))
             s.active_uav = torch.where(landing_rows, -1, s.active_uav)
             # --- the active UGV goes to landing point `node` and recharges the UAV waiting there
             ugv_rows = live & (s.phase == 1)
@@ -297,19 +297,20 @@ class CorouteEnv:
         """UGV v drives to ground `node` and recharges UAV k there, in the rows `rows`."""
         b = s.batch
         bufs = s.bufs
-        road_leg = (s.inst * (b.num_nodes + b.num_ugvs) + _take(s.ugv_pos, v)) * b.num_nodes + node
-        arrive = _take(s.ugv_clock, v) + b.road_time.reshape(-1)[road_leg]
-        end = torch.maximum(arrive, _take(s.uav_clock, k)) + _recharge_duration(s, _take(s.uav_battery, k))
+        road_leg = (s.inst * (b.num_nodes + b.num_ugvs) + _at_each_row(s.ugv_pos, v)) * b.num_nodes + node
+        arrive = _at_each_row(s.ugv_clock, v) + b.road_time.reshape(-1)[road_leg]
+        battery = _at_each_row(s.uav_battery, k)
+        end = torch.maximum(arrive, _at_each_row(s.uav_clock, k)) + _recharge_duration(s, battery)
         iv = torch.where(rows, v, b.num_ugvs)
         ik = torch.where(rows, k, b.num_uavs)
-        _put(bufs["ugv_clock"], iv, end)
-        _put(bufs["ugv_pos"], iv, node)
-        _put(bufs["ugv_node"], iv, node)
-        _put(bufs["uav_clock"], ik, end)
-        _put(bufs["uav_battery"], ik, s.row_battery)
-        _put(bufs["uav_airborne"], ik, False)
-        _put(bufs["uav_landed"], ik, False)
-        _put(bufs["uav_ugv"], ik, -1)
+        _set_at_each_row(bufs["ugv_clock"], iv, end)
+        _set_at_each_row(bufs["ugv_pos"], iv, node)
+        _set_at_each_row(bufs["ugv_node"], iv, node)
+        _set_at_each_row(bufs["uav_clock"], ik, end)
+        _set_at_each_row(bufs["uav_battery"], ik, s.row_battery)
+        _set_at_each_row(bufs["uav_airborne"], ik, False)
+        _set_at_each_row(bufs["uav_landed"], ik, False)
+        _set_at_each_row(bufs["uav_ugv"], ik, -1)
 
     # ---- UAV-to-UGV assignment --------------------------------------------------------------
     def _pick_ugv_for_landing(self, s: EnvState, node, land_t) -> torch.Tensor:
@@ -333,7 +334,7 @@ class CorouteEnv:
             # round, then the less busy one. (The authors' code hands every UAV to one UGV.)
             drive = b.road_time[s.inst[:, None], s.ugv_pos, node[:, None]]  # [S, V]
             v = _argmin_tie_less_busy(torch.where(s.ugv_valid, drive, INF), s.plan_load * 1e7 + s.ugv_clock)
-            _put(bufs["plan_load"], torch.where(rows, v, V), _take(s.plan_load, v) + 1)
+            _set_at_each_row(bufs["plan_load"], torch.where(rows, v, V), _at_each_row(s.plan_load, v) + 1)
             return v
         # "earliest": the UGV that could start this recharge first, after the recharges already given
         # to it this round (balances load; ties: the less busy UGV)
@@ -341,9 +342,9 @@ class CorouteEnv:
         start = torch.where(s.ugv_valid, torch.maximum(s.plan_free + drive, land_t[:, None]), INF)
         v = _argmin_tie_less_busy(start, s.plan_free)
         iv = torch.where(rows, v, V)
-        battery = _take(s.uav_battery, s.active_uav.clamp(min=0))  # the landing UAV's, as it landed
-        _put(bufs["plan_free"], iv, _take(start, v) + _recharge_duration(s, battery))
-        _put(bufs["plan_pos"], iv, node)
+        battery = _at_each_row(s.uav_battery, s.active_uav.clamp(min=0))  # the landing UAV's, as it landed
+        _set_at_each_row(bufs["plan_free"], iv, _at_each_row(start, v) + _recharge_duration(s, battery))
+        _set_at_each_row(bufs["plan_pos"], iv, node)
         return v
 
     # ---- agent selection and masks -----------------------------------------------------------
@@ -394,7 +395,7 @@ class CorouteEnv:
         V = s.ugv_valid.shape[1]
         owner = s.uav_ugv[:, :, None] == torch.arange(V, device=s.inst.device)  # [S, U, V]
         has_work = (owner & s.uav_landed[:, :, None]).any(1)  # [S, V]
-        keep = (s.active_ugv >= 0) & _take(has_work, s.active_ugv.clamp(min=0))  # its sortie goes on
+        keep = (s.active_ugv >= 0) & _at_each_row(has_work, s.active_ugv.clamp(min=0))  # its sortie goes on
         pick = rows & ~keep
         best = torch.where(has_work, s.ugv_clock, INF).argmin(1)
         any_work = has_work.any(1)
@@ -421,7 +422,7 @@ class CorouteEnv:
         N = b.num_nodes
         S = s.inst.numel()
         a = s.active_uav.clamp(min=0)
-        pos, battery = _take(s.uav_pos, a), _take(s.uav_battery, a)
+        pos, battery = _at_each_row(s.uav_pos, a), _at_each_row(s.uav_battery, a)
         energy = b.energy.reshape(-1, N).index_select(0, s.inst * N + pos)  # [S, N]: the instance's row
         uav_phase = ~s.done & (s.phase == 0)
         # rows not in the UAV phase get a negative reach, so one comparison masks them too
@@ -430,12 +431,13 @@ class CorouteEnv:
         land_ok = (energy <= reach) & s.row_ground
         can_visit = any_rows(visit_ok)
         # a UAV full on the ground (not airborne) must visit if it can, else relocate elsewhere
-        fresh = ~_take(s.uav_airborne, a)
+        fresh = ~_at_each_row(s.uav_airborne, a)
         land_ok &= ~(fresh & can_visit)[:, None]
-        _put_where(land_ok, pos, torch.zeros_like(fresh), fresh)  # no "recharge" where it already stands full
+        _set_at_each_row_where(land_ok, pos, torch.zeros_like(fresh),
+                               fresh)  # no "recharge" where it already stands full
         # an airborne UAV may always land at the ground point nearest to it: the visit mask keeps it
         # in reach, and a mid-mission start is validated to reach it (within the simulator's slack)
-        _put_where(land_ok, b.nearest_ground.reshape(-1)[s.inst * N + pos], uav_phase, uav_phase & ~fresh)
+        _set_at_each_row_where(land_ok, b.nearest_ground.reshape(-1)[s.inst * N + pos], uav_phase, uav_phase & ~fresh)
         relocating = uav_phase & fresh & ~can_visit
         s.stuck = torch.zeros_like(relocating)
         if bool(relocating.any()):
@@ -474,10 +476,10 @@ class CorouteEnv:
         f32 = torch.float32
         uav_phase = s.phase == 0
         a, v = s.active_uav.clamp(min=0), s.active_ugv.clamp(min=0)
-        cur = torch.where(uav_phase, _take(s.uav_pos, a), _take(s.ugv_node, v))
+        cur = torch.where(uav_phase, _at_each_row(s.uav_pos, a), _at_each_row(s.ugv_node, v))
         # the policy sees the battery above the reserve as its whole battery (learning/vehicle_features.py)
-        fuel = torch.where(uav_phase, (_take(s.uav_battery, a) - s.row_reserve) / s.row_usable, 1.0)
-        clock = torch.where(uav_phase, _take(s.uav_clock, a), _take(s.ugv_clock, v)) / HOUR
+        fuel = torch.where(uav_phase, (_at_each_row(s.uav_battery, a) - s.row_reserve) / s.row_usable, 1.0)
+        clock = torch.where(uav_phase, _at_each_row(s.uav_clock, a), _at_each_row(s.ugv_clock, v)) / HOUR
         return {
             "mask": s.mask, "instance_index": s.inst, "visited": s.visited, "phase": s.phase,
             "cur_node": cur, "fuel": fuel.to(f32), "clock": clock.to(f32), "done": s.done,
