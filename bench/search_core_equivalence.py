@@ -193,9 +193,9 @@ def run(before: Path, after: Path, count: int, reps: int, out: Path, methods, fi
                         w.stdin.flush()
                         got.setdefault((side, m, c, k), []).append(json.loads(w.stdout.readline()))
                     a, b = got["A", m, c, k][-1], got["B", m, c, k][-1]
-                    print(f"rep {rep} {name} k={k} {m}: {a['mission_time_s'] / 60:.2f}/{b['mission_time_s'] / 60:.2f} min"
-                          f" {a['seconds']:.3f}/{b['seconds']:.3f} s {'same' if a['sha'] == b['sha'] else 'DIFFERENT'}",
-                          flush=True)
+                    minutes = f"{a['mission_time_s'] / 60:.2f}/{b['mission_time_s'] / 60:.2f} min"
+                    print(f"rep {rep} {name} k={k} {m}: {minutes} {a['seconds']:.3f}/{b['seconds']:.3f} s "
+                          f"{'same' if a['sha'] == b['sha'] else 'DIFFERENT'}", flush=True)
     for w in workers.values():
         w.stdin.close()
         w.wait()

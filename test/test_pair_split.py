@@ -6,7 +6,7 @@ import pytest
 
 from coroute_ros.heuristics.pair_split import (_detours, applies, pair_instance, pair_plan, pairs_of,
                                                uav_orders)
-from coroute_ros.heuristics.plan_forms import read_plan
+from coroute_ros.heuristics.plan_forms import read_plan, write_plan
 from coroute_ros.heuristics.split import OneTeamSplitter
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.errors import InputError
@@ -42,7 +42,7 @@ def _one_pair_flies_everything(inst):
     sp = OneTeamSplitter(inst.with_state(None, team=Team((u,), (g,))))
     order = [k for k, t in enumerate(inst.tasks) if t.id != inst.depot]
     _, sorties = sp.split(order)
-    one = sp.to_plan(sorties, {})
+    one = write_plan(inst, sp.to_form(sorties), {})
     return Plan(inst.name, {u: one.uavs[u], u1: []}, {g: one.ugvs[g], g1: []})
 
 

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from coroute_ros.exact.planner import plan_exact
+from coroute_ros.heuristics.plan_forms import write_plan
 from coroute_ros.heuristics.split import OneTeamSplitter, _neighbours, applies, plan_order, resplit
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.generator import generate
@@ -45,7 +46,7 @@ def test_split_times_equal_the_simulator_on_random_orders(k):
     for o, b in zip(orders, batched):
         cost, sorties = sp.split(o)
         assert cost == pytest.approx(b, abs=1e-9)
-        res = simulate(inst, sp.to_plan(sorties, {}))
+        res = simulate(inst, write_plan(inst, sp.to_form(sorties), {}))
         assert res.feasible, [str(v) for v in res.violations[:2]]
         assert abs(res.mission_time_s - cost) <= 0.1
 
@@ -114,7 +115,7 @@ def test_mid_mission_start_is_split_from_the_airborne_uav(seed):
     for _ in range(8):
         rng.shuffle(open_tasks)
         cost, sorties = sp.split(list(open_tasks))
-        res = simulate(inst, sp.to_plan(sorties, {}))
+        res = simulate(inst, write_plan(inst, sp.to_form(sorties), {}))
         assert res.feasible and abs(res.mission_time_s - cost) <= 0.1
     out = resplit(inst, plan_greedy_construct(inst), time.perf_counter() + 0.5)
     assert out is None or simulate(inst, out).mission_time_s < simulate(inst, plan_greedy_construct(inst)).mission_time_s

@@ -32,12 +32,11 @@ import numpy as np
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
 from ..simulation.rules import rules_of
-from ..simulation.simulator import simulate
 from ..planners.defaults import BILEVEL_TIME_LIMIT_S
 from ..planners.plan_builder import PlanBuilder
 from .evrptw import VehicleStart, solve_evrptw
 from .improve import improve_groups
-from .plan_forms import read_plan, write_plan
+from .plan_forms import read_plan, timed_plan
 from .set_cover import CoverError, assign_to_stops, min_set_cover
 from .tsp import _metaheuristic, route_ugvs
 
@@ -141,10 +140,8 @@ def _improve(inst, groups, plan, fixed, deadline, seed):
     if form is None:
         return plan
     form = improve_groups(inst, form, groups, deadline, np.random.default_rng(seed), critical_first=True)
-    new = write_plan(inst, form, plan.planner)
-    r = simulate(inst, new)
-    if r.feasible and r.mission_time_s <= plan.mission_time_s + 1e-6:
-        new.mission_time_s = r.mission_time_s
+    new = timed_plan(inst, form, plan.planner)
+    if new is not None and new.mission_time_s <= plan.mission_time_s + 1e-6:
         new.planner["improved_from_s"] = round(plan.mission_time_s, 1)
         return new
     return plan
@@ -191,7 +188,7 @@ def _solve_once(inst, stops, radius, metaheuristic, budget, info):
     sizes = {g: [len(assigned[s]) + 1 for s in seqs[g]] for g in ugv_names}
     total = sum(sum(v) for v in sizes.values()) or 1
     inner = max(0.05, budget - (time.perf_counter() - t_start))
-    p, rules = inst.params, b.rules
+    rules = b.rules
     fallbacks = 0
     stops_made = 0
     for g in ugv_names:

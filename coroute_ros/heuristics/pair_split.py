@@ -132,8 +132,9 @@ def pair_plan(inst: Instance, plan: Plan, deadline: float, seed: int = 0,
         _, found = sp.split(orders[u])
         if found is None:
             return None
-        sorties[u] = [[list(tasks), landing, g] for tasks, landing in found]
-        recharges[g] = [(u, j) for j in range(len(found))]
+        form = sp.to_form(found)
+        sorties.update(form.sorties)
+        recharges.update(form.orders)
     out = write_plan(inst, SearchPlan(sorties, recharges), dict(plan.planner or {}))
     # each pair's order-and-split search, the last to finish first; each takes its share of the time left
     ranked = sorted(pairs_of(inst), key=lambda ug: -end[ug[0]])

@@ -37,7 +37,7 @@ class SearchPlan:
     stops: dict = field(default_factory=dict)  # a stop plan's {ugv: [[point, must keep a landing]]}
 
     def copy(self) -> "SearchPlan":
-        return SearchPlan({u: [[list(t), l, g] for t, l, g in ss] for u, ss in self.sorties.items()},
+        return SearchPlan({u: [[list(t), land, g] for t, land, g in ss] for u, ss in self.sorties.items()},
                           {g: list(o) for g, o in self.orders.items()}, dict(self.fixed), self._stops_copy())
 
     def edited(self, uavs=(), orders: bool = False) -> "SearchPlan":
@@ -45,7 +45,7 @@ class SearchPlan:
         may be changed in place; the rest is shared with this plan, which must then stay as it is."""
         sorties = dict(self.sorties)
         for u in uavs:
-            sorties[u] = [[list(t), l, g] for t, l, g in sorties[u]]
+            sorties[u] = [[list(t), land, g] for t, land, g in sorties[u]]
         return SearchPlan(sorties, {g: list(o) for g, o in self.orders.items()} if orders else self.orders, self.fixed,
                           self._stops_copy())
 
@@ -92,8 +92,10 @@ def write_plan(inst: Instance, form: SearchPlan, planner: dict) -> Plan:
     """The SearchPlan as a Plan (mission time unset: the simulator times it)."""
     ids = [t.id for t in inst.tasks]
     sorties = form.sorties
-    uavs = {u: [st for tasks, land, g in ss for st in [Step(VISIT, ids[k]) for k in tasks] + [Step(RECHARGE, ids[land], g)]]
-            for u, ss in sorties.items()}
+    def flown(tasks, land, g):
+        return [Step(VISIT, ids[k]) for k in tasks] + [Step(RECHARGE, ids[land], g)]
+
+    uavs = {u: [st for s in ss for st in flown(*s)] for u, ss in sorties.items()}
     ugvs = {g: [Step(RECHARGE, ids[sorties[u][j][1]], u) for u, j in order] for g, order in form.orders.items()}
     return Plan(inst.name, uavs, ugvs, None, dict(planner))
 

@@ -12,9 +12,10 @@ airborne and partly drained, the UGV anywhere on the roads).
 
 `resplit` searches orders (relocate a task, reverse a stretch) with `split` as the evaluator, a
 batch of neighbours per call (`split_many`), with kicks at local optima, until a deadline, from
-the order of a finished plan; it returns a better plan checked by the simulator, or None. This is the move the sortie-level polish lacks: it changes
-every cut and landing at once (the learned policy's misses on small instances are mostly a greedy
-first sortie that leaves a costly last one)."""
+the order of a finished plan; it returns a better plan checked by the simulator (through the
+searches' one plan form, `to_form`), or None. This is the move the sortie-level polish lacks: it
+changes every cut and landing at once (the learned policy's misses on small instances are mostly
+a greedy first sortie that leaves a costly last one)."""
 from __future__ import annotations
 
 import random
@@ -26,7 +27,7 @@ from ..problem.instance import Instance
 from ..simulation.plan import Plan
 from ..simulation.segment import SortieClock
 from ..simulation.simulator import simulate
-from .plan_forms import SearchPlan, write_plan
+from .plan_forms import SearchPlan, timed_plan
 
 INF = float("inf")
 
@@ -146,11 +147,10 @@ class OneTeamSplitter:
             j, q = i, p
         return sorties[::-1]
 
-    def to_plan(self, sorties: list, planner: dict) -> Plan:
-        """The sorties as a Plan, through the searches' one conversion (plan_forms.write_plan)."""
-        form = SearchPlan({self.uav: [[list(tasks), landing, self.ugv] for tasks, landing in sorties]},
+    def to_form(self, sorties: list) -> SearchPlan:
+        """The sorties [(tasks, landing)] as the searches' one plan form."""
+        return SearchPlan({self.uav: [[list(tasks), landing, self.ugv] for tasks, landing in sorties]},
                           {self.ugv: [(self.uav, j) for j in range(len(sorties))]})
-        return write_plan(self.inst, form, planner)
 
 
 def plan_order(inst: Instance, plan: Plan) -> list:
@@ -220,12 +220,8 @@ def resplit(inst: Instance, plan: Plan, deadline: float, seed: int = 0, patience
     cost, sorties = splitter.split(best_order)
     if sorties is None:
         return None
-    out = splitter.to_plan(sorties, plan.planner or {})
-    res = simulate(inst, out)
-    if not res.feasible or res.mission_time_s >= base.mission_time_s - 1e-6:
-        return None
-    out.mission_time_s = res.mission_time_s
-    return out
+    out = timed_plan(inst, splitter.to_form(sorties), plan.planner or {})
+    return out if out is not None and out.mission_time_s < base.mission_time_s - 1e-6 else None
 
 
 def _kick(order: list, rng, moves: int = 2) -> list:

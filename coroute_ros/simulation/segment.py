@@ -29,7 +29,7 @@ class SortieClock:
         self._fly = self.fly.tolist()  # nested lists: scalar lookups 3x cheaper than numpy's, same floats
         self.speed, self.epm = rules.uav_speed, rules.energy_per_m
         self.full_j, self.floor_j = rules.full_j, rules.floor_j
-        self.recharge_end = rules.recharge_end  # (landing_s, ugv_arrival_s, battery_j) -> end (the battery is then full)
+        self.recharge_end = rules.recharge_end  # (landing_s, ugv_arrival_s, battery_j) -> end, battery full
 
     def metres(self, start: int, tasks, landing: int) -> float:
         """Metres of the sortie start -> tasks -> landing, legs added in flight order."""

@@ -30,7 +30,7 @@ class TwoOpt(Operator):
             for j, (tasks, land, _) in enumerate(ss):
                 path = [search.start(plan, u, j)] + tasks + [land]
                 if two_opted(search.timer.fly, path):
-                    changed.setdefault(u, [[list(t), l, g] for t, l, g in ss])[j][0] = path[1:-1]
+                    changed.setdefault(u, [[list(t), land, g] for t, land, g in ss])[j][0] = path[1:-1]
         if not changed:
             return None
         out = plan.edited()
