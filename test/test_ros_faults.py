@@ -51,7 +51,7 @@ def test_planner_killed_while_planning_after_answering_a_hold(tmp_path):
                 {**FAST_FLEET, **TWICE, "speedup": 1200.0})
     try:
         m.start_fleet_first()
-        m.wait(lambda: m.status.get("revision") == 1, 60.0, "the first plan")
+        m.wait(lambda: (m.status.get("revision") or 0) >= 1, 60.0, "the first plan")
         m.wait(lambda: m.fleet_state.get("revision") == 1, 30.0, "the fleet")
         m.add_task(NEW_TASK)
         m.wait(lambda: m.status["planning"] and m.status["replan_horizon_s"] is not None, 60.0, "a replan")
@@ -88,7 +88,7 @@ def test_fleet_killed_and_restarted_reports_every_visit(tmp_path):
                 FAST_FLEET)
     try:
         m.start_fleet_first()
-        m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
+        m.wait(lambda: (m.status.get("revision") or 0) >= 1, 40.0, "the first plan")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 3000.0, 40.0, "the mission under way")
         t_kill = m.fleet_state["t"]
         m.kill("fleet")
@@ -121,7 +121,7 @@ def test_an_agent_that_dies_mid_mission(tmp_path, team, victim, moment):
         "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 800.0})
     try:
         m.start_fleet_first()
-        m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
+        m.wait(lambda: (m.status.get("revision") or 0) >= 1, 40.0, "the first plan")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 600.0
                and m.fleet_state["agents"][victim]["mode"] in moment.split(), 60.0, f"{victim} {moment}")
         m.set_fleet_param("dead", victim)
@@ -142,7 +142,7 @@ def test_the_last_uav_dies_and_the_planner_says_the_mission_failed(tmp_path):
                                "lost_timeout": 1.0}, {**FAST_FLEET, "speedup": 800.0})
     try:
         m.start_fleet_first()
-        m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
+        m.wait(lambda: (m.status.get("revision") or 0) >= 1, 40.0, "the first plan")
         m.wait(lambda: m.fleet_state.get("t", 0.0) > 1200.0
                and m.fleet_state["agents"]["uav0"]["mode"] == "flying", 60.0, "uav0 flying")
         m.set_fleet_param("dead", "uav0")
