@@ -85,9 +85,8 @@ def run_mission(inst, new_tasks: str, preset: str, world_seed: int, settings: Pl
         if not out.jobs and waited and waited[-1].type == "routes_done":
             if coord.verdict is not None or not coord.model.has_pending():
                 break
-        for job in out.jobs:
+        for job, done, _, problems in mission.run_jobs(out.jobs):
             stats["watch"] += bool(job.reason and "predicted" in job.reason)
-            done, _, problems = mission.replan(job)
             stats["failed"] += bool(not done.plans or problems)
         idle = idle + 1 if f.stalled() and not out.jobs and not evs else 0
         if (f.stalled() and not out.jobs and coord.verdict is not None) or idle > 5:

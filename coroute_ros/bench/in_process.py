@@ -51,14 +51,26 @@ class InProcessMission:
     def replan(self, job):
         """Run the coordinator's replan `job` and hand its revision to the fleet, which flies on to
         the job's horizon first (it was held there): (the job's outbox, wall seconds, the fleet's
-        problems with the revision). No revision (refused): the fleet keeps the plan it has."""
+        problems with the revision, the outbox of the events flown meanwhile: they may start the
+        next replan). No revision (refused): the fleet keeps the plan it has."""
         start = time.perf_counter()
         done = self.coord.run_job(job, self.plan_fn)
         seconds = time.perf_counter() - start
+        meanwhile = Outbox()
         if not done.plans:
-            return done, seconds, None
+            return done, seconds, None, meanwhile
         rev = done.plans[-1].revision
         f = self.fleet
         while f.next_event_time() is not None and f.next_event_time() < job.horizon_s - 1e-3:
-            self.tell(f.advance(job.horizon_s, before=True))
-        return done, seconds, f.load(rev.instance, rev.plan, rev.effective_s, rev.committed, rev.number)
+            meanwhile.extend(self.tell(f.advance(job.horizon_s, before=True)))
+        return done, seconds, f.load(rev.instance, rev.plan, rev.effective_s, rev.committed, rev.number), meanwhile
+
+    def run_jobs(self, jobs):
+        """Run replan `jobs` and every replan they lead to, in order, as the planner node's worker
+        does: yields (job, its outbox, wall seconds, the fleet's problems with its revision)."""
+        queue = list(jobs)
+        while queue:
+            job = queue.pop(0)
+            done, seconds, problems, meanwhile = self.replan(job)
+            queue.extend(meanwhile.jobs)
+            yield job, done, seconds, problems

@@ -145,29 +145,32 @@ def run_soak(insertions: int = 300, team_changes: int = 30, per_event: int = 3, 
                 res.team_changes += 1
         answered.extend(tell(evs[waited[-1]:]))
         if answered.jobs:
-            (job,) = answered.jobs
-            horizon = job.horizon_s
-            done, latency, problems = mission.replan(job)
-            if not done.plans:
-                res.failed_replans += 1
-                res.failures.append(f"t={horizon:.0f} ({e.type}): {(m.last_refusal or {}).get('reason')}")
-                if e.type == "routes_done":
-                    res.stopped = "a replan at the end was refused"
+            stop = None
+            for job, done, latency, problems in mission.run_jobs(answered.jobs):
+                horizon = job.horizon_s
+                if not done.plans:
+                    res.failed_replans += 1
+                    res.failures.append(f"t={horizon:.0f} ({e.type}): {(m.last_refusal or {}).get('reason')}")
+                    if e.type == "routes_done":
+                        stop = "a replan at the end was refused"
+                        break
+                    continue
+                rev = done.plans[-1].revision
+                if problems:
+                    stop = f"fleet refused revision {rev.number}: {problems[0]['message']}"
                     break
-                continue
-            rev = done.plans[-1].revision
-            if problems:
-                res.stopped = f"fleet refused revision {rev.number}: {problems[0]['message']}"
+                if len(res.rows) % 20 == 0:
+                    gc.collect()  # now and then (a full collection is slow with big libraries loaded)
+                c = m.counts()
+                res.rows.append({"replan": rev.number - 1, "sim_t": round(horizon, 1), "latency_s": latency,
+                                 "plan_s": plan_s[0], "bookkeeping_s": latency - plan_s[0],
+                                 "rss_mb": rss_mb(), "tasks": c["tasks"], "open": c["remaining"],
+                                 "uavs": len(m.team.uavs), "ugvs": len(m.team.ugvs)})
+                if progress is not None:
+                    progress(res)
+            if stop:
+                res.stopped = stop
                 break
-            if len(res.rows) % 20 == 0:
-                gc.collect()  # now and then (a full collection is slow with big libraries loaded)
-            c = m.counts()
-            res.rows.append({"replan": rev.number - 1, "sim_t": round(horizon, 1), "latency_s": latency,
-                             "plan_s": plan_s[0], "bookkeeping_s": latency - plan_s[0],
-                             "rss_mb": rss_mb(), "tasks": c["tasks"], "open": c["remaining"],
-                             "uavs": len(m.team.uavs), "ugvs": len(m.team.ugvs)})
-            if progress is not None:
-                progress(res)
             continue
         if e.type == "routes_done":
             res.complete = bool(coord.verdict and coord.verdict["complete"])
