@@ -14,7 +14,7 @@ from coroute_ros.problem.generator import generate
 from coroute_ros.problem.instance import Instance
 from coroute_ros.problem.params import VehicleParams
 from coroute_ros.simulation.plan import Plan
-from coroute_ros.simulation.rules import BATTERY_SLACK_J, rules_of
+from coroute_ros.problem.rules import BATTERY_SLACK_J, rules_of
 from coroute_ros.simulation.simulator import simulate
 
 

@@ -75,7 +75,7 @@ def test_plan_or_fallback_always_has_a_plan():
 
 
 def test_road_path_times_follow_the_ugv_speed():
-    from coroute_ros.simulation.rules import rules_of
+    from coroute_ros.problem.rules import rules_of
 
     inst = tiny_instance()  # nodes 1 km apart, UGV 5 m/s
     assert rules_of(inst).road_path_times(inst.roads, [0, 1, 2], 50.0) == pytest.approx([50.0, 250.0, 450.0])

@@ -56,7 +56,7 @@ def test_generator_refuses_bad_sizes():
 
 def test_task_points_within_reach_lie_inside_the_kernel_radius_and_repeat_with_the_seed():
     from coroute_ros.problem.generator import task_points_within_reach
-    from coroute_ros.simulation.rules import rules_of
+    from coroute_ros.problem.rules import rules_of
 
     inst = generate(15, 5, 2, 1, seed=3)
     points = task_points_within_reach(inst, 5, seed=7)

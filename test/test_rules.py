@@ -1,4 +1,4 @@
-"""The timing kernel (simulation/rules.py): hand-computed rules, the linear recharge model through
+"""The timing kernel (problem/rules.py): hand-computed rules, the linear recharge model through
 the simulator and every planner, and the parameters that select it."""
 import dataclasses
 
@@ -10,7 +10,7 @@ from coroute_ros.problem.generator import generate
 from coroute_ros.problem.instance import Instance
 from coroute_ros.problem.params import VehicleParams
 from coroute_ros.simulation.plan import Plan, recharge, visit
-from coroute_ros.simulation.rules import BATTERY_SLACK_J, Rules, pair_recharges, rules_of
+from coroute_ros.problem.rules import BATTERY_SLACK_J, Rules, pair_recharges, rules_of
 from coroute_ros.simulation.simulator import simulate
 
 LINEAR = {"recharge_model": "linear"}

@@ -1,6 +1,6 @@
 """The search evaluators are fast paths of the simulator: randomised comparisons hold them to it.
 
-PlanTimer and GroupTimer (heuristics/search/) replay the kernel's rules (simulation/rules.py) on
+PlanTimer and GroupTimer (heuristics/search/) replay the kernel's rules (problem/rules.py) on
 the searches' one plan form (plan_forms.SearchPlan; GroupTimer on one UGV's group read as a stop
 plan). If either drifts from `simulate`, the local searches would
 silently optimise the wrong thing; these tests fail instead. Plans come from the randomised greedy

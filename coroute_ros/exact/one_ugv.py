@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..problem.instance import Instance
-from ..simulation.rules import rules_of
+from ..problem.rules import rules_of
 from .sorties import SortieTable
 
 EPS_S = 1e-7

@@ -26,7 +26,7 @@ from ..planners.greedy_construct import plan_greedy_construct
 from ..problem.errors import InputError
 from ..problem.instance import Instance
 from ..simulation.plan import Plan, recharge, visit
-from ..simulation.rules import FIXED, rules_of
+from ..problem.rules import FIXED, rules_of
 from ..simulation.simulator import simulate
 from .dp import solve
 from .one_ugv import search

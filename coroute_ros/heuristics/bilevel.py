@@ -31,7 +31,7 @@ import numpy as np
 
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
-from ..simulation.rules import rules_of
+from ..problem.rules import rules_of
 from ..planners.defaults import BILEVEL_TIME_LIMIT_S
 from ..planners.plan_builder import PlanBuilder
 from .evrptw import VehicleStart, solve_evrptw

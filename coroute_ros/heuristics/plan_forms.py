@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from ..planners.plan_builder import PlanBuilder
 from ..problem.instance import Instance
 from ..simulation.plan import RECHARGE, VISIT, Plan, Step
-from ..simulation.rules import pair_recharges
+from ..problem.rules import pair_recharges
 from ..simulation.simulator import simulate
 
 

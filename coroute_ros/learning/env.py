@@ -28,7 +28,7 @@ Changes to the agreed interface (small, additive): `assignment="earliest"`, `sta
 `mission_time`, `to_instance_with_state`, `state.clone()`, the three policy helpers, the extra
 observation keys, and `InstanceBatch.instance(row)` / `.source_index` (rows of a repeated batch).
 
-Rules are docs/PROBLEM.md's, times as the kernel (`simulation/rules.py`) computes them: this is its
+Rules are docs/PROBLEM.md's, times as the kernel (`problem/rules.py`) computes them: this is its
 one allowed batched twin, held to `simulate` by test_learning_env.py's randomised comparison. A
 recharge starts at max(UAV landing, UGV arrival) where the UGV leaves its previous point at the end
 of its previous recharge; it lasts `recharge_duration` (recharge_s, or under the linear model

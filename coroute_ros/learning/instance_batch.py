@@ -25,7 +25,7 @@ from ..problem.generator import GAUSSIAN_SIGMA_M, RADIUS_M, RAYLEIGH_SCALE_M, ae
 from ..problem.instance import AERIAL, GROUND, Instance, Task
 from ..problem.params import VehicleParams
 from ..problem.roads import PAPER_ROAD_ENDS_KM, paper_road_network
-from ..simulation.rules import BATTERY_SLACK_J, LINEAR, rules_of  # noqa: F401 (BATTERY_SLACK_J: re-exported)
+from ..problem.rules import BATTERY_SLACK_J, LINEAR, rules_of  # noqa: F401 (BATTERY_SLACK_J: re-exported)
 from .vehicle_features import features_of, params_from_row, random_vehicles, vehicle_features
 
 COORD_SCALE_M = 20000.0  # the paper's area is about 20 km across
@@ -56,7 +56,7 @@ class InstanceBatch:
     usable_j: torch.Tensor  # [B] J above the reserve in a full battery: what the policy is shown as its battery
     recharge_s: torch.Tensor  # [B]
     recharge_min_s: torch.Tensor  # [B] (the linear model's shortest recharge)
-    recharge_linear: torch.Tensor  # [B] bool: recharge_model == "linear" (simulation/rules.py)
+    recharge_linear: torch.Tensor  # [B] bool: recharge_model == "linear" (problem/rules.py)
     start_time: torch.Tensor  # [B] s
     visited0: torch.Tensor  # [B, N] bool, padding True
     uav_pos0: torch.Tensor  # [B, U] long node

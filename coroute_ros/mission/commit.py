@@ -15,7 +15,7 @@ from dataclasses import dataclass, field, replace
 
 from ..problem.instance import MissionState, UavState, UgvState
 from ..simulation.plan import RECHARGE, VISIT, Plan, Step
-from ..simulation.rules import pair_recharges, rules_of
+from ..problem.rules import pair_recharges, rules_of
 
 EPS_S = 1e-3
 

@@ -26,7 +26,7 @@ from ..methods import registry
 from ..planners.contract import fallback_plan
 from ..planners.defaults import FALLBACK_METHOD, node_defaults
 from ..problem.errors import InputError
-from ..simulation.rules import rules_of
+from ..problem.rules import rules_of
 from .link import EventInbox, new_run_id, sync_message
 from .measured import WorldEstimate
 from .messages import MessageError, request_id_of

@@ -1,7 +1,7 @@
 """A world that is not the model: seeded disturbances the simulated fleet plays (docs/ROS.md,
 A disturbed world).
 
-The timing kernel (simulation/rules.py) says what a leg, a drive or a recharge takes in the model;
+The timing kernel (problem/rules.py) says what a leg, a drive or a recharge takes in the model;
 a real fleet meets wind, payload, traffic and an aged battery. `Disturbance` holds the size of each
 effect, `World` draws them: one draw per leg, drive and recharge, from a generator seeded by
 (seed, agent, the agent's count of such draws), so the same seed replays the same world whatever

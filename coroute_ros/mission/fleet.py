@@ -2,7 +2,7 @@
 
 This is the mock fleet's body (the ROS node only feeds it time and plans and publishes what it
 reports). It does not call the plan simulator: each vehicle follows its own route, timed by the one
-kernel (simulation/rules.py): UAV legs (time, energy, the battery check), UGV drives along the
+kernel (problem/rules.py): UAV legs (time, energy, the battery check), UGV drives along the
 true road shape, and a recharge that starts only when the UAV has landed on a ground point and its
 UGV is there and free, and lasts what the kernel says. Anything that breaks a rule is reported as
 a violation (and the vehicle carries on, so every problem is seen). `executed()` is what actually
@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from ..problem.instance import Instance
 from ..simulation.plan import RECHARGE, VISIT, Plan, Step
 from ..problem.params import VehicleParams
-from ..simulation.rules import BATTERY_SLACK_J, Rules, rules_of
+from ..problem.rules import BATTERY_SLACK_J, Rules, rules_of
 from .disturbance import World
 
 HOLD_EPS_S = 1e-3  # = mission.commit.EPS_S: a step starting this close to a horizon is not committed

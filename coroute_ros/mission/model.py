@@ -24,7 +24,7 @@ from ..problem.errors import InputError
 from ..problem.instance import (AERIAL, GROUND, Instance, MissionState, Task, Team, UavState,
                                 UgvState, aerial_position)
 from ..simulation.plan import Plan
-from ..simulation.rules import Rules, rules_of
+from ..problem.rules import Rules, rules_of
 from ..simulation.simulator import StepTiming, simulate
 from .commit import Commitment, commitment, recharge_pairs, state_after
 from .measured import measured_state

@@ -1,6 +1,6 @@
 """Planner defaults, in one place. The CLI, the planners, the ROS planner node's parameters and
 config/planner.yaml read them (test_defaults.py holds the YAML to them); vehicle parameters live in
-problem/params.py (`VehicleParams()`), the rules that use them in simulation/rules.py."""
+problem/params.py (`VehicleParams()`), the rules that use them in problem/rules.py."""
 from __future__ import annotations
 
 from dataclasses import asdict

@@ -1,4 +1,4 @@
-"""Incremental plan construction under the simulator's timing rules (simulation/rules.py).
+"""Incremental plan construction under the simulator's timing rules (problem/rules.py).
 
 Planners append visits and recharges here; the builder keeps each agent's clock, position and
 battery exactly as `simulate` would recompute them (one leg at a time, through the sortie algebra

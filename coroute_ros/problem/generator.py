@@ -8,7 +8,7 @@ from .instance import AERIAL, GROUND, Instance, Task, Team
 from .params import VehicleParams
 from .road_networks import road_network, spec_tag
 from .roads import PAPER_ROAD_ENDS_KM, RoadNetwork
-from ..simulation.rules import rules_of
+from .rules import rules_of
 
 DISTRIBUTIONS = ("uniform", "gaussian", "rayleigh")
 RADIUS_M = 7000.0

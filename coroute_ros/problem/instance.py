@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..simulation.rules import rules_of
+from .rules import rules_of
 from .errors import InstanceError
 from .geodesy import GeoFrame, parse_geo
 from .params import VehicleParams

@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-RECHARGE_MODELS = ("fixed", "linear")  # the timing of each is in simulation/rules.py
+RECHARGE_MODELS = ("fixed", "linear")  # the timing of each is in problem/rules.py
 MAX_BATTERY_RESERVE = 0.5  # a reserve of half the battery or more leaves no mission worth planning
 
 

@@ -13,7 +13,7 @@ import os
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-from ..simulation.rules import rules_of
+from ..problem.rules import rules_of
 
 # Relative names: `-r __ns:=/team_a` on a node (or `--namespace` on a coroute command) moves every
 # topic of its mission under /team_a; in the root namespace they resolve to /coroute/..., /clock, ...

@@ -15,7 +15,7 @@ real world did); test_search_timers.py holds the timers to it.
 """
 from __future__ import annotations
 
-from .rules import rules_of
+from ..problem.rules import rules_of
 
 
 class SortieClock:

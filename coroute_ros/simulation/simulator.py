@@ -1,6 +1,6 @@
 """The plan simulator: the single judge of feasibility and mission time (docs/PROBLEM.md section 5).
 
-Every rule it applies is simulation/rules.py's (legs, battery, UGV drives, recharges, the
+Every rule it applies is problem/rules.py's (legs, battery, UGV drives, recharges, the
 start-airborne rule, recharge pairing); this module only orders the events.
 
 Recharges are the only coupling between agents: each one joins a UAV step to a UGV step, and its
@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 from ..problem.instance import Instance
 from .plan import RECHARGE, VISIT, Plan
-from .rules import BATTERY_SLACK_J, pair_recharges, rules_of
+from ..problem.rules import BATTERY_SLACK_J, pair_recharges, rules_of
 
 __all__ = ["BATTERY_SLACK_J", "MISSION_TIME_TOLERANCE_S", "SimResult", "StepTiming", "Violation", "simulate"]
 MISSION_TIME_TOLERANCE_S = 0.1
