@@ -4,7 +4,7 @@ order, and what is left to search is which tasks each pair flies.
 
 Why: at U45G15 2-2 the best plans found (DRL(10240) with 20 s of polish) mostly pair each UAV with
 one UGV, while sampled plans often swap partners mid-mission; the sortie-level polish does not
-untangle that, and the order-and-split search does not apply to two UAVs (docs/RESULTS.md).
+untangle that, and the order-and-split search does not apply to two UAVs (`git show 5eb694b^:docs/RESULTS.md`).
 
 1. orders: each UAV's first visits in the given plan, in its order (a task two UAVs reach goes to
    the first); UAV k is paired with UGV k (all start at the depot, so the pairing is free);

@@ -154,7 +154,7 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
 
     `candidates` K > 0: each step scores only the K nearest allowed visits (and LANDING_CANDIDATES
     landings) instead of every action (learning/sparse_decoder.py). Off by default: measured on
-    U150G50 4-3 and U300G60 8-5 (docs/RESULTS.md, large missions) it was not faster on this
+    U150G50 4-3 and U300G60 8-5 (`git show 5eb694b^:docs/RESULTS.md`, large missions) it was not faster on this
     machine once the polish's share is counted, and its plans were worse."""
     from ..planners.contract import NoPlan
     from .decoding import decode as run_decode
@@ -233,7 +233,7 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         patience = max(POLISH_PATIENCE_MIN, _open_tasks(inst)) if default_iterated else None
         polish_with = (budget, limit_at, rounds, patience)
         # the best fresh sample too, where the re-sampling replaced it: a better start is not always
-        # the better plan once polished (measured: U45G15 2-2, docs/RESULTS.md)
+        # the better plan once polished (measured: U45G15 2-2, `git show 5eb694b^:docs/RESULTS.md`)
         earlier = (info.get("replaced") or [[]])[0]
         starts = [plan] + earlier[:RESAMPLE_EXTRA_STARTS]
         if budget > 0:

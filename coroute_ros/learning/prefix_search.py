@@ -6,7 +6,8 @@ all instances and fractions in one batched rollout (`rollout(prefix=...)`); a be
 becomes the incumbent of the next round. This is a simple form of simulation-guided beam search
 (Choo et al., 2022) for POMO-style policies. Measured at U45G15 2-2 (10 instances, one thread,
 before the polish): the best raw sample of 1024 fresh ones 193.4 min on average, of 2048 fresh
-ones 190.9, of 1024 fresh ones and 2 rounds x 4 prefixes x 128 rows 189.3 (docs/RESULTS.md).
+ones 190.9, of 1024 fresh ones and 2 rounds x 4 prefixes x 128 rows 189.3 (`git show
+5eb694b^:docs/RESULTS.md`).
 """
 from __future__ import annotations
 

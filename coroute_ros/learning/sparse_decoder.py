@@ -7,7 +7,7 @@ rollout takes about N steps, so a sample costs O(N^2 d); at U300G60 that was abo
 DRL(1024)'s time. With candidates it is O(N (K + L) d) plus the environment's own [S, N] work. The
 candidates' scores are the dense head's (same context, glimpse restricted to the candidate nodes,
 same keys and dynamic biases): with every allowed action a candidate they are equal. Measured
-(docs/RESULTS.md, large missions) it was no faster end to end on the shared 2-core machine and its
+(`git show 5eb694b^:docs/RESULTS.md`, large missions) it was no faster end to end on the shared 2-core machine and its
 plans were worse, so the planner leaves it off unless asked.
 """
 from __future__ import annotations

@@ -40,7 +40,7 @@ RESAMPLE_MAX_TASKS = 100
 RESAMPLE_EXTRA_STARTS = 1  # the incumbents it replaced (oldest first: the best fresh sample) polished too
 # drl's pair search for teams of as many UAVs as UGVs (at least two) from the mission's start
 # (heuristics/pair_split.py): seconds, then the polish of its plan; on missions of at most
-# PAIR_SEARCH_MAX_TASKS open tasks (measured at U45G15 2-2, docs/RESULTS.md)
+# PAIR_SEARCH_MAX_TASKS open tasks (measured at U45G15 2-2, `git show 5eb694b^:docs/RESULTS.md`)
 PAIR_SEARCH_S = 1.5
 PAIR_SEARCH_MAX_TASKS = 60
 # the planner node flies a disturbed world (docs/ROS.md, A world that is not the model; measured by
