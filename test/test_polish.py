@@ -1,5 +1,5 @@
-"""The local search after any planner (heuristics/polish.py) and its use after DRL sampling:
-hand-computed cases on the tiny line road, and never a worse or infeasible plan."""
+"""The local search after any planner (heuristics/polish.py) as a whole: hand-computed cases on
+the tiny line road, and never a worse or infeasible plan (each move alone: test_move_*.py)."""
 import time
 
 import numpy as np
@@ -8,10 +8,6 @@ from builders import tiny_instance
 
 from coroute_ros.heuristics.plan_forms import read_plan, write_plan
 from coroute_ros.heuristics.polish import polish, sortie_search
-from coroute_ros.heuristics.search.engine import run
-from coroute_ros.heuristics.search.moves.reassign import Reassign
-from coroute_ros.heuristics.search.moves.swap_ugvs import SwapUgvs
-from coroute_ros.heuristics.search.moves.two_opt import TwoOpt
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.generator import generate
 from coroute_ros.simulation.plan import Plan
@@ -53,29 +49,6 @@ def test_nothing_to_gain_gives_none():
                  {"ugv0": [{"recharge": "g1", "uav": "uav0"}]})
     assert plan.mission_time_s == pytest.approx(500.0)
     assert polish(inst, plan, time.perf_counter() + 0.2) is None
-
-
-def test_recharge_handed_to_the_other_ugv():
-    """uav1 hops to a1 (0, 100 m) and back: recharged by ugv0 at the depot from 20 s to 120 s.
-    ugv0 then drives the 2 km road to g1 (400 s), arriving at 520 s; uav0, over a0 (2 km, 2 km)
-    to g1, lands at 482.8 s and waits: mission 620 s. ugv1 stands idle at the depot: handing it
-    uav0's recharge (it reaches g1 at 400 s), or uav1's (then ugv0 drives at once), ends the
-    mission at 582.8 s."""
-    inst = tiny_instance(aerial=((2000.0, 2000.0), (0.0, 100.0)), uavs=("uav0", "uav1"), ugvs=("ugv0", "ugv1"))
-    plan = _plan(inst, {"uav0": [{"visit": "a0"}, {"recharge": "g1", "ugv": "ugv0"}],
-                        "uav1": [{"visit": "a1"}, {"recharge": "g0", "ugv": "ugv0"}]},
-                 {"ugv0": [{"recharge": "g0", "uav": "uav1"}, {"recharge": "g1", "uav": "uav0"}], "ugv1": []})
-    assert plan.mission_time_s == pytest.approx(620.0)
-    search = sortie_search(inst, read_plan(inst, plan), np.random.default_rng(0))
-    assert search.cur[0] == pytest.approx(620.0)  # the fast timer agrees with the simulator
-    assert run(Reassign(), search)
-    assert search.cur[0] == pytest.approx(482.8427 + 100.0, abs=0.01)
-    assert sorted(len(o) for o in search.plan.orders.values()) == [1, 1]  # either UGV may take either UAV
-    # the whole search may take another way down: a1 moved into uav0's sortie, uav1 stays home
-    # (depot -> a1 -> a0 -> g1, landing at 485.9 s on ugv0): 585.9 s; never worse than that
-    better = polish(inst, plan, time.perf_counter() + 0.5)
-    assert better is not None and simulate(inst, better).feasible
-    assert better.mission_time_s <= 585.87
 
 
 def test_never_worse_and_always_feasible_on_generated_instances():
@@ -130,31 +103,6 @@ def test_plan_read_back_pairs_recharges_per_ugv():
     assert search.cur[0] == pytest.approx(plan.mission_time_s)
 
 
-def test_two_opt_uncrosses_a_sortie():
-    """depot -> a0 (0, 1 km) -> a1 (1 km, -1 km) -> a2 (1 km, 1 km) -> g1 (2 km, 0) -> depot
-    crosses itself: 1000 + 2236.1 + 2000 + 1414.2 + 2000 = 8650.3 m, so the mission is 865.0 s of
-    flight + 100 s of recharge (the UGV waits at the depot). 2-opt leaves no improving reversal,
-    and the mission shrinks by exactly the metres saved / 10 m/s."""
-    inst = tiny_instance(aerial=((0.0, 1000.0), (1000.0, -1000.0), (1000.0, 1000.0)))
-    plan = _plan(inst, {"uav0": [{"visit": "a0"}, {"visit": "a1"}, {"visit": "a2"}, {"visit": "g1"},
-                                 {"recharge": "g0", "ugv": "ugv0"}]},
-                 {"ugv0": [{"recharge": "g0", "uav": "uav0"}]})
-    assert plan.mission_time_s == pytest.approx(865.03 + 100.0, abs=0.01)
-    search = sortie_search(inst, read_plan(inst, plan), np.random.default_rng(0))
-    assert run(TwoOpt(), search)
-    fly = inst.flight_distances
-    tasks, land, _ = search.plan.sorties["uav0"][0]
-    path = [inst.index("g0")] + tasks + [land]
-    length = sum(fly[a, b] for a, b in zip(path, path[1:]))
-    assert search.cur[0] == pytest.approx(length / 10.0 + 100.0)
-    assert length < 8650.3 - 100.0
-    for a in range(len(path) - 3):
-        for b in range(a + 2, len(path) - 1):
-            assert fly[path[a], path[b]] + fly[path[a + 1], path[b + 1]] >= fly[path[a], path[a + 1]] + fly[path[b], path[b + 1]] - 1e-6
-    r = simulate(inst, write_plan(inst, search.plan, {}))
-    assert r.feasible and r.mission_time_s == pytest.approx(search.cur[0], abs=0.1)
-
-
 @pytest.mark.parametrize("team", [(2, 1), (2, 2)])
 def test_patience_ends_a_converged_search_long_before_its_deadline(team):
     """With `patience`, the iterated search (group stage for one UGV, sortie stage always) stops
@@ -167,30 +115,3 @@ def test_patience_ends_a_converged_search_long_before_its_deadline(team):
     assert time.perf_counter() - t0 < 20.0
     base = simulate(inst, start).mission_time_s
     assert out is None or simulate(inst, out).mission_time_s <= base + 1e-6
-
-
-def test_two_recharges_trade_ugvs_back():
-    """A plan whose UAVs each keep one UGV (the pair search's), and the same plan crossed: the last
-    recharges of uav0 and uav1 trade UGVs, each taking the other's place. From the slower of the
-    two, trading back to the other is among the move's candidates: it finds a trade, ends no later
-    than the other, and the plan stays feasible."""
-    from coroute_ros.heuristics.pair_split import pair_plan
-
-    for seed in (2, 3):
-        inst = generate(15, 5, 2, 2, seed=seed)
-        # converged by patience, not cut by the clock: the same plan on any machine
-        paired = read_plan(inst, pair_plan(inst, plan_greedy_construct(inst), time.perf_counter() + 60.0,
-                                           patience=(5, 1)))
-        crossed = paired.copy()
-        (u, j), (u2, j2) = crossed.orders["ugv0"][-1], crossed.orders["ugv1"][-1]
-        crossed.orders["ugv0"][-1], crossed.orders["ugv1"][-1] = (u2, j2), (u, j)
-        crossed.sorties[u][j][2], crossed.sorties[u2][j2][2] = "ugv1", "ugv0"
-        timer = sortie_search(inst, paired, np.random.default_rng(0)).timer
-        slow, fast = sorted((paired, crossed), key=timer.evaluate, reverse=True)
-        target = timer.evaluate(fast)
-        assert timer.evaluate(slow)[0] > target[0] + 1.0  # the trade matters here
-        search = sortie_search(inst, slow, np.random.default_rng(0))
-        assert run(SwapUgvs(), search)
-        assert search.cur <= target
-        res = simulate(inst, write_plan(inst, search.plan, {}))
-        assert res.feasible and res.mission_time_s == pytest.approx(search.cur[0], abs=0.1)

@@ -8,11 +8,11 @@ from ..engine import Operator
 
 class MoveLanding(Operator):
     def focuses(self, search):
-        seen = visits(search.plan)
-        return [(u, j, seen) for u, ss in search.plan.sorties.items() for j in range(len(ss))]
+        return search.timer.sortie_order(search.plan)
 
     def evaluate(self, search, focus):
-        u, j, seen = focus
+        u, j = focus
+        seen = search.memo("visits", visits)
         old = search.plan.sorties[u][j][1]
         for p in search.timer.ground:
             if p == old:
