@@ -1,6 +1,7 @@
 """Fingerprints of the learned planner's plans on seeded instances of the paper's sizes, so a speed
-change can show it leaves them unchanged. One torch thread; the polish and the prefix re-sampling are off (searches after
-the sampling, and the polish's deadline depends on the machine's speed), so only the decoder makes the plan.
+change can show it leaves them unchanged. One torch thread; the polish and the prefix re-sampling are off
+(searches after the sampling, and the polish's deadline depends on the machine's speed), so only the decoder
+makes the plan.
 
 Usage: PYTHONPATH=$PWD .venv/bin/python bench/drl_fingerprint.py > before.json   (then change, > after.json, diff)
 """

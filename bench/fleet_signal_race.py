@@ -27,7 +27,8 @@ def main() -> int:
     rng = random.Random(args.seed)
     bad = 0
     for i in range(args.runs):
-        m = Mission(Path(tempfile.mkdtemp()), 60 + i % 20, {"method": "greedy-construct", "scenario": "U15G5-uniform-s0"},
+        m = Mission(Path(tempfile.mkdtemp()), 60 + i % 20, {"method": "greedy-construct",
+                                                            "scenario": "U15G5-uniform-s0"},
                     {"speedup": 400.0})
         try:
             m.start("planner")

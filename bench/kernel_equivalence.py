@@ -146,7 +146,8 @@ def interleave(before: Path, after: Path, method: str, cfgs: list, count: int, r
                    for k in range(count))
         per_rep = {side: [round(statistics.mean(got[side][(c, k)][r]["mission_time_s"] for k in range(count)) / 60, 2)
                           for r in range(reps)] for side in ("A", "B")}
-        print(f"  {label} {u}-{g}: mean A {row[0][0]:.2f} B {row[1][0]:.2f} min ({100 * (row[1][0] / row[0][0] - 1):+.2f} %), "
+        print(f"  {label} {u}-{g}: mean A {row[0][0]:.2f} B {row[1][0]:.2f} min "
+              f"({100 * (row[1][0] / row[0][0] - 1):+.2f} %), "
               f"median s A {row[0][1]:.3f} B {row[1][1]:.3f}, median cpu s A {row[0][2]:.3f} B {row[1][2]:.3f} "
               f"(total cpu B/A {row[1][3] / row[0][3]:.3f}), identical {same}/{count}; per repetition A {per_rep['A']} "
               f"B {per_rep['B']}")

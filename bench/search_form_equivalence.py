@@ -136,7 +136,8 @@ def run(before: Path, after: Path, count: int, reps: int, out: Path, methods) ->
                         w.stdin.flush()
                         got.setdefault((side, m, c, k), []).append(json.loads(w.stdout.readline()))
                 print(f"rep {rep} {CONFIGS[c][0]} k={k} " + " ".join(
-                    f"{m} {got['A', m, c, k][-1]['mission_time_s'] / 60:.2f}/{got['B', m, c, k][-1]['mission_time_s'] / 60:.2f}"
+                    f"{m} {got['A', m, c, k][-1]['mission_time_s'] / 60:.2f}"
+                    f"/{got['B', m, c, k][-1]['mission_time_s'] / 60:.2f}"
                     for m in methods), flush=True)
     for w in workers.values():
         w.stdin.close()
@@ -150,7 +151,8 @@ def run(before: Path, after: Path, count: int, reps: int, out: Path, methods) ->
             for c, cfg in enumerate(CONFIGS):
                 for k in range(count):
                     for r, (a, b) in enumerate(zip(got["A", m, c, k], got["B", m, c, k])):
-                        wr.writerow([cfg[0], SEED0 + k, m, r, f"{a['mission_time_s']:.3f}", f"{b['mission_time_s']:.3f}",
+                        wr.writerow([cfg[0], SEED0 + k, m, r, f"{a['mission_time_s']:.3f}",
+                                     f"{b['mission_time_s']:.3f}",
                                      int(a["steps"] == b["steps"]), f"{a['seconds']:.4f}", f"{b['seconds']:.4f}"])
     ok = True
     lines = ["| config | method | deterministic (A vs A) | identical plans A/B | mean before (min) | mean after (min) "
@@ -168,7 +170,8 @@ def run(before: Path, after: Path, count: int, reps: int, out: Path, methods) ->
             within = same == count if m in DETERMINISTIC else abs(diff) <= 0.3
             ok &= within
             lines.append(f"| {cfg[0]} | {m} | {det} | {same}/{count} | {mean['A']:.2f} | {mean['B']:.2f} | {diff:+.3f} "
-                         f"| {med['A']:.3f} | {med['B']:.3f} | {tot['A']:.2f} | {tot['B']:.2f} | {tot['B'] / tot['A']:.3f} |")
+                         f"| {med['A']:.3f} | {med['B']:.3f} | {tot['A']:.2f} | {tot['B']:.2f} | "
+                         f"{tot['B'] / tot['A']:.3f} |")
     fb = sum(1 for (s, m, c, k), v in got.items() for r in v if r["fallback"])
     lines.append("")
     lines.append(f"{count} instances per configuration, {reps} repetition(s), requests alternating per instance "

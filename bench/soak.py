@@ -55,7 +55,8 @@ def run_ros(insertions: int, team_changes: int, wall_s: float, seed: int, out: P
 
     py = sys.executable
     logs = [open(out / n, "w") for n in ("planner.log", "fleet.log")]
-    planner = subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args", "-p", "method:=greedy-construct",
+    planner = subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args", "-p",
+                                "method:=greedy-construct",
                                 "-p", "scenario:=U15G6-uniform-s0", "-p", "status_period:=0.5"],
                                cwd=ROOT, env=env, stdout=logs[0], stderr=subprocess.STDOUT)
     fleet = subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args", "-p", "speedup:=1500.0",

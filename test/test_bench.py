@@ -145,7 +145,8 @@ def test_vehicle_report_ratios_by_hand(tmp_path):
 
     rows = []
     for group, config, times in (("U15G5-uniform", "U15G5-uniform-2-1", ((100, 80, 60), (200, 120, 100))),
-                                 ("U15G5-uniform-uav-14mps", "U15G5-uniform-uav-14mps-2-1", ((90, 60, 50), (110, 70, 70)))):
+                                 ("U15G5-uniform-uav-14mps", "U15G5-uniform-uav-14mps-2-1", ((90, 60, 50), (110, 70,
+                                                                                                            70)))):
         for k, (g, b, d) in enumerate(times):
             rows += [row(group, config, k, "greedy-construct", g), row(group, config, k, "bilevel-ts", b),
                      row(group, config, k, "drl:samples=1024", d)]

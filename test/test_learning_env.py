@@ -395,7 +395,8 @@ def test_repeated_batch_rows_map_back_to_their_instances():
     import copy
 
     insts = [generate(15, 5, 2, 1, seed=21), generate(30, 10, 3, 2, seed=22)]
-    for batch in (InstanceBatch.from_instances(insts), InstanceBatch.random(2, 15, 5, 2, 1, torch.Generator().manual_seed(2))):
+    for batch in (InstanceBatch.from_instances(insts), InstanceBatch.random(2, 15, 5, 2, 1,
+                                                                            torch.Generator().manual_seed(2))):
         rep = copy.copy(batch)
         for name, value in vars(batch).items():
             if isinstance(value, torch.Tensor) and value.dim() >= 1 and value.shape[0] == batch.size:

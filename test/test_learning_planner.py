@@ -232,7 +232,8 @@ def test_resampling_by_default_on_missions_up_to_its_size_and_its_option(untrain
 
     inst = generate(8, 4, 2, 1, seed=5)
     p = drl.plan_drl(inst, samples=8, model=untrained, polish=0)  # 8 / 8 rows: the floor
-    assert p.planner["resampled_rows"] == RESAMPLE_ROUNDS * len(FRACTIONS) * max(RESAMPLE_MIN_ROWS, 8 // RESAMPLE_ROWS_DIVISOR)
+    assert p.planner["resampled_rows"] == RESAMPLE_ROUNDS * len(FRACTIONS) * max(RESAMPLE_MIN_ROWS,
+                                                                                 8 // RESAMPLE_ROWS_DIVISOR)
     assert simulate(inst, p).feasible
     p = drl.plan_drl(inst, samples=256, model=untrained, polish=0, resample=1)
     assert p.planner["resampled_rows"] == len(FRACTIONS) * 256 // 8

@@ -108,8 +108,10 @@ def test_model_refusals_change_nothing():
     existing = next(t for t in m.tasks if t.kind == "aerial")
     bad = [
         ("tasks", json.dumps({"op": "add", "tasks": [far]}), "out of every UAV's reach"),
-        ("tasks", json.dumps({"op": "add", "tasks": [{"id": "gx", "kind": "ground", "road_node": 99}]}), "off the road"),
-        ("tasks", json.dumps({"op": "add", "tasks": [{"id": "gy", "kind": "ground", "x": 1.0, "y": 2.0}]}), "off the road"),
+        ("tasks", json.dumps({"op": "add", "tasks": [{"id": "gx", "kind": "ground", "road_node": 99}]}),
+         "off the road"),
+        ("tasks", json.dumps({"op": "add", "tasks": [{"id": "gy", "kind": "ground", "x": 1.0, "y": 2.0}]}),
+         "off the road"),
         ("tasks", json.dumps({"op": "add", "tasks": [{"id": existing.id, "kind": "aerial", "x": existing.x + 50,
                                                       "y": existing.y}]}), "other coordinates"),
         ("tasks", json.dumps({"op": "remove", "ids": [m.base.depot]}), "depot"),

@@ -15,8 +15,10 @@ BASE = generate(10, 5, 2, 1, seed=4)
 
 numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(0, 20000), st.integers(-5, 30000),
                     st.just("7"), st.none(), st.booleans())
-ids = st.one_of(st.sampled_from(["a0", "a1", "g0", "g1", "n0", "n1", "n2", "", " x", "ü", "a" * 70]), st.text(max_size=4))
-names = st.one_of(st.sampled_from(["uav0", "uav1", "uav2", "ugv0", "ugv1", "ugv2", "9x", "a b", ""]), st.text(max_size=3))
+ids = st.one_of(st.sampled_from(["a0", "a1", "g0", "g1", "n0", "n1", "n2", "", " x", "ü", "a" * 70]),
+                st.text(max_size=4))
+names = st.one_of(st.sampled_from(["uav0", "uav1", "uav2", "ugv0", "ugv1", "ugv2", "9x", "a b", ""]),
+                  st.text(max_size=3))
 
 
 @st.composite
@@ -73,7 +75,8 @@ def message(draw):
     if choice == 4:
         return draw(st.sampled_from(["tasks", "team"])), draw(st.text(max_size=20))
     return "tasks", draw(st.sampled_from(['{"op": "add", "tasks": [{"id": "z", "kind": "aerial", "x": NaN, "y": 1}]}',
-                                          '{"op": "add", "tasks": [{"id": "z", "kind": "aerial", "x": -Infinity, "y": 1}]}',
+                                          '{"op": "add", "tasks": [{"id": "z", "kind": "aerial", "x": -Infinity, "y": '
+                                          '1}]}',
                                           '[]', 'null', '{"op": "add", "tasks": {}}']))
 
 

@@ -90,8 +90,8 @@ def test_hostile_input_dead_ugv_and_restarts(tmp_path):
         procs[1].wait(10)
         procs.append(_fleet(py, env, fstate, tmp_path, logs[2]))
         pid = procs[2].pid
-        assert node.wait_for(lambda: node.last[interfaces.FLEET_STATE]["t"] > t_kill + 60.0 and interfaces.EXECUTED not in node.last,
-                             30.0), "the fleet did not resume"
+        assert node.wait_for(lambda: node.last[interfaces.FLEET_STATE]["t"] > t_kill + 60.0
+                             and interfaces.EXECUTED not in node.last, 30.0), "the fleet did not resume"
         # 4. SIGKILL the planner, start it again from its state file
         procs[0].send_signal(signal.SIGKILL)
         procs[0].wait(10)
@@ -120,7 +120,6 @@ def test_hostile_input_dead_ugv_and_restarts(tmp_path):
 def test_last_ugv_lost_is_an_error_in_status_and_diagnostics():
     """In-process: a fleet state that stops listing the only UGV. The planner marks it lost, cannot
     remove it (no UGV would be left), keeps its plan and says so: status error, diagnostics ERROR."""
-
     from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import String
 

@@ -142,7 +142,8 @@ def legs_then_a_recharge(c, factor: float):
     epm = c.model.base.params.energy_per_m
     for k, noise in enumerate((1.0, 1.02, 0.98, 1.0)):
         c.on_event(link.add({"t": 10.0 * k, "type": "visit", "agent": "uav0", "point": "g0", "step": k,
-                             "leg_m": 1000.0, "leg_s": 100.0, "leg_j": 1000.0 * epm * factor * noise, "battery_j": 1.0}))
+                             "leg_m": 1000.0, "leg_s": 100.0, "leg_j": 1000.0 * epm * factor * noise,
+                             "battery_j": 1.0}))
     return c.on_event(link.add({"t": 50.0, "type": "recharge_start", "agent": "uav0", "ugv": "ugv0", "point": "g0",
                                 "end_s": 950.0, "step": 4, "ugv_step": 0}))
 

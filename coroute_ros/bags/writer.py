@@ -17,6 +17,7 @@ INFINITE_NS = 2**63 - 1  # rmw's "no deadline / lifespan / lease"
 @dataclass(frozen=True)
 class OfferedQos:
     """One publisher's QoS profile, in rosbag2's vocabulary (lower-case policy names)."""
+
     reliability: str = "reliable"
     durability: str = "volatile"
     history: str = "keep_last"

@@ -63,7 +63,8 @@ def markdown(table: dict, title: str = "Optimality gap") -> str:
              "Gap % = (mission time - reference) / reference per instance. Reference *optimum*: the `exact` "
              "method's proven optimum; *lower bound*: the `lower-bound` method's proven bound, so the gap shown "
              "is at least the true gap.", "",
-             "| config | reference | method | N | mean gap % | median gap % | max gap % | at reference % | s / instance |",
+             "| config | reference | method | N | mean gap % | median gap % | max gap % | at reference % | s / "
+             "instance |",
              "|---|---|---|---|---|---|---|---|---|"]
     for config in sorted(table):
         t = table[config]

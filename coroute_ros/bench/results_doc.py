@@ -26,7 +26,8 @@ from .summary import TEAM_ORDER, write_report
 README_BEGIN = "<!-- results table: made by bench/make_results_doc.py from bench/results/table1 -->"
 README_END = "<!-- end of results table -->"
 DISTURBANCES = "disturbances/U15G5-uniform-2-1"
-DIST_BEGIN = f"<!-- disturbances table: made by bench/make_results_doc.py from bench/results/{DISTURBANCES}/summary.md -->"
+DIST_BEGIN = (f"<!-- disturbances table: made by bench/make_results_doc.py from bench/results/{DISTURBANCES}"
+              "/summary.md -->")
 DIST_END = "<!-- end of disturbances table -->"
 # the cells the README shows: (world, reserve, watch)
 DIST_CELLS = [("none", "0%", "off"), ("none", "10%", "on"), ("windy", "0%", "off"), ("windy", "10%", "off"),
@@ -197,7 +198,8 @@ def headline(folder: str, rows) -> str:
             paper = [(c, statistics.fmean(t[(c, DRL)].values()), PAPER[c]["drl:samples=10240"][0])
                      for c, _ in drl if "drl:samples=10240" in (PAPER.get(c) or {})]
             parts.append(f"DRL(1024) averages {statistics.fmean(x for _, x in drl):.2f} of greedy-construct's mission "
-                         f"time ({min(x for _, x in drl):.2f}-{max(x for _, x in drl):.2f} over {len(drl)} configurations)")
+                         f"time ({min(x for _, x in drl):.2f}-{max(x for _, x in drl):.2f} over {len(drl)} "
+                         "configurations)")
             if paper:
                 below = sum(1 for _, ours, theirs in paper if ours <= theirs)
                 parts.append(f"at or below the paper's DRL(10240) in {below} of {len(paper)}")
@@ -218,14 +220,16 @@ def headline(folder: str, rows) -> str:
         for c in ("U6G4-uniform-1-1", "U6G4-uniform-2-1"):
             st = (g.get(c) or {}).get("methods", {}).get(DRL)
             if st:
-                parts.append(f"{c.replace('-uniform-', ' ')} (10 tasks, paper roads): DRL(1024) {st['mean']:.2f} % above "
+                parts.append(f"{c.replace('-uniform-', ' ')} (10 tasks, paper roads): DRL(1024) {st['mean']:.2f} % "
+                             "above "
                              f"the optimum on average, {st['at_ref']:.0f} % of instances at it")
         return "; ".join(parts) or "-"
     if folder == "vehicles":
         tab = vehicle_report.table(rows)
         parts = []
         for key in ("U45G15 2-1", "U45G15 1-1", "U15G5 2-1"):
-            sel = [r for r in tab if r["vehicles"] != "paper" and vehicle_report._size_team(r["config"]) == key and r["vs_bilevel"]]
+            sel = [r for r in tab if r["vehicles"] != "paper" and vehicle_report._size_team(r["config"]) == key
+                   and r["vs_bilevel"]]
             if sel:
                 parts.append(f"{key}, the {len(sel)} non-paper vehicle sets: DRL(1024) / bilevel-ts "
                              f"{statistics.fmean(r['vs_bilevel'] for r in sel):.3f}, DRL(1024) / greedy-construct "
@@ -237,7 +241,8 @@ def headline(folder: str, rows) -> str:
             if (c, DRL) in t:
                 bits = [f"{other} {_ratio_of_means(t[(c, DRL)], t[(c, other)]):.2f}" for other in ("bilevel-ts", GREEDY)
                         if (c, other) in t]
-                parts.append(f"{c.split('-')[0]} {c.split('-')[-2]}-{c.split('-')[-1]}: DRL(1024) / " + ", / ".join(bits))
+                size, team = c.split('-')[0], f"{c.split('-')[-2]}-{c.split('-')[-1]}"
+                parts.append(f"{size} {team}: DRL(1024) / " + ", / ".join(bits))
         return "; ".join(parts) or "-"
     if folder == "best_known":
         return "; ".join(f"{r['config'].replace('-uniform-', ' ')}: DRL(1024) {r['mean']:.2f} % above the best known "
@@ -308,7 +313,8 @@ def disturbances_section(root: Path, sec: Section) -> tuple[str, dict]:
     d = root / sec.folder
     summary = (d / "summary.md").read_text().strip() if (d / "summary.md").exists() else "(no summary.md yet)"
     command = (d / "COMMAND.md").read_text().strip() if (d / "COMMAND.md").exists() else (
-        f"coroute bench --suite disturbances --configs {d.name.split('-')[0]} --out {d.parent.relative_to(root.parent.parent)}")
+        f"coroute bench --suite disturbances --configs {d.name.split('-')[0]} --out "
+        f"{d.parent.relative_to(root.parent.parent)}")
     runs = machine.read_runs(d)
     rec = _latest_run(runs)
     where = machine.describe(rec) if rec else "not recorded in this folder"
@@ -345,7 +351,8 @@ def readme_disturbances(root="bench/results") -> str:
     cost = next((h for h in header if h.startswith("time vs")), None)
     if not lost or not cost:
         return f"See `bench/results/{DISTURBANCES}/summary.md`.\n"
-    lines = ["| world | reserve | watch | missions losing a UAV | mission time against undisturbed (missions that lost none) |",
+    lines = ["| world | reserve | watch | missions losing a UAV | mission time against undisturbed (missions that "
+             "lost none) |",
              "|---|---|---|---|---|"]
     for world, reserve, watch in DIST_CELLS:
         c = next((c for c in cells if c.get("world") == world and c.get("reserve", "").replace(" ", "") == reserve
@@ -356,7 +363,8 @@ def readme_disturbances(root="bench/results") -> str:
             lines.append(f"| {world} | {reserve} | {watch}{default} | {c[lost]} of {n} | "
                          f"{'-' if 'nan' in c[cost] else c[cost]} |")
     rec = _latest_run(machine.read_runs(d))
-    cmd = rec.get("command") if rec else "coroute bench --suite disturbances --configs U15G5 --out bench/results/disturbances"
+    cmd = (rec.get("command") if rec
+           else "coroute bench --suite disturbances --configs U15G5 --out bench/results/disturbances")
     where = f", on {machine.describe(rec)} ({rec.get('date', '?')})" if rec else ""
     title = (d / "title.txt").read_text().strip() if (d / "title.txt").exists() else DISTURBANCES
     return (f"{title}:\n\n" + "\n".join(lines) +
@@ -385,7 +393,8 @@ def _disturbances_headline(summary: str) -> str:
                                 ("with no reserve and no watch", ("0%", "off"))):
         c = pick("windy", res, watch)
         if c:
-            parts.append(f"windy world, {label}: {c[lost]} missions of {c.get('complete', '?').split('/')[-1]} lose a UAV")
+            parts.append(f"windy world, {label}: {c[lost]} missions of {c.get('complete', '?').split('/')[-1]} lose a "
+                         "UAV")
     return "; ".join(parts) or "see the table"
 
 
@@ -418,7 +427,8 @@ def build(root="bench/results") -> str:
             lines.append("  - " + ("Run" if len(info["runs"]) == 1 else "Runs") + ":")
             for rec in sorted(info["runs"], key=lambda r: r.get("run", "")):
                 model = f" (model: {rec['model']})" if rec.get("model") else ""
-                lines.append(f"    - {rec.get('date', '?')}, {machine.describe(rec)}{model}: `{rec.get('command', '?')}`")
+                lines.append(f"    - {rec.get('date', '?')}, {machine.describe(rec)}{model}: "
+                             f"`{rec.get('command', '?')}`")
         else:
             lines.append(f"  - Command: `{info.get('command', '?')}`; machine: {info.get('machine', 'not recorded')}.")
         lines.append("")
@@ -447,7 +457,8 @@ def readme_table(root="bench/results") -> str:
     d = Path(root) / "table1"
     rows = read_rows(d / CSV_NAME)
     runs = machine.read_runs(d)
-    drl_runs = ({r.get("run") for r in rows if r["method"] == DRL} or {r.get("run") for r in rows if r["method"].startswith("drl")}
+    drl_runs = ({r.get("run") for r in rows if r["method"] == DRL}
+                or {r.get("run") for r in rows if r["method"].startswith("drl")}
                 or {r.get("run") for r in rows})  # the latest run of the learned planner
     rid = max(drl_runs, key=lambda x: x or "") if drl_runs else None
     rec = runs.get(rid, {})
@@ -457,7 +468,8 @@ def readme_table(root="bench/results") -> str:
     known = machine.times_known(rec)
     lines = ["| config | N | " + " | ".join(_label(m) for m in cols) +
              " | DRL(1024) / greedy-construct | paper DRL(10240) |", "|---" * (len(cols) + 4) + "|"]
-    for config in sorted({r["config"] for r in mine}, key=lambda c: (_group_key(c), _team_key("-".join(c.split("-")[-2:])))):
+    for config in sorted({r["config"] for r in mine}, key=lambda c: (_group_key(c),
+                                                                     _team_key("-".join(c.split("-")[-2:])))):
         cells = []
         for m in cols:
             v = t.get((config, m))

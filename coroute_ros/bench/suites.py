@@ -106,7 +106,8 @@ SUITES = {
                           description="whole missions in a disturbed world (presets none, calm, windy, gusty x "
                                       "battery reserve 0-20 % x the watch off/on), planner and simulated fleet "
                                       "in-process (coroute_ros/bench/disturbances.py)"),
-    "disturbances-defaults": Suite("disturbances-defaults", (Config(15, 5, 2, 1), Config(45, 15, 2, 1), Config(45, 15, 4, 2)),
+    "disturbances-defaults": Suite("disturbances-defaults", (Config(15, 5, 2, 1), Config(45, 15, 2, 1), Config(45, 15,
+                                                                                                               4, 2)),
                                    instances=100, methods="drl:samples=128:time_limit=0.5",
                                    description="the disturbance suite at the planner node's battery reserve only, "
                                                "100 missions a world, the watch off and on"),

@@ -85,7 +85,8 @@ def markdown(stats: dict, include_paper: bool = True, title: str | None = None, 
         ns = sorted({groups[group][t][1]["n"] for t in teams})
         lines.append(f"{'#' * level} {group} (N = {', '.join(map(str, ns))} instances per team)")
         lines.append("")
-        head = "| Method | " + " | ".join(f"{t} Obj. (min) | {t} Gap % | {t} Time (s) | {t} Win %" for t in teams) + " |"
+        cells = " | ".join(f"{t} Obj. (min) | {t} Gap % | {t} Time (s) | {t} Win %" for t in teams)
+        head = f"| Method | {cells} |"
         lines += [head, "|" + "---|" * (1 + 4 * len(teams))]
         methods = list(dict.fromkeys(m for t in teams for m in groups[group][t][1]["methods"]))
         notes = []
@@ -121,7 +122,8 @@ def markdown(stats: dict, include_paper: bool = True, title: str | None = None, 
             lines += ["Failures:", ""] + notes + [""]
     if include_paper:
         lines.append("Rows in *italics* are the paper's published numbers (100 instances each, their machine; their "
-                     "gap is to the paper's best method). Gap and win rate of our rows are among the rows measured here.")
+                     "gap is to the paper's best method). Gap and win rate of our rows are among the rows measured "
+                     "here.")
     return "\n".join(lines) + "\n"
 
 

@@ -70,7 +70,8 @@ def _f(x, nd=1):
 def markdown(rows: list) -> str:
     lines = ["## DRL under other vehicles", "",
              "Mean mission time (min) over the instances every method solved; ratios of the means.", "",
-             "| vehicles | config | N | greedy-construct | bilevel-ts | DRL | DRL / bilevel-ts | DRL / greedy-construct |",
+             "| vehicles | config | N | greedy-construct | bilevel-ts | DRL | DRL / bilevel-ts | DRL / "
+             "greedy-construct |",
              "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         note = f" ({r['failed']} failed)" if r["failed"] else ""

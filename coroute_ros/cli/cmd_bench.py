@@ -11,7 +11,8 @@ def register(sub):
     p = sub.add_parser("bench", help="benchmark planners on the paper's experiment suites",
                        description="suites: " + "; ".join(f"{n}: {s.description}" for n, s in SUITES.items()))
     p.add_argument("--suite", default="smoke", help=f"one of {', '.join(SUITES)} (default smoke)")
-    p.add_argument("--instances", type=int, default=None, help="instances per configuration (suite default: 100, smoke 3)")
+    p.add_argument("--instances", type=int, default=None,
+                   help="instances per configuration (suite default: 100, smoke 3)")
     p.add_argument("--methods", default=None,
                    help="comma-separated registry methods with optional options, e.g. "
                         "'greedy-construct,bilevel-gls:time_limit=5,drl:samples=1024' (default: the suite's)")
@@ -21,7 +22,8 @@ def register(sub):
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1; the machine is shared)")
     p.add_argument("--map", default=None, help="a roads file (`coroute map import`): run the suite's "
                                                "configurations on that real map")
-    p.add_argument("--seed-base", type=int, default=SEED_BASE, help=f"instance k uses seed SEED_BASE+k (default {SEED_BASE})")
+    p.add_argument("--seed-base", type=int, default=SEED_BASE,
+                   help=f"instance k uses seed SEED_BASE+k (default {SEED_BASE})")
     p.add_argument("--out", default=None, help="output folder (default bench_out/<suite>)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-paper", action="store_true", help="leave the paper's numbers out of the summary")

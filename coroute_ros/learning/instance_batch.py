@@ -66,7 +66,7 @@ class InstanceBatch:
     ugv_clock0: torch.Tensor  # [B, V] s
     ugv_near_node0: torch.Tensor  # [B, V] long: task node at (or nearest) each UGV's start, for observations
     source_index: torch.Tensor  # [B] long index into `instances`
-    vehicle: torch.Tensor  # [B, K] float32 dimensionless vehicle features (learning/vehicle_features.py), 0 = the paper's
+    vehicle: torch.Tensor  # [B, K] float32 dimensionless features (learning/vehicle_features.py), 0 = the paper's
 
     def __init__(self, instances: list, tensors: dict):
         self.instances = instances  # Instance objects, or None entries for random batches built lazily

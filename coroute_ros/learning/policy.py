@@ -24,13 +24,13 @@ can be at i (wait) and when the recharge could start; for a UGV, drive time to e
 point and the waits on either side. Zero-initialised, so weights trained without them load
 unchanged (`load_compatible`).
 
-Caching: `encode(batch)` runs once per instance and returns a `PolicyCache` with every
-per-instance tensor the decoder needs (node embeddings, glimpse keys/values, logit keys, the
-UGV head's node projections, the graph mean, the flight/road time tables; the linear context
-and query projections are folded into these per-instance tensors, see PolicyCache). `logits(cache, obs)` treats the S = B * samples
-rows of the observation as queries indexed by `obs["instance_index"]`: when rows are grouped as
-row r -> instance r // samples (what `CorouteEnv.reset(batch, samples)` produces) the attention
-is a batched matmul over [B, samples, ...] views and no cache tensor is copied per sample.
+Caching: `encode(batch)` runs once per instance and returns a `PolicyCache` with every per-instance tensor the
+decoder needs (node embeddings, glimpse keys/values, logit keys, the UGV head's node projections, the graph
+mean, the flight/road time tables; the linear context and query projections are folded into these per-instance
+tensors, see PolicyCache). `logits(cache, obs)` treats the S = B * samples rows of the observation as queries
+indexed by `obs["instance_index"]`: when rows are grouped as row r -> instance r // samples (what
+`CorouteEnv.reset(batch, samples)` produces) the attention is a batched matmul over [B, samples, ...] views
+and no cache tensor is copied per sample.
 """
 from __future__ import annotations
 
@@ -102,6 +102,7 @@ class PolicyCache:
     node embeddings here, once per instance, instead of to every sample's context at every step;
     likewise the glimpse output and logit query projections are folded into the logit keys.
     The result equals the unfused computation (same parameters, same gradients)."""
+
     h: torch.Tensor  # [B, N, d] final node embeddings (zeros on padding)
     node_valid: torch.Tensor  # [B, N]
     graph_q: torch.Tensor  # [B, d] W_q (mean_i h_i W_g + b_g)
@@ -471,7 +472,9 @@ def ugv_bias_features(clock_h, fly_h, ready_h) -> torch.Tensor:
     """[..., 2] the ugv-aware inputs for legs of `fly_h` hours from `clock_h`, to nodes a UGV can
     reach at `ready_h`: the UAV's wait for it there and the delay until a recharge could start."""
     arrive = clock_h + fly_h
-    return torch.stack([(ready_h - arrive).clamp(-5.0, 5.0), 0.5 * (torch.maximum(arrive, ready_h) - clock_h).clamp(0.0, 10.0)], -1)
+    wait = (ready_h - arrive).clamp(-5.0, 5.0)
+    delay = 0.5 * (torch.maximum(arrive, ready_h) - clock_h).clamp(0.0, 10.0)
+    return torch.stack([wait, delay], -1)
 
 
 def _vehicle_of(batch, like: torch.Tensor) -> torch.Tensor:

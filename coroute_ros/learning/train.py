@@ -7,13 +7,13 @@
   policy after an epoch when a one-sided paired t-test (p < 0.05) says the policy is better on
   a fresh evaluation set.
 
-Advantages are relative ((cost - baseline) / baseline) so mixed problem sizes weigh alike.
-Adam, LR decayed x`lr_decay` per epoch. Sizes and teams are drawn per batch (a curriculum that
-starts at U15G5 and mixes in larger sizes), so one model serves U15G5..U75G25 and teams 1-1..6-4.
-Checkpoints are written atomically (storage/atomic_file.py: tmp file, fsync, rename) every few minutes, at each epoch end
-and on exit; `--resume` continues from the latest. The training curve goes to curve.csv and
-curve.png in the run folder. Under `torchrun --nproc_per_node K` the policy is wrapped in
-DistributedDataParallel (gloo on CPU, NCCL on CUDA); rank 0 validates, logs and saves.
+Advantages are relative ((cost - baseline) / baseline) so mixed problem sizes weigh alike. Adam, LR decayed
+x`lr_decay` per epoch. Sizes and teams are drawn per batch (a curriculum that starts at U15G5 and mixes in
+larger sizes), so one model serves U15G5..U75G25 and teams 1-1..6-4. Checkpoints are written atomically
+(storage/atomic_file.py: tmp file, fsync, rename) every few minutes, at each epoch end and on exit; `--resume`
+continues from the latest. The training curve goes to curve.csv and curve.png in the run folder. Under
+`torchrun --nproc_per_node K` the policy is wrapped in DistributedDataParallel (gloo on CPU, NCCL on CUDA);
+rank 0 validates, logs and saves.
 """
 from __future__ import annotations
 

@@ -49,7 +49,8 @@ def vehicle_features(battery_j, power_w, uav_speed, ugv_speed, recharge_s, linea
 def features_of(params: VehicleParams) -> list:
     """The features of one instance's vehicles (a list of floats). The battery is what lies above the
     reserve: a UAV flown with a reserve is, to the policy, a UAV with that much less battery."""
-    return vehicle_features([params.uav_battery_j * (1.0 - params.battery_reserve)], [params.uav_power_w], [params.uav_speed], [params.ugv_speed],
+    return vehicle_features([params.uav_battery_j * (1.0 - params.battery_reserve)], [params.uav_power_w],
+                            [params.uav_speed], [params.ugv_speed],
                             [params.recharge_s], [params.recharge_model == "linear"],
                             [params.recharge_min_s])[0].tolist()
 

@@ -66,6 +66,7 @@ class Commitment:
     point, the UAV lands there and goes on from it with the battery it has); `released` (UGV ->
     index of a recharge it has left for whose UAV will not come: dropped, the UGV ends that drive
     at the point and goes on from there)."""
+
     counts: dict
     converted: dict = field(default_factory=dict)
     released: dict = field(default_factory=dict)

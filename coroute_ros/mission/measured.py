@@ -181,7 +181,8 @@ def measured_state(inst, state: MissionState, plan, timelines: dict, counts: dic
         ready = max(state.time_s, predicted.ready_s + late)
         battery = max(0.0, min(battery, full_j))
         if abs(battery - predicted.battery_j) >= NOTE_BATTERY_J or abs(ready - predicted.ready_s) >= NOTE_LATE_S:
-            notes.append(f"{name} planned from the fleet's report: battery {(battery - predicted.battery_j) / 1000:+.1f} kJ, "
+            notes.append(f"{name} planned from the fleet's report: battery "
+                         f"{(battery - predicted.battery_j) / 1000:+.1f} kJ, "
                          f"{ready - predicted.ready_s:+.0f} s against the plan's prediction")
         uavs[name] = UavState(predicted.at, ready, battery)
     return MissionState(state.time_s, state.visited, uavs, dict(state.ugvs)), notes

@@ -36,6 +36,7 @@ def _transformers(projection: str):
 @dataclass(frozen=True)
 class GeoFrame:
     """The `geo` block of an instance or roads file."""
+
     origin_lat: float
     origin_lon: float
     projection: str

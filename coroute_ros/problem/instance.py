@@ -483,4 +483,5 @@ def _check_reachable(inst: Instance) -> None:
             need = nearest[inst.index(u.at)] * inst.params.energy_per_m
             if u.battery_j + 1e-6 < need:
                 raise InstanceError(f"state.uavs.{name}.battery_j",
-                                    f"{u.battery_j:.0f} J cannot reach any ground point from {u.at!r} (needs {need:.0f} J)")
+                                    f"{u.battery_j:.0f} J cannot reach any ground point from {u.at!r} (needs "
+                                    f"{need:.0f} J)")

@@ -97,7 +97,8 @@ class VehicleParams:
             value = data[name]
             if name == "recharge_model":
                 if value not in RECHARGE_MODELS:
-                    raise InstanceError(f"{field}.{name}", f"must be one of {', '.join(RECHARGE_MODELS)}, got {value!r}")
+                    raise InstanceError(f"{field}.{name}",
+                                        f"must be one of {', '.join(RECHARGE_MODELS)}, got {value!r}")
                 values[name] = value
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):

@@ -9,14 +9,13 @@ recharge pairing) is a call or a constant from here, so changing a rule means ed
 only. The one allowed twin is the batched torch environment (learning/env.py), held to the
 simulator by a randomised test.
 
-Timing, in short: a UAV leg of d metres takes d / uav_speed seconds and d * energy_per_m joules,
-and the battery may never drop below the reserve (battery_reserve x uav_battery_j; 0 by default)
-less BATTERY_SLACK_J. An aerial task must lie within half the usable range (the range the battery
-above the reserve flies) of a ground point: a UAV must be able to fly there and back. A UGV drives the shortest road path at
-ugv_speed, leaving at the end of its previous recharge. A recharge starts at the later of the UAV's
-landing and the UGV's arrival (a UGV serves one UAV at a time: its arrival already follows the end
-of its previous recharge), lasts `recharge_duration(battery on landing)` and leaves the battery
-full.
+Timing, in short: a UAV leg of d metres takes d / uav_speed seconds and d * energy_per_m joules, and the
+battery may never drop below the reserve (battery_reserve x uav_battery_j; 0 by default) less BATTERY_SLACK_J.
+An aerial task must lie within half the usable range (the range the battery above the reserve flies) of a
+ground point: a UAV must be able to fly there and back. A UGV drives the shortest road path at ugv_speed,
+leaving at the end of its previous recharge. A recharge starts at the later of the UAV's landing and the UGV's
+arrival (a UGV serves one UAV at a time: its arrival already follows the end of its previous recharge), lasts
+`recharge_duration(battery on landing)` and leaves the battery full.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Named vehicle sets: the paper's and the user-like variations the benchmarks and validation use.
 
-Each spans one axis of the training ranges of learning/vehicle_features.py (battery, UAV speed with its power, UGV speed,
-recharge time and model); `coroute bench --suite vehicles` runs them all, training validates on a
+Each spans one axis of the training ranges of learning/vehicle_features.py (battery, UAV speed with its power,
+UGV speed, recharge time and model); `coroute bench --suite vehicles` runs them all, training validates on a
 few. A name reads as what differs from the paper's vehicles."""
 from __future__ import annotations
 

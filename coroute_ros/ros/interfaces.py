@@ -216,7 +216,8 @@ def markers(instance, plan, timelines: dict, visited: set, frame_id: str, altitu
         line = instance.roads.edge_polyline_by_index(k)
         for (ax, ay), (bx, by) in zip(line, line[1:]):
             roads.points += [Point(x=float(ax), y=float(ay), z=0.0), Point(x=float(bx), y=float(by), z=0.0)]
-    for kind, mtype, rgb in (("aerial", Marker.SPHERE_LIST, (0.1, 0.1, 0.8)), ("ground", Marker.CUBE_LIST, (0.1, 0.6, 0.1))):
+    for kind, mtype, rgb in (("aerial", Marker.SPHERE_LIST, (0.1, 0.1, 0.8)), ("ground", Marker.CUBE_LIST, (0.1, 0.6,
+                                                                                                            0.1))):
         for done in (True, False):
             m = marker(f"tasks/{kind}/{'visited' if done else 'open'}", mtype, rgb, 0.25 if done else 1.0, 250.0)
             for t in instance.tasks:

@@ -17,6 +17,7 @@ VISIT, RECHARGE = "visit", "recharge"
 class Step:
     """A UAV step (`visit` a point, or `recharge` at `point` on UGV `partner`) or a UGV step
     (`recharge` UAV `partner` at `point`)."""
+
     action: str
     point: str
     partner: str | None = None

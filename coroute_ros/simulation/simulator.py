@@ -162,7 +162,8 @@ def simulate(inst: Instance, plan: Plan, check_claim: bool = True) -> SimResult:
                 u.timeline.append(StepTiming(RECHARGE, s.point, g.name, u_depart, u_arrive, start, end, u_battery))
                 visited.add(s.point)
                 g.node, g.t, g.k = point.road_node, end, g.k + 1
-                u.t, u.battery, u.k, u.landing = end, min(w.get("battery_after_j", rules.full_j), rules.full_j), u.k + 1, None
+                u.t, u.battery, u.k, u.landing = end, min(w.get("battery_after_j", rules.full_j),
+                                                          rules.full_j), u.k + 1, None
                 advance_uav(u)
                 progress = True
 
