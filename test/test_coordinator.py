@@ -146,7 +146,8 @@ def test_a_silent_agent_is_lost_after_lost_timeout_and_replanned_around():
     out = c.tick()
     assert c.model.lost == {"uav1"} and "uav1" not in c.model.projected_team()[0]
     (job,) = out.jobs
-    assert job.horizon_s == pytest.approx(720.0 + 1.5 * 240.0) and job.reason == "uav1 lost"
+    # ahead of the fleet by the replan's budget (2 s of the fleet's 240 mission s a wall s): it need not wait
+    assert job.horizon_s == pytest.approx(720.0 + 2.0 * 240.0) and job.reason == "uav1 lost"
     assert out.syncs[-1]["hold"]["revision"] == 2 and any("uav1 silent for 2.1 s" in t for _, t in out.logs)
     done = c.run_job(job)
     assert done.plans and "uav1" in done.plans[0].revision.instance.team.failed
@@ -296,3 +297,66 @@ def test_a_finished_replan_waits_for_the_fleet_state_to_show_the_hold():
     c.sleep = polls.append
     assert [p.revision.number for p in c.run_job(job).plans] == [2]
     assert len(polls) == round(c.hold_wait_s / coordinator_module.HOLD_POLL_S)
+
+
+def unheard_revision_2(persist=None):
+    """Revision 2 planned for a recharge event (a task added) while the fleet showed its hold, and
+    not yet heard of by the fleet: (coordinator, its recharge event)."""
+    c, clock = planned(persist=persist)
+    c.submit_tasks(json.dumps({**json.loads(NEW_TASK), "request_id": "late-task"}))
+    ev = recharge_event(c, 1)
+    (job,) = c.on_event(ev).jobs
+    c.on_fleet_state(fleet_state(ev["t"], [], hold={"t": job.horizon_s, "revision": 2}))
+    assert [p.revision.number for p in c.run_job(job).plans] == [2]
+    return c, ev
+
+
+def where_revision_2_starts(c):
+    """Every agent of the fleet state idle at the first step revision 2 plans anew: what it keeps."""
+    cur = c.model.current
+    return {a: {"kind": a[:3], "x": 0.0, "y": 0.0, "mode": "idle", "step": k, "steps": 9}
+            for a, k in cur.committed.items()}
+
+
+def test_a_revision_the_fleet_can_still_take_late_is_kept_and_no_replan_builds_on_it_meanwhile():
+    c, ev = unheard_revision_2()
+    late = {"t": ev["end_s"] + 5.0, "revision": 1, "agents": where_revision_2_starts(c), "hold": None}
+    out = c.on_fleet_state(late)  # past the horizon on revision 1, but nothing flown that revision 2 changes
+    assert c.model.current.number == 2 and not out.logs and [s.revision.number for s in c.model.superseded] == [1]
+    c.submit_tasks(json.dumps({"op": "add", "tasks": [{"id": "n1", "kind": "aerial", "x": 7300.0, "y": 9300.0}]}))
+    answered = c.on_event({**recharge_event(c, 2, "uav1"), "t": ev["end_s"] + 6.0, "end_s": ev["end_s"] + 600.0,
+                           "revision": 1})
+    assert not answered.jobs and answered.syncs[-1]["answer"]["hold_s"] is None  # revision 2 may never be flown
+    c.on_fleet_state({**late, "revision": 2})  # it is: nothing to go back to, the change waits for the next event
+    assert not c.model.superseded and c.model.has_pending()
+    (job,) = c.on_event({**recharge_event(c, 3, "uav1"), "t": ev["end_s"] + 7.0, "end_s": ev["end_s"] + 700.0,
+                         "revision": 2}).jobs
+    assert c.hold["revision"] == 3
+
+
+def test_a_restarted_planner_still_drops_the_revision_the_fleet_refused():
+    """The refusal comes after a restart: the state file kept the revision before (and what the refused
+    one folded in), so the planner goes back to it and numbers the next revision after the refused one."""
+    saved = []
+    c, ev = unheard_revision_2(persist=saved.append)
+    state = json.loads(json.dumps(saved[-1]))
+    assert state["last_number"] == 2 and [s["revision"]["number"] for s in state["superseded"]] == [1]
+    again = MissionCoordinator.from_dict(state, PlannerSettings(method="greedy-construct"))
+    assert again.model.to_dict() == MissionModel.from_dict(json.loads(json.dumps(again.model.to_dict()))).to_dict()
+    again.start()
+    refusal = {"run": "f1", "seq": 2, "type": "violation", "t": ev["end_s"] + 300.0, "agent": "uav0",
+               "rule": "plan_rewrites_history", "message": "revision 2 changes steps uav0 has done; revision refused",
+               "refused": 2, "revision": 1}
+    out = again.on_event(refusal)
+    m = again.model
+    assert m.current.number == 1 and out.syncs[-1]["revision"] == 1 and out.syncs[-1]["hold"] is None
+    assert [c.msg.request_id for c in m.pending] == ["late-task"] and "n0" not in {t.id for t in m.tasks}
+    assert any(level == "warning" and "dropped revision(s) 2" in t for level, t in out.logs)
+    assert any("revision(s) 2 dropped" in n for n in again.status()["notes"])
+    back = MissionModel.from_dict(json.loads(json.dumps(m.to_dict())))
+    assert back.next_number() == 3 and not back.superseded and [c.msg.request_id for c in back.pending] == ["late-task"]
+    (job,) = again.on_event({**recharge_event(again, 3, "uav1"), "revision": 1, "t": ev["end_s"] + 310.0,
+                             "end_s": ev["end_s"] + 900.0}).jobs
+    done = again.run_job(job)
+    assert [p.revision.number for p in done.plans] == [3]
+    assert [(r["request_id"], r["revision"]) for r in done.results] == [("late-task", 3)]

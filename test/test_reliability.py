@@ -7,7 +7,8 @@ import math
 
 import pytest
 
-from coroute_ros.mission.coordinator import MissionCoordinator
+from coroute_ros.bench.in_process import InProcessMission
+from coroute_ros.mission.coordinator import MissionCoordinator, PlannerSettings
 from coroute_ros.mission.fleet import WAITING, Fleet, fleet_from_dict, fleet_to_dict
 from coroute_ros.mission.model import MissionModel
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
@@ -135,3 +136,82 @@ def test_fleet_record_survives_a_restart():
         f.advance(math.inf)
     assert f.executed().to_dict() == ref.executed().to_dict()
     assert simulate(f.instance, f.executed()).feasible
+
+
+TICK_S = 30.0  # mission seconds the fleet flies between two looks of the coordinator
+SPEEDUP = 240.0  # mission seconds per second of the coordinator's clock (its fleet-speed estimate)
+NEW_TASK = json.dumps({"op": "add", "request_id": "late-task",
+                       "tasks": [{"id": "n0", "kind": "aerial", "x": 7200.0, "y": 9400.0}]})
+
+
+def fly(mission, ticks=4000):
+    """Fly on as the mock fleet and the planner node do: the fleet's events and state to the
+    coordinator after every tick, each replan it asks for run and handed to the fleet at its
+    horizon; until the verdict, or nothing moves any more."""
+    coord, f = mission.coord, mission.fleet
+    results, idle = [], 0
+    for _ in range(ticks):
+        evs = f.advance(f.t + TICK_S)
+        out = mission.tell(evs)
+        out.extend(mission.look())
+        results += out.results
+        for _job, done, _seconds, _problems in mission.run_jobs(out.jobs):
+            results += done.results
+        idle = idle + 1 if f.stalled() and not out.jobs and not evs else 0
+        if (f.stalled() and coord.verdict is not None) or idle > 5:
+            break
+    return results
+
+
+@pytest.mark.parametrize("refusal_heard", [True, False])
+def test_a_revision_the_fleet_gave_up_holding_for_is_dropped_and_its_task_flown_from_where_the_fleet_is(
+        refusal_heard):
+    """The fleet holds at a recharge's end for revision 2 (a task was added); the link drops, the
+    fleet's hold_timeout passes and it flies on with revision 1; revision 2 arrives late and is
+    refused (it rewrites steps flown meanwhile). The planner drops it, queues its task again and
+    replans from revision 1, as the fleet flies it: the task is flown and the mission completes.
+    The planner learns it from the fleet's refusal, or (a fleet that does not report it) from its
+    state: an agent at a step that revision 2 changes."""
+    flying = []
+    coord = MissionCoordinator(MissionModel(generate(15, 5, 2, 1, seed=1)),
+                               PlannerSettings(method="greedy-construct", energy_margin=0.0),
+                               clock=lambda: flying[0].fleet.t / SPEEDUP if flying else 0.0)
+    coord.hold_wait_s = 0.0
+    mission = InProcessMission(coord)
+    flying.append(mission)
+    f = mission.fleet
+    while True:  # to the first recharge, with a task queued when it starts
+        evs = f.advance(f.t + TICK_S)
+        if any(e.type == "recharge_start" for e in evs):
+            break
+        mission.tell(evs)
+        mission.look()
+    assert coord.submit_tasks(NEW_TASK).results[0]["status"] == "queued"
+    (job,) = mission.tell(evs).jobs
+    horizon = job.horizon_s
+    # the fleet shows its hold, then the link drops: revision 2 is planned but does not reach the fleet
+    coord.on_fleet_state({**f.state_report(), "hold": {"t": horizon, "revision": 2}})
+    assert [p.revision.number for p in coord.run_job(job).plans] == [2]
+    unheard = []
+    while f.next_event_time() is not None and f.next_event_time() < horizon - 1e-3:
+        unheard += f.advance(horizon, before=True)
+    while f.t < horizon + 1800.0:  # hold_timeout: the fleet flies on with revision 1 (BROKEN PROMISE)
+        unheard += f.advance(f.t + TICK_S)
+    assert f.revision == 1
+    # the link is back: revision 2 arrives late and is refused, the fleet's events come in order
+    rev = coord.model.current
+    problems = f.load(rev.instance, rev.plan, rev.effective_s, rev.committed, rev.number)
+    assert problems and {p["rule"] for p in problems} == {"plan_rewrites_history"} and f.revision == 1
+    if not refusal_heard:
+        f._pending_events = [e for e in f._pending_events if e.type != "violation"]
+    mission.tell(unheard)
+    results = fly(mission)
+    assert "n0" in f.visited(), "the new task was never flown"
+    assert coord.verdict == {"complete": True, "reason": None}
+    assert f.revision == coord.model.current.number > 2  # numbered after the one the fleet refused
+    assert any("revision(s) 2 dropped" in n for n in coord.model.notes), coord.model.notes
+    (folded,) = [r for r in results if r.get("request_id") == "late-task"]  # folded again, into the one flown
+    assert folded["status"] == "folded" and folded["revision"] == f.revision
+    assert not coord.model.superseded  # the fleet flies the current revision: nothing to go back to
+    res = simulate(f.instance, f.executed_for_check())
+    assert res.feasible, res.violations

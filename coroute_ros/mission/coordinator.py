@@ -27,6 +27,7 @@ from ..planners.contract import fallback_plan
 from ..planners.defaults import FALLBACK_METHOD, node_defaults
 from ..problem.errors import InputError
 from ..problem.rules import rules_of
+from .fleet import keeps_history
 from .link import EventInbox, new_run_id, sync_message
 from .measured import WorldEstimate
 from .messages import MessageError, request_id_of
@@ -39,6 +40,7 @@ BOOKKEEPING_SHARE = 0.1  # of replan_time_budget kept for the whole-mission chec
 FLEET_CLOCK_WINDOW_S = 5.0  # wall seconds of fleet-state samples the fleet's speed is measured over
 HOLD_WAIT_S = 1.0  # wall seconds a finished replan waits for the fleet state to show the hold
 HOLD_POLL_S = 0.02
+HOLD_LEAD_S = 1.5  # wall seconds at least between the fleet and the hold of a replan started on our own
 ALARM_STEP = 0.02  # the watch replans again for the same landing once its forecast is this share of the battery worse
 WORLD_MOVED = 0.03  # a measured energy per metre this far from the plan's replans at the next recharge event
 
@@ -160,6 +162,8 @@ class MissionCoordinator:
         self._steps = {}  # agent -> last step index the fleet reported
         self._fleet_seen = None  # wall time of the last fleet state
         self._lost_replan_rev = None  # revision at which we last replanned on our own for lost agents
+        self._refusal = None  # (refused, flown) revision numbers of a refusal heard while a replan ran
+        self._replan_due = None  # (reason, wall time): replan at once, from a fleet state fresher than that
         self.estimate = WorldEstimate()  # the vehicles as the fleet's reports show them
         self.forecasts = []  # the watch's latest landing forecasts
         self._watched_rev = None  # revision the watch last replanned (once a revision)
@@ -301,10 +305,12 @@ class MissionCoordinator:
         (kind, x, y, mode, step, steps, battery_j), hold, stalled. Unreadable ones are ignored. The
         watch looks at every readable one (its replan comes in the outbox)."""
         now = self.clock() if now is None else now
+        out = Outbox()
         try:
             d = json.loads(state) if isinstance(state, (str, bytes)) else state
             self.sim_t = float(d.get("t", self.sim_t))
             self.fleet_state = d
+            self._fleet_flies(d.get("revision"), out, d)  # first: a dropped revision's steps are read as the fleet's
             timeout = float(self.settings.lost_timeout)
             if self._fleet_seen is None or now - self._fleet_seen > 0.5 * timeout:
                 for name in self._last_seen:  # no fleet yet, or the link to it was down: nobody could report
@@ -318,7 +324,6 @@ class MissionCoordinator:
                 self._progress(cur, name, a, d.get("revision"))
         except (ValueError, TypeError, AttributeError, KeyError):
             return Outbox()
-        out = Outbox()
         self._watch(out)  # at the fleet's own rate: a leg lasts minutes, a status period may be more at speed
         return out
 
@@ -346,7 +351,13 @@ class MissionCoordinator:
         """Every status period: lost agents, a fleet that can move no more, the status, the markers."""
         now = self.clock() if now is None else now
         out = Outbox()
+        if self._refusal is not None and not self.planning:
+            self._take_refusal(*self._refusal, out)
         self._check_lost(now, out)
+        if self._replan_due is not None and not self.model.has_pending():
+            self._replan_due = None  # nothing to fold in (a dropped watch replan: the watch looks again)
+        if self._replan_due is not None and self._fleet_seen is not None and self._fleet_seen >= self._replan_due[1]:
+            self._replan_now(self._replan_due[0], out)  # waits for the fleet's speed, seen since the drop
         fs = self.fleet_state or {}
         if (self.verdict is None and fs.get("stalled") and fs.get("revision") == self._current_number()
                 and not self.planning):
@@ -435,10 +446,15 @@ class MissionCoordinator:
         cur = self.model.current
         if cur is None or self.planning or self.complete or not (force or self.model.has_pending()):
             return
+        fs = self.fleet_state or {}
+        if self._fleet_behind(fs.get("revision"), fs.get("t")):
+            return  # a replan on a revision the fleet may never take: once it takes it, or that one is dropped
         speed = self.fleet_speed()
         if speed is None:
             return  # e.g. just restarted: without the fleet's speed the hold could land in its past; next period
-        hold = self.sim_t + max(60.0, 1.5 * speed)
+        # far enough ahead that the replan is in before the fleet gets there (it takes its budget at most): a fleet
+        # with a short hold_timeout that had to wait for it would give up and fly past
+        hold = self.sim_t + max(60.0, max(HOLD_LEAD_S, float(self.settings.replan_time_budget)) * speed)
         self._lost_replan_rev = cur.number
         self._start_replan(hold, reason, out)
         out.status = True
@@ -448,6 +464,7 @@ class MissionCoordinator:
         before it is sent, so a planner restarted from its state knows to release the fleet."""
         self.planning = True
         self.horizon_s = horizon_s
+        self._replan_due = None
         self.hold = {"t": horizon_s, "revision": self._next_rev(), "reason": reason}
         self.save()
         out.syncs.append(self._sync())
@@ -508,8 +525,18 @@ class MissionCoordinator:
 
     def _handle_event(self, ev: dict, etype: str, out: Outbox):
         self.report_event(ev)
+        self._fleet_flies(ev.get("revision"), out)
         if etype == "violation":
             out.log("error", f"fleet reports a broken rule: {ev.get('agent')}: {ev.get('rule')}: {ev.get('message')}")
+            if ev.get("rule") == "plan_rewrites_history":
+                self._refused(ev, out)
+        if etype == "hold_broken":
+            hold = ev.get("hold") if isinstance(ev.get("hold"), dict) else {}
+            t = hold.get("t") if isinstance(hold.get("t"), (int, float)) else ev["t"]
+            said = (f"the fleet gave up holding at {t / 60:.1f} min for revision {hold.get('revision')} (its "
+                    f"hold_timeout) and flies revision {ev.get('revision')} on")
+            out.log("warning", said)
+            self.model.notes.append(said)
         if etype == "battery_depleted" and isinstance(ev.get("agent"), str):
             name = ev["agent"]
             if self.model.mark_lost(name, f"down at ({ev.get('x', 0.0):.0f}, {ev.get('y', 0.0):.0f}): its battery "
@@ -528,13 +555,15 @@ class MissionCoordinator:
         cur = self.model.current
         hold = None
         gave_up = ev["type"] == "routes_done" and self._failed_at is not None and abs(self._failed_at - ev["t"]) < 1e-6
-        if cur is not None and not self.planning and not gave_up and (self.model.has_pending() or self._world_moved()):
+        behind = self._fleet_behind(ev.get("revision"), ev["t"])  # a replan would build on a revision it may not take
+        if (cur is not None and not self.planning and not gave_up and not behind
+                and (self.model.has_pending() or self._world_moved())):
             if ev["type"] == "recharge_start":
                 # the fleet times the recharge through the kernel; without end_s, the longest one can last
                 hold = float(ev.get("end_s", ev["t"] + rules_of(self.model.base).longest_recharge_s))
             else:
                 hold = float(ev["t"])
-        self.answer = {"event": ev.get("seq"), "hold_s": hold, "revision": None if hold is None else cur.number + 1}
+        self.answer = {"event": ev.get("seq"), "hold_s": hold, "revision": None if hold is None else self._next_rev()}
         if ev["type"] == "routes_done" and hold is None and not self.planning:
             self._decide_end(out)
         if hold is not None:
@@ -542,6 +571,78 @@ class MissionCoordinator:
         else:
             self.save()
             out.syncs.append(self._sync())
+        out.status = True
+
+    # ---- a revision the fleet cannot take ---------------------------------------------------------
+    def _fleet_behind(self, revision, t) -> bool:
+        """The fleet, at mission time `t` on `revision`, is past the current revision's horizon without
+        it, and the current revision superseded the one it flies: it may never take the current one."""
+        cur = self.model.current
+        return (cur is not None and isinstance(revision, int) and revision < cur.number
+                and isinstance(t, (int, float)) and t > cur.effective_s + 1e-3
+                and self.model.superseded_revision(revision) is not None)
+
+    def _fleet_flies(self, revision, out: Outbox, state: dict | None = None):
+        """The fleet says it flies `revision` (an event's or a fleet state's): the revisions before it
+        are not needed any more. With `state` (a fleet state), a newer current revision is dropped
+        when some agent has done or started a step it changes: the fleet can never take it."""
+        if not isinstance(revision, int) or isinstance(revision, bool):
+            return
+        m = self.model
+        m.flown(revision)
+        cur, flown = m.current, m.superseded_revision(revision)
+        if state is None or flown is None or self.planning:
+            return
+        routes, new = {**flown.plan.uavs, **flown.plan.ugvs}, {**cur.plan.uavs, **cur.plan.ugvs}
+        for name, a in (state.get("agents") or {}).items():
+            if (name not in routes or name not in new or name in cur.instance.team.failed
+                    or not {"step", "mode"} <= set(a)):
+                continue
+            kind = "uav" if name in flown.plan.uavs else "ugv"
+            if not keeps_history(kind, str(a.get("mode")), int(a.get("step", 0)), routes[name], new[name]):
+                self._drop_to(revision, f"{name} flew on with revision {revision} past revision {cur.number}'s "
+                                        f"horizon ({cur.effective_s / 60:.1f} min): it is at step {a.get('step')} "
+                                        f"({a.get('mode')}), which revision {cur.number} changes", out)
+                return
+
+    def _refused(self, ev: dict, out: Outbox):
+        """The fleet refused a revision that rewrites steps it has done: its violation names the revision
+        refused and the one it flies on (a fleet that names neither: the current one, and the one its
+        state shows)."""
+        cur = self.model.current
+        if cur is None:
+            return
+        refused = ev.get("refused", cur.number)
+        flown = ev.get("revision", (self.fleet_state or {}).get("revision"))
+        if self.planning:
+            self._refusal = (refused, flown)  # the replan under way reads the model: taken at the next tick
+        else:
+            self._take_refusal(refused, flown, out)
+
+    def _take_refusal(self, refused, flown, out: Outbox):
+        self._refusal = None
+        cur = self.model.current
+        if (cur is None or refused != cur.number or not isinstance(flown, int)
+                or self.model.superseded_revision(flown) is None):
+            return  # an older revision's refusal, or one flown on from a revision we no longer have
+        self._drop_to(flown, f"the fleet refused revision {refused} (it rewrites steps flown meanwhile)", out)
+
+    def _drop_to(self, revision: int, why: str, out: Outbox):
+        """Go back to the revision the fleet flies and replan from it, as it flies it: at once, a little
+        ahead of the fleet (once its speed is seen again), or at its next recharge event."""
+        dropped = self.model.drop_to(revision, why)
+        if not dropped:
+            return
+        out.log("warning", f"dropped revision(s) {', '.join(map(str, dropped))}: {why}; their changes are queued "
+                           f"again and replanned from revision {revision}, which the fleet flies")
+        self.hold = None  # the fleet is not to wait for a dropped revision
+        self._planned_epm = None  # (the dropped revision's)
+        self._steps = {}  # steps the fleet reported are read again against the revision it flies
+        self._lost_replan_rev = self._watched_rev = None
+        self._replan_due = (f"revision {dropped[-1]} dropped: the fleet flies revision {revision}", self.clock())
+        self.save()
+        out.syncs.append(self._sync())
+        out.markers.append(MarkerRefresh(self.model.current, set(self.model.reported_visited), self.sim_t))
         out.status = True
 
     def _world_moved(self) -> bool:
@@ -729,7 +830,7 @@ class MissionCoordinator:
         return PlanRelease(rev, self.model.team.to_dict(), visited)
 
     def _next_rev(self) -> int:
-        return self._current_number() + 1
+        return self.model.next_number()
 
     def _current_number(self) -> int:
         cur = self.model.current

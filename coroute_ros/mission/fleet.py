@@ -96,6 +96,8 @@ class Fleet:
         done or is doing is refused as a whole (the old plan goes on); returns the problems found."""
         problems = []
         routes = {}
+        # a refusal says which revision it refuses and which one the fleet flies on (the planner replans from that)
+        refused = {"refused": self.revision + 1 if revision is None else revision, "revision": self.revision}
         if self.instance is None:  # the vehicles as they are: later instances may carry the planner's estimates
             self.vehicle_rules = rules_of(instance)
         for name in instance.team.failed:  # the planner has given up on them: they stop (after a recharge under way)
@@ -105,19 +107,14 @@ class Fleet:
             route = list((plan.uavs if kind == "uav" else plan.ugvs).get(name, []))
             routes[name] = (kind, route)
             a = self.agents.get(name)
-            if a is not None and not a.dead and not a.dying:
-                done = a.k + (0 if a.mode == IDLE else 1)
-                if _releasable(a) and [_key(s) for s in route[:a.k]] == [_key(s) for s in a.route[:a.k]]:
-                    if a.kind == "ugv" or (len(route) > a.k and route[a.k].point == a.route[a.k].point):
-                        continue  # a recharge not started yet may be given up (UAV: same point, visit or other UGV)
-                if [_key(s) for s in route[:done]] != [_key(s) for s in a.route[:done]]:
-                    problems.append(self._violate(a, "plan_rewrites_history",
-                                                  f"revision {revision} changes steps {name} has done or is doing "
-                                                  f"(step {a.k}, {a.mode}); revision refused"))
+            if a is not None and not a.dead and not a.dying and not keeps_history(a.kind, a.mode, a.k, a.route, route):
+                problems.append(self._violate(a, "plan_rewrites_history",
+                                              f"revision {revision} changes steps {name} has done or is doing "
+                                              f"(step {a.k}, {a.mode}); revision refused", **refused))
         for name, a in self.agents.items():
             if name not in routes:
                 problems.append(self._violate(a, "agent_dropped", f"revision {revision} has no route for {name}; "
-                                              "revision refused"))
+                                              "revision refused", **refused))
         if problems and self.instance is not None:
             return problems
         for name, (kind, route) in routes.items():
@@ -386,13 +383,11 @@ class Fleet:
         if a.dying:
             a.dead, a.dying = True, False
 
-    def _violate(self, a: Agent, rule: str, message: str, evs: list | None = None):
+    def _violate(self, a: Agent, rule: str, message: str, evs: list | None = None, **data):
         v = {"t": self.t, "agent": a.name, "rule": rule, "message": message}
         self.violations.append(v)
-        if evs is not None:
-            evs.append(Event(self.t, "violation", a.name, {"rule": rule, "message": message}))
-        else:
-            self._pending_events.append(Event(self.t, "violation", a.name, {"rule": rule, "message": message}))
+        event = Event(self.t, "violation", a.name, {"rule": rule, "message": message, **data})
+        (self._pending_events if evs is None else evs).append(event)
         return v
 
     # ---- observation ------------------------------------------------------------------------------
@@ -479,7 +474,24 @@ class Fleet:
 
 def _releasable(a: Agent) -> bool:
     """Is the agent bound for a recharge it has not started (flying or driving to it, or waiting there)?"""
-    return (a.mode in (FLYING, DRIVING, WAITING) and a.k < len(a.route) and a.route[a.k].action == RECHARGE)
+    return _bound_for_recharge(a.mode, a.k, a.route)
+
+
+def _bound_for_recharge(mode: str, k: int, route: list) -> bool:
+    return mode in (FLYING, DRIVING, WAITING) and k < len(route) and route[k].action == RECHARGE
+
+
+def keeps_history(kind: str, mode: str, k: int, route: list, new_route: list) -> bool:
+    """Does the fleet take `new_route` for an agent at step `k` of `route`, in `mode` (the modes of
+    its state message)? Only if it keeps every step done or under way, but for a recharge not
+    started yet, which may be given up (a UAV's: for a visit of that point, or a recharge there on
+    another UGV). The planner reads the fleet's state by this rule too: a revision it breaks for
+    some agent is one the fleet can never take."""
+    if _bound_for_recharge(mode, k, route) and [_key(s) for s in new_route[:k]] == [_key(s) for s in route[:k]]:
+        if kind == "ugv" or (len(new_route) > k and new_route[k].point == route[k].point):
+            return True
+    done = k + (0 if mode == IDLE else 1)
+    return [_key(s) for s in new_route[:done]] == [_key(s) for s in route[:done]]
 
 
 AGENT_FIELDS = ("name", "kind", "x", "y", "t_free", "k", "mode", "floor_from", "floor_s", "battery", "node", "t0",

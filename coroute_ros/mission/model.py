@@ -7,6 +7,8 @@
   (docs/PROBLEM.md section 3) at the horizon, built from the committed prefixes of the current plan.
 - `accept(job, plan)` joins committed prefixes and the new plan into the whole-mission plan, and
   makes it current only if `simulate()` finds both the new part and the whole mission feasible.
+- `drop_to(number)` goes back to an earlier revision that the fleet flies on, when it cannot take
+  the ones after it (it went past their horizon without them): their changes are queued again.
 
 The whole-mission instance (`mission_instance`) holds every task and every agent that has been in
 the team; agents that joined later start at the depot at their join time (a `state` at time 0), so
@@ -77,6 +79,22 @@ class Revision:
     new_tasks: tuple = ()
 
 
+@dataclass
+class Superseded:
+    """A revision that a later one superseded before the fleet was seen flying the later one, with
+    the mission as it was then: what `drop_to` goes back to."""
+
+    revision: Revision
+    tasks: list
+    team: Team
+    joined: dict
+    retired: set
+    all_uavs: list
+    all_ugvs: list
+    waited: bool
+    folded: list  # Change: what the revision after it folded in (queued again when it is dropped)
+
+
 class MissionModel:
     def __init__(self, base: Instance):
         if base.state is not None:
@@ -94,6 +112,10 @@ class MissionModel:
         self._seq = 0
         self.current: Revision | None = None
         self.history: list = []  # Revision: the first and the last HISTORY_KEEP (memory stays flat)
+        # Superseded, oldest first: the revisions before the current one down to the one the fleet was last
+        # seen flying (at most HISTORY_KEEP); `flown` forgets them as the fleet takes the later ones
+        self.superseded: list = []
+        self.last_number = 0  # the highest revision number given out, a dropped one's too: the next is above it
         self.replans = 0  # revisions after the first
         self.waited = False  # some agent has waited in the realistic timeline: no whole-mission time claim
         self.last_refusal: dict | None = None
@@ -327,6 +349,12 @@ class MissionModel:
         with self.lock:
             return bool(self.pending)
 
+    def next_number(self) -> int:
+        """The number of the next revision: above every one given out, so a fleet that has seen a
+        dropped one still takes it."""
+        with self.lock:
+            return max(self.last_number, 0 if self.current is None else self.current.number) + 1
+
     def prepare(self, horizon_s: float, report: dict | None = None, estimate=None) -> Job:
         """A planning job folding every queued change in at `horizon_s`; InputError if the result
         is not a valid instance (the changes stay queued). `report` (the fleet state message) and
@@ -408,8 +436,8 @@ class MissionModel:
             if params.battery_reserve < self.base.params.battery_reserve:  # the whole mission keeps what it can
                 full = dataclasses.replace(full, params=self.base.params.with_reserve(params.battery_reserve))
             retired = set(self.retired) | (set(self.team.uavs) - set(uavs)) | (set(self.team.ugvs) - set(ugvs))
-            return Job(cur.number + 1, horizon_s, plan_inst, counts, last_seq, team, task_list, joined, retired, notes,
-                       com, pplan, ptl, full, measured)
+            return Job(self.next_number(), horizon_s, plan_inst, counts, last_seq, team, task_list, joined, retired,
+                       notes, com, pplan, ptl, full, measured)
 
     @staticmethod
     def _within_reach(state: MissionState, params, whole: Instance, notes: list) -> MissionState:
@@ -525,6 +553,11 @@ class MissionModel:
             whole.mission_time_s = wres.mission_time_s if not waited else None
             whole.timings = {a: [t.as_dict() for t in tl] for a, tl in timelines.items()}
             old_ids = {t.id for t in self.tasks}
+            if cur is not None:
+                self.superseded.append(Superseded(cur, list(self.tasks), self.team, dict(self.joined),
+                                                  set(self.retired), list(self.all_uavs), list(self.all_ugvs),
+                                                  self.waited, [c for c in self.pending if c.seq <= job.last_seq]))
+                del self.superseded[:-HISTORY_KEEP]
             rev = Revision(job.revision, job.horizon_s, whole, whole_inst, dict(job.counts), mission,
                            timelines, latency_s, method, tuple(t.id for t in job.tasks if t.id not in old_ids))
             # fold the changes in
@@ -547,12 +580,50 @@ class MissionModel:
                 for key in _CACHED:
                     cur.instance.__dict__.pop(key, None)
             self.current = rev
+            self.last_number = max(self.last_number, rev.number)
             self.history.append(rev)
             if len(self.history) > HISTORY_KEEP + 1:
                 del self.history[1:-HISTORY_KEEP]
             if cur is not None:
                 self.replans += 1
             return rev
+
+    def flown(self, number: int):
+        """The fleet is seen flying revision `number`: it never goes back to an earlier one."""
+        with self.lock:
+            self.superseded = [s for s in self.superseded if s.revision.number >= number]
+
+    def superseded_revision(self, number: int) -> Revision | None:
+        """Revision `number` if the current one superseded it (directly or through others) and the
+        fleet may still fly it."""
+        with self.lock:
+            return next((s.revision for s in self.superseded if s.revision.number == number), None)
+
+    def drop_to(self, number: int, reason: str) -> list:
+        """Go back to revision `number` (see `superseded_revision`), which the fleet flies on: every
+        revision after it is dropped and the changes they folded in are queued again, first, with
+        their request ids. Returns the numbers dropped; the next revision is numbered above them."""
+        with self.lock:
+            if self.superseded_revision(number) is None:
+                return []
+            dropped = []
+            while self.current.number != number:
+                s = self.superseded.pop()
+                dropped.append(self.current.number)
+                if self.history and self.history[-1] is self.current:
+                    self.history.pop()
+                self.current = s.revision
+                if not self.history or self.history[-1] is not s.revision:
+                    self.history.append(s.revision)
+                self.tasks, self.team, self.joined, self.retired = s.tasks, s.team, s.joined, s.retired
+                self.all_uavs, self.all_ugvs, self.waited = s.all_uavs, s.all_ugvs, s.waited
+                self.pending = s.folded + self.pending
+            self.folded = []
+            dropped.reverse()
+            self.notes.append(f"revision(s) {', '.join(map(str, dropped))} dropped: {reason}; their changes are "
+                              f"queued again and planned from revision {number}, which the fleet flies")
+            del self.notes[:-NOTES_KEEP]
+            return dropped
 
     def replan_failed(self, job: Job, reason: str):
         with self.lock:
@@ -625,11 +696,12 @@ class MissionModel:
                 "progress": dict(self.progress), "error": self.error, "replans": self.replans,
                 "waited": self.waited,
                 "notes": self.notes[-20:],
-                "revision": None if cur is None else {
-                    "number": cur.number, "effective_s": cur.effective_s, "committed": cur.committed,
-                    "instance": cur.instance.to_dict(), "plan": cur.plan.to_dict(), "method": cur.method,
-                    "latency_s": cur.latency_s, "mission_time_s": float(cur.mission_time_s),
-                    "timelines": {a: [_timing_dict(t) for t in tl] for a, tl in cur.timelines.items()}},
+                "revision": None if cur is None else _revision_dict(cur),
+                "last_number": self.last_number,
+                "superseded": [{"revision": _revision_dict(s.revision), "tasks": [t.to_dict() for t in s.tasks],
+                                "team": s.team.to_dict(), "joined": s.joined, "retired": sorted(s.retired),
+                                "all_uavs": s.all_uavs, "all_ugvs": s.all_ugvs, "waited": s.waited,
+                                "folded": [_change_dict(c) for c in s.folded]} for s in self.superseded],
                 "pending": [_change_dict(c) for c in self.pending],
             }
 
@@ -652,20 +724,19 @@ class MissionModel:
         m.notes = list(d.get("notes", []))
         r = d.get("revision")
         if r is not None:
-            inst = Instance.from_dict(r["instance"])
-            plan = Plan.from_dict(r["plan"])
-            res = simulate(inst, plan)
-            if not res.feasible:
-                raise InputError("state_file", f"the saved plan is infeasible: {res.violations[0]}")
-            # the realistic timelines as planned (with the waits the whole-mission recompute cannot show)
-            timelines = res.timelines
-            if isinstance(r.get("timelines"), dict):
-                timelines = {a: [StepTiming(**t) for t in tl] for a, tl in r["timelines"].items()}
-            m.current = Revision(r["number"], r["effective_s"], plan, inst, r["committed"],
-                                 float(r.get("mission_time_s", res.mission_time_s)), timelines,
-                                 r.get("latency_s", 0.0), r.get("method", ""))
-            plan.timings = {a: [t.as_dict() for t in tl] for a, tl in timelines.items()}
+            m.current = _revision_from_dict(r)
             m.history.append(m.current)
+        m.last_number = int(d.get("last_number", 0 if m.current is None else m.current.number))
+        for s in d.get("superseded", []):  # their folded changes are older than the pending ones: numbered first
+            tasks = Instance.from_dict({**d["base"], "tasks": s["tasks"]}).tasks
+            folded = []
+            for c in s["folded"]:
+                m._seq += 1
+                folded.append(Change(m._seq, c["kind"], m._change_message(c), time.time()))
+            m.superseded.append(Superseded(_revision_from_dict(s["revision"]), tasks,
+                                           Team(tuple(s["team"]["uavs"]), tuple(s["team"]["ugvs"])),
+                                           {k: float(v) for k, v in s["joined"].items()}, set(s["retired"]),
+                                           list(s["all_uavs"]), list(s["all_ugvs"]), bool(s["waited"]), folded))
         for c in d.get("pending", []):
             text = c["text"]
             try:
@@ -673,6 +744,40 @@ class MissionModel:
             except InputError:
                 pass
         return m
+
+    def _change_message(self, c: dict):
+        """The message of a saved change that was folded in already (checked then: not again)."""
+        if c["kind"] == "team":
+            return parse_team_message(c["text"])
+        msg = parse_task_message(c["text"])
+        if msg.op == "add":
+            tasks = tuple(self._task_from_spec(spec, f"tasks[{i}]") for i, spec in enumerate(msg.tasks))
+            msg = TaskMessage("add", tasks, request_id=msg.request_id)
+        return msg
+
+
+def _revision_dict(rev: Revision) -> dict:
+    return {"number": rev.number, "effective_s": rev.effective_s, "committed": rev.committed,
+            "instance": rev.instance.to_dict(), "plan": rev.plan.to_dict(), "method": rev.method,
+            "latency_s": rev.latency_s, "mission_time_s": float(rev.mission_time_s),
+            "timelines": {a: [_timing_dict(t) for t in tl] for a, tl in rev.timelines.items()}}
+
+
+def _revision_from_dict(r: dict) -> Revision:
+    inst = Instance.from_dict(r["instance"])
+    plan = Plan.from_dict(r["plan"])
+    res = simulate(inst, plan)
+    if not res.feasible:
+        raise InputError("state_file", f"the saved plan is infeasible: {res.violations[0]}")
+    # the realistic timelines as planned (with the waits the whole-mission recompute cannot show)
+    timelines = res.timelines
+    if isinstance(r.get("timelines"), dict):
+        timelines = {a: [StepTiming(**t) for t in tl] for a, tl in r["timelines"].items()}
+    rev = Revision(r["number"], r["effective_s"], plan, inst, r["committed"],
+                   float(r.get("mission_time_s", res.mission_time_s)), timelines, r.get("latency_s", 0.0),
+                   r.get("method", ""))
+    plan.timings = {a: [t.as_dict() for t in tl] for a, tl in timelines.items()}
+    return rev
 
 
 def _timing_dict(t: StepTiming) -> dict:

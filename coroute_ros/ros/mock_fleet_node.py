@@ -162,7 +162,11 @@ class MockFleetNode(Node):
             problems = self.fleet.load(inst, plan, float(d["effective_s"]), d.get("committed", {}), rev)
             for p in problems:
                 self.get_logger().error(f"BROKEN RULE {p['agent']}: {p['rule']}: {p['message']}")
-            self.get_logger().info(f"revision {rev} loaded at {self.fleet.t / 60:.1f} min")
+            if problems:  # the violations go to the planner as events: it replans from the revision flown
+                self.get_logger().error(f"revision {rev} refused at {self.fleet.t / 60:.1f} min; flying revision "
+                                        f"{self.fleet.revision} on")
+            else:
+                self.get_logger().info(f"revision {rev} loaded at {self.fleet.t / 60:.1f} min")
         if self.hold is not None and rev >= self.hold["revision"]:
             self.hold = None
         self._save(force=True)
@@ -235,10 +239,15 @@ class MockFleetNode(Node):
                 return
         target = self.fleet.t + dt * self.get_parameter("speedup").value
         before = False
+        out = []
         if self.hold is not None:
             if now > self.hold["deadline"]:
                 self.get_logger().error(f"BROKEN PROMISE: revision {self.hold['revision']} did not arrive in "
                                         f"{self.get_parameter('hold_timeout').value:.0f} s; carrying on with the old plan")
+                # said to the planner too: it replans from this revision if the one it announced comes too late
+                out.append(self.outbox.add(_finite(Event(self.fleet.t, "hold_broken", "fleet",
+                                                         {"hold": self._hold_shown(),
+                                                          "revision": self.fleet.revision}).to_dict())))
                 self.hold = None
             elif target >= self.hold["t"]:
                 target, before = self.hold["t"], True
@@ -249,7 +258,6 @@ class MockFleetNode(Node):
                 self.get_logger().warning(f"{name} fails (parameter dead): it stops for good")
         events = self.fleet.advance(target, before)
         silent = self._silent()
-        out = []
         for ev in events:
             if ev.agent in dead:
                 continue  # a failed agent reports nothing
