@@ -25,32 +25,25 @@ def tiny():
 # ---- a skip for a missing module fails the run ----------------------------------------------------
 # Every module the tests import is a pinned requirement that ./run_tests.sh installs: a test skipped
 # because one could not be imported is a broken install or a broken project module, never a pass.
-_import_skips: list = []
-
-
 def _skip_reason(report) -> str:
     longrepr = report.longrepr
     return str(longrepr[-1]) if isinstance(longrepr, tuple) else str(longrepr)
 
 
-def _note_skip(report) -> None:
+def _fail_a_skip_for_a_missing_module(report) -> None:
     if report.skipped and "could not import" in _skip_reason(report):
-        _import_skips.append(f"{report.nodeid or report.fspath}: {_skip_reason(report)}")
+        reason = _skip_reason(report)
+        report.outcome = "failed"
+        report.longrepr = f"skipped for a missing module, which this suite never allows: {reason}"
 
 
-def pytest_collectreport(report):
-    _note_skip(report)
+@pytest.hookimpl(hookwrapper=True)
+def pytest_make_collect_report(collector):
+    outcome = yield
+    _fail_a_skip_for_a_missing_module(outcome.get_result())
 
 
-def pytest_runtest_logreport(report):
-    _note_skip(report)
-
-
-def pytest_terminal_summary(terminalreporter):
-    for line in _import_skips:
-        terminalreporter.write_line(f"FAILED (skipped for a missing module) {line}", red=True)
-
-
-def pytest_sessionfinish(session, exitstatus):
-    if _import_skips and session.exitstatus in (0, 5):  # 5: nothing else was collected
-        session.exitstatus = 1
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    _fail_a_skip_for_a_missing_module(outcome.get_result())

@@ -16,8 +16,10 @@ def run_pytest(folder: Path, test_text: str) -> int:
 
 
 def test_a_skip_for_a_missing_module_fails_the_run(tmp_path):
-    text = "import pytest\npytest.importorskip('coroute_ros.no_such_module')\n\ndef test_x():\n    pass\n"
-    assert run_pytest(tmp_path, text) == 1
+    at_import = "import pytest\npytest.importorskip('coroute_ros.no_such_module')\n\ndef test_x():\n    pass\n"
+    assert run_pytest(tmp_path, at_import) == 2  # an error while collecting
+    in_a_test = "import pytest\n\ndef test_x():\n    pytest.importorskip('coroute_ros.no_such_module')\n"
+    assert run_pytest(tmp_path, in_a_test) == 1
 
 
 def test_other_skips_and_passes_do_not(tmp_path):
