@@ -1,7 +1,7 @@
 """Fingerprints of the learned planner's plans on seeded instances of the paper's sizes, so a speed
-change can show it leaves them unchanged. One torch thread; the polish and the prefix re-sampling are off
-(searches after the sampling, and the polish's deadline depends on the machine's speed), so only the decoder
-makes the plan.
+change can show it leaves them unchanged. One torch thread; the polish, the prefix re-sampling, the pair
+search and the order-and-split search are off (searches after the sampling, whose deadlines depend on the
+machine's speed), so only the decoder makes the plan.
 
 Usage: PYTHONPATH=$PWD .venv/bin/python bench/drl_fingerprint.py > before.json   (then change, > after.json, diff)
 """
@@ -29,7 +29,7 @@ def main() -> None:
         for seed in SEEDS:
             inst = generate(a, g, u, v, seed=seed)
             for decode, samples in (("greedy", 1), ("sample", 1024)):
-                plan = plan_drl(inst, decode=decode, samples=samples, polish=0, resample=0)
+                plan = plan_drl(inst, decode=decode, samples=samples, polish=0, resample=0, pairs=0, resplit=0)
                 steps = json.dumps({k: [s.to_dict("uav") for s in seq] for k, seq in sorted(plan.uavs.items())})
                 out[f"{inst.name}-{u}-{v}-{decode}"] = {"mission_s": round(plan.mission_time_s, 3),
                                                         "steps_sha": hashlib.sha1(steps.encode()).hexdigest()[:16]}
