@@ -10,7 +10,7 @@ import pytest
 
 from coroute_ros.exact.planner import plan_exact
 from coroute_ros.heuristics.plan_forms import write_plan
-from coroute_ros.heuristics.split import OneTeamSplitter, _neighbours, applies, plan_order, resplit
+from coroute_ros.heuristics.split import OneTeamSplitter, _neighbours, applies, resplit, uav_orders
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.generator import generate
 from coroute_ros.simulation.plan import RECHARGE, VISIT, Plan, Step
@@ -59,7 +59,7 @@ def test_split_is_no_worse_than_any_cut_and_landing_choice(seed):
     inst = generate(4, 3, 1, 1, seed=seed)
     sp = OneTeamSplitter(inst)
     ids = [t.id for t in inst.tasks]
-    order = plan_order(inst, plan_greedy_construct(inst))  # an order some cut makes feasible
+    order = uav_orders(inst, plan_greedy_construct(inst))["uav0"]  # an order some cut makes feasible
     assert len(order) == 6
     best = float("inf")
     ground = list(inst.ground_indices)
@@ -139,7 +139,7 @@ def test_resplit_only_improves_and_only_one_uav_one_ugv_teams():
     one = generate(6, 4, 1, 1, seed=2)
     opt = plan_exact(one)
     assert resplit(one, opt, time.perf_counter() + 0.5) is None  # nothing beats the optimum
-    assert sorted(plan_order(one, opt)) == sorted(i for i, t in enumerate(one.tasks)
+    assert sorted(uav_orders(one, opt)["uav0"]) == sorted(i for i, t in enumerate(one.tasks)
                                                    if t.id not in one.start_visited())
 
 

@@ -240,18 +240,9 @@ def _land_airborne(b: PlanBuilder, groups) -> list:
 
 
 def _energy_ok(b: PlanBuilder, uavs, routes_v, dest) -> bool:
-    """Exact (float) battery check of the VRP's sorties, as the simulator will fly them."""
-    rules = b.rules
-    for u, sorties in zip(uavs, routes_v):
-        pos, battery = b.uavs[u].pos, b.uavs[u].battery
-        for sortie in sorties:
-            for j in list(sortie) + [dest]:
-                battery -= rules.energy_j(b.fly[pos, j])
-                pos = j
-                if not rules.battery_ok(battery):
-                    return False
-            battery = rules.full_j
-    return True
+    """The VRP's sorties (its energies rounded) within the battery, by the sortie algebra."""
+    return all(spare >= 0.0 for u, sorties in zip(uavs, routes_v)
+               for spare in b.clock.spares_m(b.uavs[u].pos, b.uavs[u].battery, [(s, dest) for s in sorties]))
 
 
 def _star_sorties(b: PlanBuilder, uavs, tasks, dest):
@@ -299,15 +290,11 @@ def apply_sorties(b: PlanBuilder, ugv: str, uavs, routes_v, dest) -> None:
     """Add one stop's sorties (per UAV, a list of task lists ending at `dest`) in landing order, so
     the UGV recharges UAVs first come, first served."""
     pending = {u: list(r) for u, r in zip(uavs, routes_v) if r}
-    flight_s = b.rules.flight_s
+    clock = b.clock
     while pending:
         def landing(u):
             track = b.uavs[u]
-            pos, t = track.pos, track.t
-            for j in list(pending[u][0]) + [dest]:
-                t += flight_s(b.fly[pos, j])
-                pos = j
-            return t
+            return clock.landing(track.t, track.battery, clock.metres(track.pos, pending[u][0], dest))[0]
         u = min(pending, key=lambda name: (landing(name), name))
         sortie = pending[u].pop(0)
         for j in sortie:

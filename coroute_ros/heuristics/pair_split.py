@@ -26,7 +26,7 @@ from ..problem.instance import Instance, MissionState, Team
 from ..simulation.plan import Plan
 from ..simulation.simulator import simulate
 from .plan_forms import SearchPlan, write_plan
-from .split import OneTeamSplitter, resplit
+from .split import OneTeamSplitter, resplit, uav_orders
 
 INSERT_PLACES = 3  # insertion places tried per moved task (the cheapest by flight detour)
 
@@ -39,24 +39,6 @@ def applies(inst: Instance) -> bool:
 
 def pairs_of(inst: Instance) -> list:
     return list(zip(inst.team.uavs, inst.team.ugvs))
-
-
-def uav_orders(inst: Instance, plan: Plan) -> dict:
-    """uav -> open task indices in the order it first reaches them (visits and landings); each
-    open task once, with the first UAV (in team order) that reaches it; tasks no UAV reaches go
-    to the first UAV, at the end."""
-    seen = {inst.index(t) for t in inst.start_visited()}
-    out = {}
-    for u in inst.team.uavs:
-        order = []
-        for s in plan.uavs.get(u, []):
-            k = inst.index(s.point)
-            if k not in seen:
-                seen.add(k)
-                order.append(k)
-        out[u] = order
-    out[inst.team.uavs[0]] += [k for k in range(len(inst.tasks)) if k not in seen]
-    return out
 
 
 def pair_instance(inst: Instance, uav: str, ugv: str, own: set) -> Instance:

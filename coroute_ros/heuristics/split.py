@@ -153,16 +153,22 @@ class OneTeamSplitter:
                           {self.ugv: [(self.uav, j) for j in range(len(sorties))]})
 
 
-def plan_order(inst: Instance, plan: Plan) -> list:
-    """The open tasks in the order the plan's one UAV first reaches them (visits and landings)."""
-    done = set(inst.start_visited())
-    order, seen = [], set()
-    for steps in plan.uavs.values():
-        for s in steps:
-            if s.point not in done and s.point not in seen:
-                seen.add(s.point)
-                order.append(inst.index(s.point))
-    return order
+def uav_orders(inst: Instance, plan: Plan) -> dict:
+    """uav -> open task indices in the order it first reaches them (visits and landings); each
+    open task once, with the first UAV (in team order) that reaches it; tasks no UAV reaches go
+    to the first UAV, at the end."""
+    seen = {inst.index(t) for t in inst.start_visited()}
+    out = {}
+    for u in inst.team.uavs:
+        order = []
+        for s in plan.uavs.get(u, []):
+            k = inst.index(s.point)
+            if k not in seen:
+                seen.add(k)
+                order.append(k)
+        out[u] = order
+    out[inst.team.uavs[0]] += [k for k in range(len(inst.tasks)) if k not in seen]
+    return out
 
 
 def applies(inst: Instance) -> bool:
@@ -186,9 +192,7 @@ def resplit(inst: Instance, plan: Plan, deadline: float, seed: int = 0, patience
     if not base.feasible:  # a search improves plans; judging proposals is the contract's (planners/contract.py)
         return None
     splitter = OneTeamSplitter(inst)
-    order = plan_order(inst, plan)
-    placed = set(order) | {inst.index(t) for t in inst.start_visited()}
-    order += [k for k in range(len(inst.tasks)) if k not in placed]  # covered by other means: still needs a place
+    order = uav_orders(inst, plan)[splitter.uav]
     if not order:
         return None
     rng = random.Random(seed)
