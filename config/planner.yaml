@@ -23,7 +23,7 @@ coroute_planner:
     status_period: 1.0             # seconds between periodic status messages
     state_file: ""                 # read-only; persist the mission here, resume from it at start
     lost_timeout: 0.0              # live; wall seconds of silence before an agent is lost (0: off)
-    battery_reserve: 0.1           # live; share of the UAV battery every landing keeps (0..0.499; docs/ROS.md)
+    battery_reserve: 0.03          # live; the least share of the UAV battery every landing keeps (0..0.499; docs/ROS.md)
     watch: true                    # live; replan between recharge events when a landing is predicted low or late
     reserve_alarm: 0.05            # live; ... low: predicted to land with less than this share of the battery
     max_delay_s: 120.0             # live; ... late: predicted to land this many mission seconds behind the plan

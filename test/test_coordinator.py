@@ -10,6 +10,7 @@ import pytest
 from coroute_ros.mission import coordinator as coordinator_module
 from coroute_ros.mission.coordinator import MissionCoordinator, PlannerSettings
 from coroute_ros.mission.fleet import Fleet
+from coroute_ros.mission.measured import UNMEASURED_RESERVE
 from coroute_ros.mission.link import EventOutbox
 from coroute_ros.mission.model import MissionModel
 from coroute_ros.problem.generator import generate
@@ -185,7 +186,9 @@ def play(c, fleet, link, until_routes_done=True):
 
 
 def test_routes_done_with_every_task_visited_gives_the_verdict_complete():
-    c, _ = planned(energy_margin=0.0)  # planned for the world the fleet flies: nothing to replan for
+    # planned for the world the fleet flies (no margin, a floor at the reserve a world not yet measured
+    # keeps, so its legs measure nothing that changes the plan): nothing to replan for
+    c, _ = planned(energy_margin=0.0, battery_reserve=UNMEASURED_RESERVE)
     cur = c.model.current
     fleet = Fleet(cur.instance, cur.plan, cur.effective_s, cur.committed)
     outs = play(c, fleet, EventOutbox())
@@ -196,7 +199,7 @@ def test_routes_done_with_every_task_visited_gives_the_verdict_complete():
 
 
 def test_routes_done_with_a_task_not_reported_waits_without_a_verdict():
-    c, _ = planned(energy_margin=0.0)
+    c, _ = planned(energy_margin=0.0, battery_reserve=UNMEASURED_RESERVE)
     cur = c.model.current
     fleet = Fleet(cur.instance, cur.plan, cur.effective_s, cur.committed)
     link = EventOutbox()

@@ -92,3 +92,20 @@ def test_the_energy_margin_is_a_sortie_deviation_and_the_prior_until_the_noise_i
     for _ in range(4):
         calm.observe_event({"type": "visit", "agent": "uav0", "leg_m": 1000.0, "leg_s": 100.0, "leg_j": 1000.0 * epm})
     assert calm.energy_margin(params, 0.1) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_the_battery_reserve_is_the_unmeasured_one_until_the_noise_is_measured_then_two_sortie_deviations():
+    from coroute_ros.mission.measured import RESERVE_Z, UNMEASURED_RESERVE
+
+    params = VehicleParams()
+    est = WorldEstimate()
+    assert est.battery_reserve(params, 0.03) == UNMEASURED_RESERVE
+    assert est.battery_reserve(params, 0.2) == 0.2  # the floor wins
+    epm = params.energy_per_m
+    for log_ratio in (-0.2, 0.0, 0.0, 0.2):
+        est.observe_event({"type": "visit", "agent": "uav0", "leg_m": 1000.0, "leg_s": 100.0,
+                           "leg_j": 1000.0 * epm * math.exp(log_ratio)})
+    sd = math.sqrt(0.08 / 3) * math.sqrt(0.5)  # a leg's deviation, over a 4-leg sortie and a mean of 4 legs
+    assert est.sortie_deviation(params) == pytest.approx(sd)
+    assert est.battery_reserve(params, 0.03) == pytest.approx(RESERVE_Z * sd)
+    assert est.battery_reserve(params, 0.3) == 0.3

@@ -60,7 +60,7 @@ def test_the_readme_tables_are_rewritten_between_their_markers(tmp_path):
     (dist / "title.txt").write_text("U15G5 2-1, a planner, 2 missions a cell\n")
     (dist / "summary.md").write_text(
         "t\n\n| world | reserve | watch | complete | missions losing a UAV | time vs undisturbed (no loss) |\n"
-        "|---|---|---|---|---|---|\n| windy | 10% | on | 2/2 | 0 | +30.1% |\n| windy | 0% | off | 0/2 | 2 | +nan% |\n")
+        "|---|---|---|---|---|---|\n| windy | 3% | on | 2/2 | 0 | +30.1% |\n| windy | 0% | off | 0/2 | 2 | +nan% |\n")
     readme = tmp_path / "README.md"
     readme.write_text(f"intro\n{results_doc.README_BEGIN}\nold\n{results_doc.README_END}\nmiddle\n"
                       f"{results_doc.DIST_BEGIN}\nold\n{results_doc.DIST_END}\nend\n")
@@ -69,8 +69,8 @@ def test_the_readme_tables_are_rewritten_between_their_markers(tmp_path):
     text = readme.read_text()
     assert text.startswith("intro\n") and text.endswith("end\n") and "old" not in text
     assert "| U15G5 1-1 | 1 |" in text and "coroute bench --suite table1 --instances 1" in text
-    assert "| windy | 10% | on (the defaults) | 0 of 2 | +30.1% |" in text
+    assert "| windy | 3% | on (the defaults) | 0 of 2 | +30.1% |" in text
     assert "| windy | 0% | off | 2 of 2 | - |" in text
     assert "U15G5 2-1, a planner, 2 missions a cell" in text
     page = doc.read_text()
-    assert "windy world, with the defaults (10 % reserve, the watch on): 0 missions of 2 lose a UAV" in page
+    assert "windy world, with the defaults (3% reserve, the watch on): 0 missions of 2 lose a UAV" in page

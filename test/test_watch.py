@@ -9,6 +9,7 @@ import pytest
 from builders import plan_doc, tiny_instance
 from coroute_ros.mission.coordinator import MissionCoordinator, PlannerSettings
 from coroute_ros.mission.link import EventOutbox
+from coroute_ros.mission.measured import RESERVE_Z, UNMEASURED_RESERVE
 from coroute_ros.mission.model import MissionModel
 from coroute_ros.mission.watch import forecast
 from coroute_ros.problem.errors import InputError
@@ -157,9 +158,27 @@ def test_a_world_that_draws_other_than_planned_replans_at_the_next_recharge_even
     (job,) = legs_then_a_recharge(c2, 1.0).jobs
     assert job.horizon_s == 950.0
     # the world the plan was made for (2 % margin; legs drawing 1.0-1.02 of the model with a
-    # deviation near 1.6 %, a margin near 1.2 %): within WORLD_MOVED, nothing to replan for
-    c3, _ = coordinator(energy_margin=0.02)
+    # deviation near 1.6 %, a margin near 1.2 %; the reserve at a floor the noise does not raise):
+    # within WORLD_MOVED, nothing to replan for
+    c3, _ = coordinator(energy_margin=0.02, battery_reserve=UNMEASURED_RESERVE)
     assert not legs_then_a_recharge(c3, 1.0).jobs
+
+
+def test_a_noiseless_world_replans_down_to_the_floor_and_a_noisy_one_keeps_what_its_noise_needs():
+    calm, _ = coordinator(energy_margin=0.1, battery_reserve=0.03)
+    assert calm.model.planning_params().battery_reserve == UNMEASURED_RESERVE  # nothing measured yet
+    legs_then_a_recharge(calm, 1.0)
+    sd = calm.estimate.sortie_deviation(calm.model.base.params)
+    assert RESERVE_Z * sd < 0.03 and calm.model.planning_params(calm.estimate).battery_reserve == 0.03
+    noisy, _ = coordinator(energy_margin=0.1, battery_reserve=0.03)
+    link = EventOutbox()
+    epm = noisy.model.base.params.energy_per_m
+    for k, ratio in enumerate((0.8, 1.2, 0.9, 1.1, 1.0, 1.0)):
+        noisy.on_event(link.add({"t": 10.0 * k, "type": "visit", "agent": "uav0", "point": "g0", "step": k,
+                                 "leg_m": 1000.0, "leg_s": 100.0, "leg_j": 1000.0 * epm * ratio, "battery_j": 1.0}))
+    sd = noisy.estimate.sortie_deviation(noisy.model.base.params)
+    assert noisy.model.planning_params(noisy.estimate).battery_reserve == pytest.approx(RESERVE_Z * sd)
+    assert RESERVE_Z * sd > 0.1
 
 
 def test_the_battery_reserve_is_live_and_a_reserve_that_leaves_a_task_out_of_reach_is_refused():

@@ -100,7 +100,7 @@ def run_mission(inst, new_tasks: str, preset: str, world_seed: int, settings: Pl
 
 
 PRESETS_SWEPT = ("none", "calm", "windy", "gusty")
-RESERVES_SWEPT = (0.0, 0.05, 0.10, 0.15, 0.20)
+RESERVES_SWEPT = (0.0, 0.03, 0.05, 0.10, 0.15, 0.20)  # 3 %: the planner node's floor
 
 
 def sweep_settings(method: str, options: dict, reserve: float, watch: bool) -> PlannerSettings:

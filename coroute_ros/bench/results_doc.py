@@ -17,6 +17,7 @@ from collections import defaultdict
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..planners.defaults import BATTERY_RESERVE
 from . import best_known, machine, optimum, vehicle_report
 from .paper import PAPER
 from .runner import CSV_NAME, OK, read_rows
@@ -30,8 +31,10 @@ DIST_BEGIN = (f"<!-- disturbances table: made by bench/make_results_doc.py from 
               "/summary.md -->")
 DIST_END = "<!-- end of disturbances table -->"
 # the cells the README shows: (world, reserve, watch)
-DIST_CELLS = [("none", "0%", "off"), ("none", "10%", "on"), ("windy", "0%", "off"), ("windy", "10%", "off"),
-              ("windy", "10%", "on"), ("windy", "20%", "off"), ("gusty", "20%", "on")]
+DEFAULT_RESERVE = f"{BATTERY_RESERVE:.0%}"  # the planner node's, as the sweep's summary writes it
+DIST_CELLS = [("none", "0%", "off"), ("none", DEFAULT_RESERVE, "on"), ("calm", DEFAULT_RESERVE, "on"),
+              ("windy", "0%", "off"), ("windy", DEFAULT_RESERVE, "off"), ("windy", DEFAULT_RESERVE, "on"),
+              ("windy", "20%", "off"), ("gusty", DEFAULT_RESERVE, "on"), ("gusty", "20%", "on")]
 DRL = "drl:samples=1024"
 GREEDY = "greedy-construct"
 LABELS = {GREEDY: "greedy-construct", "drl-greedy": "DRL greedy", DRL: "DRL(1024)",
@@ -359,7 +362,7 @@ def readme_disturbances(root="bench/results") -> str:
                   and c.get("watch", "").startswith(watch)), None)
         if c:
             n = c.get("complete", "?/?").split("/")[-1]
-            default = " (the defaults)" if (reserve, watch) == ("10%", "on") else ""
+            default = " (the defaults)" if (reserve, watch) == (DEFAULT_RESERVE, "on") else ""
             lines.append(f"| {world} | {reserve} | {watch}{default} | {c[lost]} of {n} | "
                          f"{'-' if 'nan' in c[cost] else c[cost]} |")
     rec = _latest_run(machine.read_runs(d))
@@ -373,7 +376,7 @@ def readme_disturbances(root="bench/results") -> str:
 
 def _disturbances_headline(summary: str) -> str:
     """From the sweep's table: missions losing a UAV in the windy world, with the planner's defaults
-    (reserve 10 %, watch on) and with neither."""
+    (its battery reserve, the watch on) and with neither."""
     header, cells = None, []
     for line in summary.splitlines():
         if line.startswith("|") and "world" in line and header is None:
@@ -389,7 +392,8 @@ def _disturbances_headline(summary: str) -> str:
                      and c.get("watch", "").startswith(watch)), None)
 
     parts = []
-    for label, (res, watch) in (("with the defaults (10 % reserve, the watch on)", ("10%", "on")),
+    defaults = f"with the defaults ({DEFAULT_RESERVE} reserve, the watch on)"
+    for label, (res, watch) in ((defaults, (DEFAULT_RESERVE, "on")),
                                 ("with no reserve and no watch", ("0%", "off"))):
         c = pick("windy", res, watch)
         if c:

@@ -167,7 +167,7 @@ class MissionCoordinator:
         self.estimate = WorldEstimate()  # the vehicles as the fleet's reports show them
         self.forecasts = []  # the watch's latest landing forecasts
         self._watched_rev = None  # revision the watch last replanned (once a revision)
-        self._planned_epm = None  # energy per metre the current revision was planned with
+        self._planned_draw = None  # joules per metre of usable battery the current revision was planned with
         self.leg_starts = {}  # UAV -> [x, y, battery] where it began its leg under way (its last point)
         self._alarmed = {}  # UAV -> the landing battery forecast the watch last replanned for (until it lands)
         if model.current is None:  # a new mission: flown with the reserve (a resumed one has its own)
@@ -636,7 +636,7 @@ class MissionCoordinator:
         out.log("warning", f"dropped revision(s) {', '.join(map(str, dropped))}: {why}; their changes are queued "
                            f"again and replanned from revision {revision}, which the fleet flies")
         self.hold = None  # the fleet is not to wait for a dropped revision
-        self._planned_epm = None  # (the dropped revision's)
+        self._planned_draw = None  # (the dropped revision's)
         self._steps = {}  # steps the fleet reported are read again against the revision it flies
         self._lost_replan_rev = self._watched_rev = None
         self._replan_due = (f"revision {dropped[-1]} dropped: the fleet flies revision {revision}", self.clock())
@@ -651,11 +651,16 @@ class MissionCoordinator:
         the mission for them. Above, the plan no longer holds; below, it flies with more battery
         left than it needs (the first plan's margin, before the noise was measured) and is slower
         than the world allows."""
-        if not self.settings.learn_world or self._planned_epm is None:
+        if not self.settings.learn_world or self._planned_draw is None:
             return False
+        self._plan_settings()
+        now = _draw(self.model.planning_params(self.estimate))
+        return abs(now / self._planned_draw - 1.0) > WORLD_MOVED
+
+    def _plan_settings(self):
+        """The settings the mission model plans with: the margin, and the reserve the noise needs."""
         self.model.energy_margin = float(self.settings.energy_margin)
-        now = self.model.planning_params(self.estimate).energy_per_m
-        return abs(now / self._planned_epm - 1.0) > WORLD_MOVED
+        self.model.reserve_from_noise = bool(self.settings.learn_world)
 
     def _decide_end(self, out: Outbox):
         """The fleet has run every route and nothing is queued: the mission is complete if every task
@@ -721,7 +726,7 @@ class MissionCoordinator:
     def _plan_once(self, job: ReplanJob, plan_fn, out: Outbox):
         t_start = time.perf_counter()  # latency of the whole replan: fold in, plan, check, persist
         m = self.model
-        m.energy_margin = float(self.settings.energy_margin)
+        self._plan_settings()
         try:
             work = (m.initial_job() if job.kind == "initial" else
                     m.prepare(job.horizon_s, self._report(), self.estimate) if self.settings.learn_world else
@@ -772,7 +777,7 @@ class MissionCoordinator:
                 self._failed(work.revision, str(e2), out)
                 self._release(out)
                 return
-        self._planned_epm = work.instance.params.energy_per_m
+        self._planned_draw = _draw(work.instance.params)
         latency = time.perf_counter() - t_start
         self.latencies.append(round(latency, 4))
         if len(self.latencies) > LATENCIES_KEEP + 1:  # the initial plan's and the last ones: status stays small
@@ -879,3 +884,9 @@ class MissionCoordinator:
         values = {k: status[k] for k in ("revision", "predicted_mission_s", "visited", "remaining", "replans",
                                          "last_replan_latency_s", "method_in_use")}
         return level, message, values
+
+
+def _draw(params) -> float:
+    """Joules per metre of the battery a plan may use: what a world change is measured in (a higher
+    energy per metre and a larger reserve both shorten every sortie)."""
+    return params.energy_per_m / (1.0 - params.battery_reserve)

@@ -27,6 +27,8 @@ WINDOW_LEGS = 24  # legs the estimate pools (the latest): enough to average the 
 MIN_LEGS = 4  # before this many legs the model stands (a leg's noise is no world)
 FACTOR_RANGE = (0.6, 2.0)  # an estimate outside this is a broken report, not a world
 NOISE_Z = 1.0  # the energy margin a plan keeps: this many standard deviations of a sortie's energy ratio
+RESERVE_Z = 2.0  # ... and the battery reserve: at least this many (above the margin: 3 in all)
+UNMEASURED_RESERVE = 0.10  # the reserve until the legs have measured the noise (a world not yet seen)
 SORTIE_LEGS = 4  # a sortie averages the noise of about this many legs (U15G5..U45G15 plans: 3 to 6)
 NOTE_BATTERY_J = 500.0  # corrections smaller than these are not worth a note
 NOTE_LATE_S = 5.0
@@ -76,15 +78,28 @@ class WorldEstimate:
         mean = sum(logs) / len(logs)
         return math.sqrt(sum((x - mean) ** 2 for x in logs) / (len(logs) - 1))
 
-    def energy_margin(self, params: VehicleParams, prior: float) -> float:
-        """How much more per metre a plan should draw than the measured mean (`prior` until enough
-        legs are in): NOISE_Z deviations of a sortie's energy, whose legs' noise partly cancels (a
-        leg's deviation / sqrt(SORTIE_LEGS)), and of the measured mean itself (/ sqrt(legs)). The
-        battery reserve takes the rest of a sortie's noise; the watch, the tail."""
+    def sortie_deviation(self, params: VehicleParams) -> float | None:
+        """The standard deviation of a sortie's energy against the measured mean (None: too few legs):
+        a leg's, of which a sortie of SORTIE_LEGS legs averages the noise (/ sqrt(SORTIE_LEGS)), with
+        the uncertainty of the measured mean itself (/ sqrt(legs))."""
         sd = self.noise(params)
         if sd is None:
-            return prior
-        return NOISE_Z * sd * math.sqrt(1.0 / SORTIE_LEGS + 1.0 / len(self.legs))
+            return None
+        return sd * math.sqrt(1.0 / SORTIE_LEGS + 1.0 / len(self.legs))
+
+    def energy_margin(self, params: VehicleParams, prior: float) -> float:
+        """How much more per metre a plan should draw than the measured mean: NOISE_Z deviations of a
+        sortie's energy (`prior` until enough legs are in)."""
+        sd = self.sortie_deviation(params)
+        return prior if sd is None else NOISE_Z * sd
+
+    def battery_reserve(self, params: VehicleParams, floor: float) -> float:
+        """The share of the battery a plan keeps at every landing: RESERVE_Z deviations of a sortie's
+        energy (UNMEASURED_RESERVE until enough legs are in), never less than `floor` (the operator's
+        `battery_reserve`). With the margin it covers three deviations of the noise measured: a world
+        without noise flies at the floor, a noisy one keeps what its noise needs."""
+        sd = self.sortie_deviation(params)
+        return max(floor, UNMEASURED_RESERVE if sd is None else RESERVE_Z * sd)
 
     def battery_health(self, params: VehicleParams) -> float:
         """The lowest measured capacity over the rating (1 until a UAV reports)."""

@@ -26,10 +26,11 @@ from ..problem.errors import InputError
 from ..problem.instance import (AERIAL, GROUND, Instance, MissionState, Task, Team, UavState,
                                 UgvState, aerial_position)
 from ..simulation.plan import Plan
+from ..problem.params import MAX_BATTERY_RESERVE
 from ..problem.rules import Rules, rules_of
 from ..simulation.simulator import StepTiming, simulate
 from .commit import Commitment, commitment, recharge_pairs, state_after
-from .measured import measured_state
+from .measured import UNMEASURED_RESERVE, measured_state
 from .messages import MessageError, TaskMessage, TeamMessage, parse_task_message, parse_team_message
 
 ROAD_TOLERANCE_M = 1.0
@@ -127,6 +128,7 @@ class MissionModel:
         self.progress: dict = {}
         self.error: str | None = None  # the remaining team cannot finish the mission (set, never cleared)
         self.energy_margin = 0.0  # plans draw this much more per metre than the vehicles do (planning_params)
+        self.reserve_from_noise = False  # plans keep the reserve the measured noise needs, not less than the floor
 
     # ---- the mission once queued changes are in ---------------------------------------------
     def _projected(self):
@@ -312,12 +314,20 @@ class MissionModel:
         """The vehicles a plan is made for: the model's, or as `estimate` (mission/measured.py) measured
         them, drawing a margin more per metre (the noise of a leg grows with its length; the reserve
         is what is left whatever the leg): `energy_margin` until the estimate has measured the noise,
-        then what it measured; keeping the reserve where every task can be served with it (else the
-        largest that can, said in `notes`)."""
+        then what it measured. The reserve: the model's, or with `reserve_from_noise` what the
+        measured noise needs above it (WorldEstimate.battery_reserve; UNMEASURED_RESERVE until then);
+        kept where every task can be served with it (else the largest that can, said in `notes`)."""
         p = estimate.planning_params(self.base.params) if estimate is not None else self.base.params
         margin = self.energy_margin if estimate is None else estimate.energy_margin(self.base.params, self.energy_margin)
         if margin:
             p = dataclasses.replace(p, uav_power_w=p.uav_power_w * (1.0 + margin))
+        if self.reserve_from_noise:
+            # the operator's reserve is the floor; above it, what the noise measured so far needs
+            floor = self.base.params.battery_reserve
+            reserve = (max(floor, UNMEASURED_RESERVE) if estimate is None
+                       else estimate.battery_reserve(self.base.params, floor))
+            if reserve != p.battery_reserve:
+                p = p.with_reserve(min(reserve, 0.9 * MAX_BATTERY_RESERVE))
         if p is not self.base.params:
             # a world worse than every task allows is planned at the edge: the farthest task just reachable
             edge_epm = 0.999 * Rules(p).reaching_energy_per_m(self._farthest_task_m())

@@ -44,9 +44,10 @@ RESAMPLE_EXTRA_STARTS = 1  # the incumbents it replaced (oldest first: the best 
 PAIR_SEARCH_S = 1.5
 PAIR_SEARCH_MAX_TASKS = 60
 # the planner node flies a disturbed world (docs/ROS.md, A world that is not the model; measured by
-# bench/disturbances.py, docs/RESULTS.md): the share of the battery every landing keeps, and the
-# watch's alarms: a landing predicted under RESERVE_ALARM of the battery, or MAX_DELAY_S behind the plan
-BATTERY_RESERVE = 0.10
+# bench/disturbances.py, docs/RESULTS.md): the least share of the battery every landing keeps (above
+# it, the planner keeps what the measured noise needs: mission/measured.py), and the watch's alarms:
+# a landing predicted under RESERVE_ALARM of the battery, or MAX_DELAY_S behind the plan
+BATTERY_RESERVE = 0.03
 RESERVE_ALARM = 0.05
 MAX_DELAY_S = 120.0
 # plans draw this much more per metre than the model until the fleet's legs have measured the noise

@@ -15,8 +15,8 @@ import time
 from pathlib import Path
 
 
+from ..mission.measured import UNMEASURED_RESERVE
 from ..mission.status_line import status_line
-from ..planners.defaults import BATTERY_RESERVE
 from ..problem.generator import generate, task_points_within_reach
 from ..problem.params import VehicleParams
 from ..simulation.plan import Plan
@@ -25,7 +25,8 @@ from . import interfaces
 from .demo_recording import DemoRecording
 from .processes import stop_processes
 
-FLOWN = VehicleParams(battery_reserve=BATTERY_RESERVE)  # the case study drawn within the planner's reserve
+# the case study drawn within the reserve the planner keeps in a world not yet measured
+FLOWN = VehicleParams(battery_reserve=UNMEASURED_RESERVE)
 
 
 def _plan_with_timings(d: dict) -> Plan:
