@@ -9,7 +9,7 @@ import pytest
 
 from coroute_ros.mission import coordinator as coordinator_module
 from coroute_ros.mission.coordinator import MissionCoordinator, PlannerSettings
-from coroute_ros.mission.fleet import Fleet
+from coroute_ros.mission.simulated_fleet import Fleet
 from coroute_ros.mission.measured import UNMEASURED_RESERVE
 from coroute_ros.mission.link import EventOutbox
 from coroute_ros.mission.model import MissionModel

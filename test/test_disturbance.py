@@ -8,7 +8,7 @@ import pytest
 
 from builders import plan_doc, tiny_instance
 from coroute_ros.mission.disturbance import PRESETS, Disturbance, World, describe, parse_disturbance
-from coroute_ros.mission.fleet import Fleet, fleet_from_dict, fleet_to_dict
+from coroute_ros.mission.simulated_fleet import Fleet, fleet_from_dict, fleet_to_dict
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.errors import InputError
 from coroute_ros.problem.generator import generate

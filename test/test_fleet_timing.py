@@ -3,7 +3,7 @@ other fast path: on random instances of both recharge models, what the fleet exe
 for step, the times the simulator computes for the same plan."""
 import pytest
 
-from coroute_ros.mission.fleet import Fleet
+from coroute_ros.mission.simulated_fleet import Fleet
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.generator import generate
 from coroute_ros.problem.params import VehicleParams

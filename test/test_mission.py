@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from coroute_ros.mission.fleet import Fleet
+from coroute_ros.mission.simulated_fleet import Fleet
 from coroute_ros.mission.messages import MessageError, parse_task_message, parse_team_message
 from coroute_ros.mission.model import MissionModel
 from coroute_ros.planners.greedy_construct import plan_greedy_construct

@@ -9,7 +9,7 @@ import pytest
 
 from coroute_ros.bench.in_process import InProcessMission
 from coroute_ros.mission.coordinator import MissionCoordinator, PlannerSettings
-from coroute_ros.mission.fleet import WAITING, Fleet, fleet_from_dict, fleet_to_dict
+from coroute_ros.mission.simulated_fleet import WAITING, Fleet, fleet_from_dict, fleet_to_dict
 from coroute_ros.mission.model import MissionModel
 from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.generator import generate

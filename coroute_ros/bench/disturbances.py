@@ -1,5 +1,5 @@
 """Whole missions in a disturbed world, in-process (`coroute bench --suite disturbances`): the
-planner node's coordinator (mission/coordinator.py) and the mock fleet's body (mission/fleet.py),
+planner node's coordinator (mission/coordinator.py) and the mock fleet's body (mission/simulated_fleet.py),
 with no DDS between them, so hundreds of missions fit in minutes.
 
 The fleet runs in steps of `TICK_S` mission seconds; after each, the coordinator hears its events

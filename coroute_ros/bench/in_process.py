@@ -1,5 +1,5 @@
 """A mission in one process: the planner node's coordinator (mission/coordinator.py) and the mock
-fleet's body (mission/fleet.py), joined as the two nodes join them over DDS (numbered events,
+fleet's body (mission/simulated_fleet.py), joined as the two nodes join them over DDS (numbered events,
 acknowledgements, a hold until the replan lands) but with no DDS between them, so hundreds of
 missions fit in minutes. The disturbance sweep and the soak drive missions through it.
 """
@@ -8,7 +8,7 @@ from __future__ import annotations
 import time
 
 from ..mission.coordinator import MissionCoordinator, Outbox
-from ..mission.fleet import Fleet
+from ..mission.simulated_fleet import Fleet
 from ..mission.link import EventOutbox
 
 

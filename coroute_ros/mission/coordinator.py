@@ -27,7 +27,7 @@ from ..planners.contract import fallback_plan
 from ..planners.defaults import FALLBACK_METHOD, node_defaults
 from ..problem.errors import InputError
 from ..problem.rules import rules_of
-from .fleet import keeps_history
+from .simulated_fleet import keeps_history
 from .link import EventInbox, new_run_id, sync_message
 from .measured import WorldEstimate
 from .messages import MessageError, request_id_of

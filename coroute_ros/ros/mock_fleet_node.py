@@ -1,6 +1,6 @@
 """The mock fleet node: plays every UAV and UGV of the planner's plan in simulated time (docs/ROS.md).
 
-The vehicles are `coroute_ros.mission.fleet.Fleet`; this node feeds it wall time x `speedup`,
+The vehicles are `coroute_ros.mission.simulated_fleet.Fleet`; this node feeds it wall time x `speedup`,
 publishes /clock, odometry, battery and events, and waits for the planner at recharge events
 (the planner may ask it to hold the clock at a horizon until the new plan is in).
 """
@@ -22,7 +22,7 @@ from std_msgs.msg import String
 from ..storage.atomic_file import write_text_atomic
 from ..mission.disturbance import World, parse_disturbance
 from ..mission.link import EventOutbox
-from ..mission.fleet import FLYING, RECHARGING, Event, Fleet, fleet_from_dict, fleet_to_dict
+from ..mission.simulated_fleet import FLYING, RECHARGING, Event, Fleet, fleet_from_dict, fleet_to_dict
 from ..problem.errors import InputError
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
