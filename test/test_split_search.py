@@ -118,7 +118,8 @@ def test_mid_mission_start_is_split_from_the_airborne_uav(seed):
         res = simulate(inst, write_plan(inst, sp.to_form(sorties), {}))
         assert res.feasible and abs(res.mission_time_s - cost) <= 0.1
     out = resplit(inst, plan_greedy_construct(inst), time.perf_counter() + 0.5)
-    assert out is None or simulate(inst, out).mission_time_s < simulate(inst, plan_greedy_construct(inst)).mission_time_s
+    assert out is None or simulate(inst, out).mission_time_s < simulate(inst,
+                                                                        plan_greedy_construct(inst)).mission_time_s
 
 
 def test_resplit_reaches_the_proven_optimum_of_a_greedy_first_sortie():

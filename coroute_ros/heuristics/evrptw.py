@@ -29,7 +29,8 @@ T_SCALE = 10  # time in 0.1 s
 SYMMETRY = True
 COPY_FACTOR = 1.0
 FIRST = "PARALLEL_CHEAPEST_INSERTION"
-DISJ = False  # the disjunctive over optional copies stalls the search (all copies stay active); queueing is left to PlanBuilder
+# the disjunctive over optional copies stalls the search (all copies stay active); queueing is left to PlanBuilder
+DISJ = False
 
 
 @dataclass

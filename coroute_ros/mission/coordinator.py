@@ -48,6 +48,7 @@ WORLD_MOVED = 0.03  # a measured energy per metre this far from the plan's repla
 @dataclass
 class PlannerSettings:
     """The planner node's parameters that change how it plans and watches the fleet (same names)."""
+
     method: str = DEFAULTS["method"]
     samples: int = DEFAULTS["samples"]
     replan_time_budget: float = DEFAULTS["replan_time_budget"]
@@ -71,6 +72,7 @@ class ReplanJob:
 @dataclass
 class PlanRelease:
     """A revision to publish: its plan message, each agent's path, the markers."""
+
     revision: Revision
     active_team: dict
     visited: set  # task points the markers show as visited
@@ -87,6 +89,7 @@ class PlanRelease:
 @dataclass
 class MarkerRefresh:
     """The current revision's markers again, with more task points visited."""
+
     revision: Revision
     visited: set
     t_s: float
@@ -96,6 +99,7 @@ class MarkerRefresh:
 class Outbox:
     """What one call decided. The node sends it in this order: logs, plans (each with its markers),
     marker refreshes, syncs, results, status; then it queues the jobs."""
+
     logs: list = field(default_factory=list)  # (level, text); level: debug | info | warning | error
     plans: list = field(default_factory=list)  # PlanRelease
     markers: list = field(default_factory=list)  # MarkerRefresh
@@ -229,7 +233,8 @@ class MissionCoordinator:
                                    "releasing the fleet; its changes wait for the next recharge event")
                 self.hold = None
                 self.save()
-        out.syncs.append(self._sync())  # latched: a fleet that holds for a replan that died with the old process is released
+        # latched: a fleet that holds for a replan that died with the old process is released
+        out.syncs.append(self._sync())
         out.status = True
         return out
 
@@ -316,7 +321,8 @@ class MissionCoordinator:
                 for name in self._last_seen:  # no fleet yet, or the link to it was down: nobody could report
                     self._last_seen[name] = now
             self._fleet_seen = now
-            self._fleet_clock = [c for c in self._fleet_clock if now - c[0] < FLEET_CLOCK_WINDOW_S] + [(now, self.sim_t)]
+            self._fleet_clock = [c for c in self._fleet_clock if now - c[0] < FLEET_CLOCK_WINDOW_S] + [(now,
+                                                                                                        self.sim_t)]
             cur = self.model.current
             for name, a in d.get("agents", {}).items():
                 self._last_seen[name] = now
@@ -870,7 +876,8 @@ class MissionCoordinator:
                 "mission_complete": self.complete,
                 "battery_reserve": m.base.params.battery_reserve,
                 "world_estimate": self.estimate.summary(m.base.params),
-                "landing_forecasts": {f.uav: {"point": f.point, "battery_share": round(f.battery_j / m.base.params.uav_battery_j, 4),
+                "landing_forecasts": {f.uav: {"point": f.point,
+                                              "battery_share": round(f.battery_j / m.base.params.uav_battery_j, 4),
                                               "late_s": round(f.late_s, 1)} for f in self.forecasts},
                 "pid": os.getpid(),
             }

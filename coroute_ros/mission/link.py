@@ -30,6 +30,7 @@ def new_run_id() -> str:
 @dataclass
 class EventOutbox:
     """The fleet's numbered events, kept until the planner acknowledges them."""
+
     run: str = field(default_factory=new_run_id)
     seq: int = 0  # of the last event added
     unacked: list = field(default_factory=list)  # event dicts, seq ascending
@@ -74,6 +75,7 @@ class EventOutbox:
 @dataclass
 class EventInbox:
     """The planner's side of the event log: which event comes next."""
+
     run: str | None = None
     acked: int = 0  # every event of `run` up to this seq is processed
 

@@ -99,7 +99,8 @@ class Superseded:
 class MissionModel:
     def __init__(self, base: Instance):
         if base.state is not None:
-            raise InputError("instance.state", "the planner starts missions from the depot; give an instance without state")
+            raise InputError("instance.state",
+                             "the planner starts missions from the depot; give an instance without state")
         self.base = base
         self.lock = threading.RLock()
         self.tasks = list(base.tasks)  # folded in, in order
@@ -318,7 +319,8 @@ class MissionModel:
         measured noise needs above it (WorldEstimate.battery_reserve; UNMEASURED_RESERVE until then);
         kept where every task can be served with it (else the largest that can, said in `notes`)."""
         p = estimate.planning_params(self.base.params) if estimate is not None else self.base.params
-        margin = self.energy_margin if estimate is None else estimate.energy_margin(self.base.params, self.energy_margin)
+        margin = self.energy_margin if estimate is None else estimate.energy_margin(self.base.params,
+                                                                                    self.energy_margin)
         if margin:
             p = dataclasses.replace(p, uav_power_w=p.uav_power_w * (1.0 + margin))
         if self.reserve_from_noise:
@@ -420,7 +422,8 @@ class MissionModel:
                                              for u, s in cur.plan.uavs.items()}, dict(cur.plan.ugvs))
             stl = {a: (ptl[a] if a in com.converted else tl) for a, tl in cur.timelines.items()}
             state, visited = state_after(full, splan, stl, counts, horizon_s, uavs, ugvs,
-                                         {a: t for a, t in joined.items() if a not in cur.plan.uavs and a not in cur.plan.ugvs})
+                                         {a: t for a,
+                                          t in joined.items() if a not in cur.plan.uavs and a not in cur.plan.ugvs})
             for g, kg in com.released.items():
                 if g in state.ugvs:
                     node = full.task(cur.plan.ugvs[g][kg].point).road_node
@@ -462,7 +465,8 @@ class MissionModel:
             battery = min(u.battery_j, params.uav_battery_j)
             home_j = float(whole.flight_distances[whole.index(u.at), ground].min()) * params.energy_per_m
             if battery < home_j + reserve_j:
-                notes.append(f"{name} is {'inside the battery reserve' if battery >= home_j else 'short of any ground point'}"
+                where = 'inside the battery reserve' if battery >= home_j else 'short of any ground point'
+                notes.append(f"{name} is {where}"
                              f" ({battery / 1000:.1f} kJ, {home_j / 1000:.1f} kJ to the nearest ground point): it "
                              "lands at the nearest ground point")
                 battery = min(params.uav_battery_j, home_j + reserve_j)
@@ -541,7 +545,8 @@ class MissionModel:
                     if tl:
                         free = tl[-1].end_s
                     else:
-                        free = (cur.instance.uav_start(a) if a in cur.instance.team.uavs else cur.instance.ugv_start(a)).ready_s
+                        start = cur.instance.uav_start(a) if a in cur.instance.team.uavs else cur.instance.ugv_start(a)
+                        free = start.ready_s
                     if free < job.horizon_s - 1e-3:
                         idle.append(a)
                         job.notes.append(f"{a} was idle from {free / 60:.1f} min and resumes at "

@@ -285,7 +285,8 @@ class Fleet:
                 f = max(a.battery, 0.0) / a.energy
                 a.t1, a.energy = t + f * (a.t1 - t), max(a.battery, 0.0)
                 x1, y1 = a.x + f * (task.x - a.x), a.y + f * (task.y - a.y)
-            a.path = [(t, a.x, a.y, a.node), (a.t1, x1, y1, task.road_node if task.is_ground and not a.depleting else -1)]
+            a.path = [(t, a.x, a.y, a.node), (a.t1, x1, y1,
+                                              task.road_node if task.is_ground and not a.depleting else -1)]
             a.mode = FLYING
             a.node = -1
         else:

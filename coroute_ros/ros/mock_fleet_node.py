@@ -243,7 +243,8 @@ class MockFleetNode(Node):
         if self.hold is not None:
             if now > self.hold["deadline"]:
                 self.get_logger().error(f"BROKEN PROMISE: revision {self.hold['revision']} did not arrive in "
-                                        f"{self.get_parameter('hold_timeout').value:.0f} s; carrying on with the old plan")
+                                        f"{self.get_parameter('hold_timeout').value:.0f} s; carrying on with the old "
+                                        "plan")
                 # said to the planner too: it replans from this revision if the one it announced comes too late
                 out.append(self.outbox.add(_finite(Event(self.fleet.t, "hold_broken", "fleet",
                                                          {"hold": self._hold_shown(),
