@@ -13,7 +13,7 @@ Methods, on the configurations of CONFIGS they apply to:
 - polish / polish-r2: polish from greedy-construct's plan, one descent (rounds=0) / two
   perturbation rounds (rounds=2);
 - polish-drl: polish (rounds=0) from the learned planner's plan (1024 samples, no polish, no
-  re-sampling: bench/drl_fingerprint.py's plans);
+  re-sampling, no pair or order-and-split search: bench/drl_fingerprint.py's plans);
 - improve: the group search (improve_groups, 2 rounds) on greedy-construct's plan (one UGV);
 - split: the order-and-split search (resplit, patience 30) from greedy-construct's plan (1-1);
 - pair: the pair search (pair_plan, patience (5, 1)) from greedy-construct's plan (n-n);
@@ -114,7 +114,7 @@ def run_method(inst, method: str, k: int):
     deadline = lambda: time.perf_counter() + DEADLINE_S  # noqa: E731 (a deadline no run reaches)
     base = plan_method(inst, "greedy-construct")
     if method == "polish-drl":
-        base = plan_method(inst, "drl", samples=1024, polish=0, resample=0, seed=k)
+        base = plan_method(inst, "drl", samples=1024, polish=0, resample=0, pairs=0, resplit=0, seed=k)
     t = time.perf_counter()
     if method == "greedy-construct":
         p = plan_method(inst, method)

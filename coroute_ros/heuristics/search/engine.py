@@ -54,6 +54,10 @@ class Search:
         res = self.timer.evaluate(plan)
         return Move(res, plan) if improves(res, self.cur) else None
 
+    def first(self, plans) -> Move | None:
+        """The first of `plans` (an iterable: made as it is read) that beats the current plan."""
+        return next((m for m in map(self.improving, plans) if m is not None), None)
+
     def best(self, plans, best: Move | None = None) -> Move | None:
         """The best of `plans` that beats the current plan, or `best` if none beats that too."""
         for plan in plans:

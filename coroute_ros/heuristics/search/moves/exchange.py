@@ -21,13 +21,12 @@ class Exchange(Operator):
     def evaluate(self, search, focus):
         t1, where, arr = focus
         u1, j1, i1 = where[t1]
-        for t2 in arr[np.argsort(search.timer.fly[t1, arr])[1:NEAR + 1]].tolist():
-            u2, j2, i2 = where[t2]
-            if (u1, j1) == (u2, j2):
-                continue
-            plan = search.plan.edited((u1, u2))
-            plan.sorties[u1][j1][0][i1], plan.sorties[u2][j2][0][i2] = t2, t1
-            move = search.improving(plan)
-            if move is not None:
-                return move
-        return None
+
+        def swapped():
+            for t2 in arr[np.argsort(search.timer.fly[t1, arr])[1:NEAR + 1]].tolist():
+                u2, j2, i2 = where[t2]
+                if (u1, j1) != (u2, j2):
+                    plan = search.plan.edited((u1, u2))
+                    plan.sorties[u1][j1][0][i1], plan.sorties[u2][j2][0][i2] = t2, t1
+                    yield plan
+        return search.first(swapped())

@@ -14,9 +14,8 @@ class MoveLanding(Operator):
         u, j = focus
         seen = search.memo("visits", visits)
         old = search.plan.sorties[u][j][1]
-        for p in search.timer.ground:
-            if p == old:
-                continue
+
+        def landed(p):
             plan = search.plan.copy()
             for w in plan.sorties.values():  # p is now visited by the landing
                 for s in w:
@@ -26,7 +25,5 @@ class MoveLanding(Operator):
             if seen[old] == 1 and old not in search.always:
                 tasks = plan.sorties[u][j][0]
                 plan.sorties[u][j][0] = cheapest_insert(search.timer.fly, search.start(plan, u, j), tasks, p, old)
-            move = search.improving(plan)
-            if move is not None:
-                return move
-        return None
+            return plan
+        return search.first(landed(p) for p in search.timer.ground if p != old)

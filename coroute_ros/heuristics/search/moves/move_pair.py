@@ -29,11 +29,10 @@ class MovePair(Operator):
                     k = int(np.argmin(delta))
                     cands.append((float(delta[k]), u2, j2, k, p, q))
         cands.sort()
-        for _, u2, j2, k, p, q in cands[:MAX_TARGETS]:
-            moved = plan.edited((u, u2))
-            del moved.sorties[u][j][0][i:i + 2]
-            moved.sorties[u2][j2][0][k:k] = [p, q]
-            move = search.improving(moved)
-            if move is not None:
-                return move
-        return None
+
+        def moved(u2, j2, k, p, q):
+            out = plan.edited((u, u2))
+            del out.sorties[u][j][0][i:i + 2]
+            out.sorties[u2][j2][0][k:k] = [p, q]
+            return out
+        return search.first(moved(*c[1:]) for c in cands[:MAX_TARGETS])

@@ -18,20 +18,17 @@ class MoveStop(Operator):
         old, required = plan.stops[view.ugv][k]
         u0, j0 = next((u, j) for u, j in view.sortie_order(plan) if plan.sorties[u][j][2] == k)
         start = search.start(plan, u0, j0)
-        for p in view.ground:
-            if p == old:
-                continue
-            moved = plan.edited(view.uavs)
-            for ss in moved.sorties.values():
+
+        def moved(p):
+            out = plan.edited(view.uavs)
+            for ss in out.sorties.values():
                 for s in ss:
                     if p in s[0]:  # p is now visited by the landing: no need to fly over it
                         s[0].remove(p)
                     if s[2] == k:
                         s[1] = p
             if required:
-                moved.sorties[u0][j0][0] = cheapest_insert(view.fly, start, moved.sorties[u0][j0][0], p, old)
-            moved.stops[view.ugv][k] = [p, True]
-            move = search.improving(moved)
-            if move is not None:
-                return move
-        return None
+                out.sorties[u0][j0][0] = cheapest_insert(view.fly, start, out.sorties[u0][j0][0], p, old)
+            out.stops[view.ugv][k] = [p, True]
+            return out
+        return search.first(moved(p) for p in view.ground if p != old)

@@ -38,19 +38,17 @@ class Relocate(Operator):
             if same or delta[k] <= spare[u2][j2]:  # else the battery cannot take it: not worth timing
                 cands.append((float(delta[k]), rank(u2, j2), u2, j2, k))
         cands.sort()
-        for _, _, u2, j2, k in cands[:MAX_TARGETS]:
-            if (u2, j2, k) == (u, j, i):
-                continue
-            moved = plan.edited((u, u2))
-            del moved.sorties[u][j][0][i]
-            moved.sorties[u2][j2][0].insert(k, task)
-            if not moved.sorties[u][j][0] and not view.only_visit(search, u, j):
-                dropped = moved.edited((u,), orders=True)
-                view.drop(dropped, u, j)  # the emptied sortie goes, with its recharge
-                move = search.improving(dropped)
-                if move is not None:
-                    return move
-            move = search.improving(moved)
-            if move is not None:
-                return move
-        return None
+
+        def options():
+            for _, _, u2, j2, k in cands[:MAX_TARGETS]:
+                if (u2, j2, k) == (u, j, i):
+                    continue
+                moved = plan.edited((u, u2))
+                del moved.sorties[u][j][0][i]
+                moved.sorties[u2][j2][0].insert(k, task)
+                if not moved.sorties[u][j][0] and not view.only_visit(search, u, j):
+                    dropped = moved.edited((u,), orders=True)
+                    view.drop(dropped, u, j)  # the emptied sortie goes, with its recharge
+                    yield dropped
+                yield moved
+        return search.first(options())

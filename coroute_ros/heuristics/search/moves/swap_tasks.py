@@ -31,11 +31,10 @@ class SwapTasks(Operator):
                         if d <= spare[u][j] and d2 <= spare[u2][j2]:
                             cands.append((float(d + d2), j, i, j2, i2))
         cands.sort()
-        for _, j, i, j2, i2 in cands[:MAX_TARGETS]:
-            swapped = plan.edited((u, u2))
-            s, s2 = swapped.sorties[u][j][0], swapped.sorties[u2][j2][0]
+
+        def swapped(j, i, j2, i2):
+            out = plan.edited((u, u2))
+            s, s2 = out.sorties[u][j][0], out.sorties[u2][j2][0]
             s[i], s2[i2] = s2[i2], s[i]
-            move = search.improving(swapped)
-            if move is not None:
-                return move
-        return None
+            return out
+        return search.first(swapped(*c[1:]) for c in cands[:MAX_TARGETS])
