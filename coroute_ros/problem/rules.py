@@ -1,7 +1,7 @@
 """The rules of the problem (docs/PROBLEM.md sections 1 and 5), written once.
 
 Every component that times a plan computes through this module: the simulator (the judge), and
-through the sortie algebra of segment.py the plan builder (constructive planners, the bilevel
+through the sortie algebra of simulation/segment.py the plan builder (constructive planners, the bilevel
 assembly), the searches' timers and the split's dynamic program; mission commitment, the mock
 fleet and the ROS Path stamps. Each rule (a leg's time and energy, the battery check, what lies
 within reach, a UGV's drive, a recharge's start, duration and refill, the start-airborne rule,

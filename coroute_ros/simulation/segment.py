@@ -1,4 +1,4 @@
-"""The one timing algebra of sorties, over the kernel's rules (rules.py): what every search times with.
+"""The one timing algebra of sorties, over the kernel's rules (problem/rules.py): what every search times with.
 
 A sortie is a UAV's flight from one recharge to the next, summarised by the metres its legs add up
 to (summed in flight order; two stretches flown one after the other add their metres). Flown by a
