@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The fault targets: every fault scenario of test/test_ros_faults.py RUNS times in a row with
+# The fault targets: every fault scenario of test/ros/test_ros_faults.py RUNS times in a row with
 # a CPU burner beside it; prints pass counts and the fleet's hold after a planner restart.
 # Usage: bench/fault_scenarios.sh [RUNS=5] [OUT=bench/results/faults]
 set -euo pipefail
@@ -12,7 +12,7 @@ burner=$!
 trap 'kill $burner 2>/dev/null || true' EXIT
 for i in $(seq 1 "$runs"); do
   start=$(date +%s)
-  if .venv/bin/python -m pytest test/test_ros_faults.py -q -p no:cacheprovider -rA > "$out/run$i.log" 2>&1; then r=pass; else r=FAIL; fi
+  if .venv/bin/python -m pytest test/ros/test_ros_faults.py -q -p no:cacheprovider -rA > "$out/run$i.log" 2>&1; then r=pass; else r=FAIL; fi
   echo "run $i: $r in $(( $(date +%s) - start )) s: $(tail -1 "$out/run$i.log")" | tee -a "$out/runs.txt"
 done
 .venv/bin/python - "$out" <<'PY'

@@ -1,10 +1,14 @@
-"""Shared test fixtures. Tests of the core never need ROS."""
+"""Shared test fixtures and the suite's rules. The folders mirror the package's layers (README,
+Layout); tests of the core never need ROS. Markers: `ros` (every test under ros/: real rclpy
+processes over DDS) and `slow` (a test file that takes tens of seconds); `-m "not ros"` runs the
+core alone."""
 import os
 import sys
 
 import pytest
 
-sys.path.insert(0, os.path.dirname(__file__))
+# the suite's helpers (builders, fake environment, ROS process harnesses) are plain modules
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "helpers"))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 try:  # keep torch from fighting the other test processes for the two cores
@@ -47,3 +51,14 @@ def pytest_make_collect_report(collector):
 def pytest_runtest_makereport(item, call):
     outcome = yield
     _fail_a_skip_for_a_missing_module(outcome.get_result())
+
+
+# ---- markers ---------------------------------------------------------------------------------------
+ROS_FOLDER = os.path.join(os.path.dirname(os.path.abspath(__file__)), "ros") + os.sep
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if str(item.fspath).startswith(ROS_FOLDER):
+            item.add_marker(pytest.mark.ros)
+            item.add_marker(pytest.mark.slow)

@@ -3,7 +3,7 @@ with task insertions at every recharge event and a team change every few replans
 greedy-construct (or any registry method). Records, per replan, the wall latency of the replan
 (the coordinator's whole replan job, as the planner node runs it) and the process's resident memory.
 
-Used by bench/soak.py (long, CSV and PNG) and test/test_soak.py (bounded); the mission runs in
+Used by bench/soak.py (long, CSV and PNG) and test/bench/test_soak.py (bounded); the mission runs in
 process (bench/in_process.py)."""
 from __future__ import annotations
 

@@ -3,7 +3,7 @@ instances (the rollout baseline's update rule, learning/train.py)?
 
 Written out because scipy is not a dependency and torch's StudentT has no cdf: the Student-t CDF
 from the regularised incomplete beta function by its continued fraction (Numerical Recipes 6.4),
-checked against table values in test/test_learning_train.py.
+checked against table values in test/learning/test_learning_train.py.
 """
 from __future__ import annotations
 

@@ -11,7 +11,7 @@ from coroute_ros.bags.writer import BagError, MissionBag, OfferedQos
 from coroute_ros.problem.errors import InputError
 
 rosbags = pytest.importorskip("rosbags")
-ENV = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+ENV = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
 
 
 def _cdr_string(text):

@@ -8,21 +8,18 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # tens of seconds
+
 torch = pytest.importorskip("torch")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 SCRIPT = textwrap.dedent("""
     import os, sys, torch
-    sys.path.insert(0, {test_dir!r})
     torch.set_num_threads(1)
+    from coroute_ros.learning.env import CorouteEnv
     from coroute_ros.learning.train import TrainConfig, Trainer
-    try:
-        from coroute_ros.learning.env import CorouteEnv
-        env = CorouteEnv()
-    except ImportError:
-        from fake_env import FakeEnv
-        env = FakeEnv()
+    env = CorouteEnv()
     cfg = TrainConfig(out={out!r}, steps=2, epoch_steps=1, samples=2, batch_nodes=7 * 2 * 3,
                       sizes=((4, 3),), size_weights=(1.0,), teams=((1, 1),), team_weights=(1.0,),
                       warmup_steps=0, val_per_config=2, val_configs=((4, 3, 1, 1),), progress=False,
@@ -49,7 +46,7 @@ def test_ddp_two_processes_gloo(tmp_path):
     out = tmp_path / "run"
     out.mkdir()
     script = tmp_path / "ddp_train.py"
-    script.write_text(SCRIPT.format(test_dir=str(Path(__file__).parent), out=str(out)))
+    script.write_text(SCRIPT.format(out=str(out)))
     env = dict(os.environ, MASTER_ADDR="127.0.0.1", OMP_NUM_THREADS="1", PYTHONPATH=str(ROOT),
                GLOO_SOCKET_IFNAME="lo")
     cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_addr", "127.0.0.1",

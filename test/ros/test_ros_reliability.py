@@ -19,7 +19,7 @@ from coroute_ros.ros.processes import stop_processes
 
 rclpy = pytest.importorskip("rclpy")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOMAIN = 1 + (os.getpid() * 7 + 89) % 100
 
 

@@ -13,7 +13,7 @@ from coroute_ros.ros.processes import stop_processes
 
 rclpy = pytest.importorskip("rclpy")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOMAIN = 1 + (os.getpid() * 7 + 13) % 100
 SPEEDUP = 1500.0
 SCENARIO = "U15G5-uniform-s1"

@@ -17,7 +17,7 @@ rclpy = pytest.importorskip("rclpy")
 rosbags = pytest.importorskip("rosbags")
 from coroute_ros.ros import interfaces  # noqa: E402  (needs rclpy)
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOMAIN = int(os.environ.get("ROS_DOMAIN_ID") or 1 + (os.getpid() * 7 + 29) % 100)
 SPEEDUP = 1000.0
 

@@ -8,7 +8,7 @@ from coroute_ros.cli.main import build_parser
 from coroute_ros.planners import defaults
 from coroute_ros.problem.params import VehicleParams
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_planner_yaml_matches_the_defaults():

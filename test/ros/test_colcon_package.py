@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PACKAGE_FILES = ["setup.py", "setup.cfg", "package.xml", "pytest.ini", "resource", "config", "models", "coroute_ros",
                  "test"]
 
@@ -71,7 +71,7 @@ def test_build_installs_what_ros2_run_and_the_ament_index_need(workspace):
 
 def test_colcon_test_runs_pytest(workspace):
     w = workspace
-    r = subprocess.run([w["colcon"], "test", *w["common"], "--pytest-args", "test/test_bags.py"], cwd=w["ws"],
+    r = subprocess.run([w["colcon"], "test", *w["common"], "--pytest-args", "test/bags/test_bags.py"], cwd=w["ws"],
                        env=w["env"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout + r.stderr
     report = w["ws"] / "build" / "coroute_ros" / "pytest.xml"

@@ -2,6 +2,8 @@
 the greedy-construct fallback, the model cache and the registry methods."""
 import pytest
 
+pytestmark = pytest.mark.slow  # tens of seconds
+
 torch = pytest.importorskip("torch")
 
 from coroute_ros.learning import planner as drl  # noqa: E402
