@@ -24,7 +24,6 @@ Usage (repository root, the venv's python):
 from __future__ import annotations
 
 import argparse
-import contextlib
 import csv
 import json
 import os
@@ -42,36 +41,12 @@ DETERMINISTIC = ("greedy-construct", "polish-greedy", "polish-greedy-r2", "drl-n
                  "bilevel-det")
 
 
-@contextlib.contextmanager
 def deterministic_bilevel():
-    """OR-Tools' routing searches stop at their first local optimum (greedy descent) and improve.py's
-    search after 2 perturbation rounds, so with a long time limit nothing depends on the clock."""
-    from ortools.constraint_solver import routing_enums_pb2
+    """OR-Tools' routing searches stop at their first local optimum (greedy descent) and the group
+    search after 2 perturbation rounds: search_core_equivalence.py's (one copy of the patching)."""
+    from search_core_equivalence import deterministic_bilevel as patched
 
-    import coroute_ros.heuristics.bilevel as bl
-    import coroute_ros.heuristics.evrptw as ev
-    import coroute_ros.heuristics.improve as im
-    import coroute_ros.heuristics.tsp as tsp
-
-    descent = routing_enums_pb2.LocalSearchMetaheuristic.GREEDY_DESCENT
-    saved = {(m, n): getattr(m, n) for m in (tsp, ev, bl, im) for n in ("_metaheuristic", "improve_group")
-             if hasattr(m, n)}
-    check, search = tsp._metaheuristic, im.improve_group
-
-    def metaheuristic(name):
-        check(name)
-        return descent
-
-    def improve_group(timer, sol_g, deadline, rng, max_targets=6, rounds=None):
-        return search(timer, sol_g, deadline, rng, max_targets, rounds=2 if rounds is None else rounds)
-
-    for (m, n) in saved:
-        setattr(m, n, metaheuristic if n == "_metaheuristic" else improve_group)
-    try:
-        yield
-    finally:
-        for (m, n), f in saved.items():
-            setattr(m, n, f)
+    return patched()
 
 
 def serve() -> None:
