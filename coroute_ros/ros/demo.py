@@ -159,7 +159,7 @@ def _play(node, inst, out, timeout, t_wall0, seed, quiet, fleet, planner, record
 
 
 def _summary(node, out, t_wall0, say, recording=None, geo=None) -> int:
-    from ..mission.report import mission_figure
+    from ..viz.mission_figure import mission_figure
     from ..problem.instance import Instance
 
     ex = node.last[interfaces.EXECUTED]

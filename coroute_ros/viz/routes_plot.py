@@ -27,16 +27,24 @@ def _ugv_polylines(inst: Instance, result: SimResult) -> dict:
     return out
 
 
-def _draw_roads(ax, inst: Instance, lw: float) -> None:
+def draw_roads(ax, inst: Instance, lw: float, color: str = "0.7") -> None:
+    """Every road on its true shape, in km."""
     roads = inst.roads
     for k in range(len(roads.edges)):
         line = roads.edge_polyline_by_index(k) / KM
-        ax.plot(line[:, 0], line[:, 1], color="0.7", lw=lw, zorder=1, solid_capstyle="round")
+        ax.plot(line[:, 0], line[:, 1], color=color, lw=lw, zorder=1, solid_capstyle="round")
+
+
+def draw_attribution(ax, inst: Instance, fontsize: float = 6) -> None:
+    """A real map's attribution (OpenStreetMap contributors, ODbL) in the panel's corner."""
+    if inst.geo is not None and inst.geo.attribution:
+        ax.annotate(inst.geo.attribution, (0.99, 0.01), xycoords="axes fraction", ha="right", va="bottom",
+                    fontsize=fontsize, color="0.3", zorder=6)
 
 
 def draw_routes(ax, inst: Instance, plan, result: SimResult, title: str | None = None) -> None:
     roads = inst.roads
-    _draw_roads(ax, inst, 3)
+    draw_roads(ax, inst, 3)
     pos = inst.positions / KM
     g = inst.is_ground
     ax.scatter(pos[~g, 0], pos[~g, 1], s=14, c="k", marker="o", label="aerial point", zorder=3)
@@ -74,15 +82,13 @@ def draw_routes(ax, inst: Instance, plan, result: SimResult, title: str | None =
     span = np.ptp(inst.positions, axis=0).max()
     if inst.geo is not None and (hi - lo).max() < 0.25 * span:
         _road_inset(ax, inst, ugv_lines, lo, hi)
-    if inst.geo is not None and inst.geo.attribution:
-        ax.annotate(inst.geo.attribution, (0.99, 0.01), xycoords="axes fraction", ha="right", va="bottom",
-                    fontsize=6, color="0.3", zorder=6)
+    draw_attribution(ax, inst)
 
 
 def _road_inset(ax, inst: Instance, ugv_lines: dict, lo, hi) -> None:
     """A zoom on the road network: its shape, the ground points, the UGVs' drives."""
     inset = ax.inset_axes([0.645, 0.6, 0.34, 0.34])
-    _draw_roads(inset, inst, 1.2)
+    draw_roads(inset, inst, 1.2)
     g = inst.positions[inst.is_ground] / KM
     inset.scatter(g[:, 0], g[:, 1], s=16, c="tab:green", marker="s", zorder=3)
     for k, xy in enumerate(ugv_lines.values()):

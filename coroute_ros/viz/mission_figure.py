@@ -1,13 +1,14 @@
 """Figures of a mission over time: one panel per plan revision, like the paper's dynamic-adaptation
 figures (visited points faded, open points solid, points added in that revision as asterisks,
 routes still to fly drawn from the revision's effective time), and a last panel of what the fleet
-actually executed. matplotlib is imported only here, with the Agg backend."""
+actually executed. The roads and a map's attribution are drawn as in a plan's figure (routes_plot.py)."""
 from __future__ import annotations
 
 import math
 
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
+from .routes_plot import draw_attribution, draw_roads
 
 COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink",
           "tab:olive", "tab:cyan", "tab:gray"]
@@ -15,9 +16,7 @@ COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:b
 
 def _draw(ax, inst: Instance, plan: Plan, from_s: float, new_tasks=(), title: str = "", active=None):
     timings = plan.timings or {}
-    for k in range(len(inst.roads.edges)):  # the true road shape
-        line = inst.roads.edge_polyline_by_index(k) / 1000
-        ax.plot(line[:, 0], line[:, 1], color="0.55", lw=2.5, zorder=1)
+    draw_roads(ax, inst, 2.5, color="0.55")
     done = {inst.depot}
     for name, steps in {**plan.uavs, **plan.ugvs}.items():
         for s, t in zip(steps, timings.get(name, [])):
@@ -66,9 +65,7 @@ def _draw(ax, inst: Instance, plan: Plan, from_s: float, new_tasks=(), title: st
             ax.plot(xs, ys, color=COLORS[i % len(COLORS)], lw=1.0 if is_uav else 3.5, alpha=0.85 if is_uav else 0.6,
                     label=name, zorder=2 if is_uav else 1.5)
     ax.set_title(title, fontsize=9)
-    if inst.geo is not None and inst.geo.attribution:
-        ax.annotate(inst.geo.attribution, (0.99, 0.01), xycoords="axes fraction", ha="right", va="bottom",
-                    fontsize=5, color="0.3", zorder=6)
+    draw_attribution(ax, inst, fontsize=5)
     ax.set_xlabel("x (km)", fontsize=7)
     ax.set_ylabel("y (km)", fontsize=7)
     ax.set_aspect("equal")
