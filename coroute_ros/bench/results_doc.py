@@ -377,13 +377,8 @@ def readme_disturbances(root="bench/results") -> str:
 def _disturbances_headline(summary: str) -> str:
     """From the sweep's table: missions losing a UAV in the windy world, with the planner's defaults
     (its battery reserve, the watch on) and with neither."""
-    header, cells = None, []
-    for line in summary.splitlines():
-        if line.startswith("|") and "world" in line and header is None:
-            header = [c.strip() for c in line.strip("|").split("|")]
-        elif line.startswith("|") and header and not line.startswith("|---"):
-            cells.append(dict(zip(header, (c.strip() for c in line.strip("|").split("|")))))
-    lost = next((h for h in (header or []) if h.startswith("missions losing")), None)
+    header, cells = _summary_cells(summary)
+    lost = next((h for h in header if h.startswith("missions losing")), None)
     if not lost:
         return "see the table"
 
