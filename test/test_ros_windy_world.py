@@ -6,6 +6,7 @@ or lands inside the battery (the difference the defaults make)."""
 import pytest
 
 from ros_faults import Mission
+from coroute_ros.planners.defaults import BATTERY_RESERVE
 from coroute_ros.problem.generator import generate
 from coroute_ros.problem.params import VehicleParams
 
@@ -23,7 +24,7 @@ def fly(tmp_path, salt, planner):
     m = Mission(tmp_path, salt, {"method": "greedy-construct", "instance_file": str(path), **planner}, FLEET)
     try:
         m.start_fleet_first()
-        m.wait(lambda: m.status.get("revision") == 1, 40.0, "the first plan")
+        m.wait(lambda: (m.status.get("revision") or 0) >= 1, 40.0, "the first plan")
         ex = m.executed(timeout=150.0)
         return m, ex, m.status
     finally:
@@ -35,7 +36,7 @@ def test_a_windy_world_with_the_planners_defaults_loses_no_uav_and_checks(tmp_pa
     rules = [v["rule"] for v in ex["fleet_violations"]]
     assert "battery" not in rules, ex["fleet_violations"]  # no UAV ran empty
     assert ex["mission_complete"] and ex["unvisited"] == [], ex["verdict"]
-    assert st["lost"] == [] and st["battery_reserve"] == 0.1
+    assert st["lost"] == [] and st["battery_reserve"] == BATTERY_RESERVE
     assert st["world_estimate"]["legs"] >= 4 and st["world_estimate"]["energy_factor"] > 1.0  # it learned the wind
     # the executed mission, replayed with what the world did: its battery rule is the fleet's
     r = m.check_executed()
