@@ -66,6 +66,8 @@ SECTIONS = [
             "(docs/MAPS.md): the shipped model, the model fine-tuned on that map, and bilevel-ts"),
     Section("disturbances/U15G5-uniform-2-1", "A world that is not the model", SUITES["disturbances"].description,
             kind="disturbances"),
+    Section("disturbances-defaults/U15G5-uniform-2-1", "A world that is not the model, at the planner's defaults",
+            SUITES["disturbances-defaults"].description, kind="disturbances"),
 ]
 
 
@@ -315,11 +317,12 @@ def _optimum_table(rows) -> str:
 def disturbances_section(root: Path, sec: Section) -> tuple[str, dict]:
     d = root / sec.folder
     summary = (d / "summary.md").read_text().strip() if (d / "summary.md").exists() else "(no summary.md yet)"
-    command = (d / "COMMAND.md").read_text().strip() if (d / "COMMAND.md").exists() else (
-        f"coroute bench --suite disturbances --configs {d.name.split('-')[0]} --out "
-        f"{d.parent.relative_to(root.parent.parent)}")
     runs = machine.read_runs(d)
     rec = _latest_run(runs)
+    command = (rec or {}).get("command") or (
+        (d / "COMMAND.md").read_text().strip() if (d / "COMMAND.md").exists() else
+        f"coroute bench --suite disturbances --configs {d.name.split('-')[0]} --out "
+        f"{d.parent.relative_to(root.parent.parent)}")
     where = machine.describe(rec) if rec else "not recorded in this folder"
     head = _disturbances_headline(summary)
     rel = Path("..") / d.relative_to(root.parent.parent)
