@@ -88,18 +88,18 @@ class Commitment:
 
 
 def commitment(plan, timelines: dict, horizon_s: float, land: frozenset = frozenset(),
-               lost_done: dict | None = None) -> Commitment:
+               lost_done: dict | None = None, turned: dict | None = None) -> Commitment:
     """`committed_counts`, and then recharges that will not happen released: a lost agent `a` does
     only the first `lost_done[a]` steps of its route, the ones the fleet reported done or under way
-    (a UGV: the recharges it started; a UAV: its visits, and a recharge it had started); a UAV
+    (a UGV: the recharges it started; a UAV: its visits, and a recharge it had started), and a UAV
+    turned around in the air only the first `turned[a]` (those before its leg under way); a UAV
     committed to a later recharge on a lost UGV ends its commitment there (a visit of the point if
     it has left for it); a UGV committed to a recharge with a UAV whose commitment ends before it
-    (lost, or released) is released at that point; and so on until every kept recharge keeps both
-    partners."""
-    lost_done = lost_done or {}
-    if not lost_done:
+    (lost, turned, or released) is released at that point; and so on until every kept recharge
+    keeps both partners."""
+    caps = {a: int(n) for a, n in {**(lost_done or {}), **(turned or {})}.items()}
+    if not caps:
         return Commitment(committed_counts(plan, timelines, horizon_s, land))
-    caps = {a: int(n) for a, n in lost_done.items()}
     converted, released = {}, {}
     u2g, g2u = recharge_pairs(plan)
     while True:

@@ -27,7 +27,7 @@ from ..planners.contract import fallback_plan
 from ..planners.defaults import FALLBACK_METHOD, node_defaults
 from ..problem.errors import InputError
 from ..problem.rules import rules_of
-from .simulated_fleet import keeps_history
+from .simulated_fleet import HOLD_EPS_S, keeps_history
 from .link import EventInbox, new_run_id, sync_message
 from .measured import WorldEstimate
 from .messages import MessageError, request_id_of
@@ -605,7 +605,10 @@ class MissionCoordinator:
                     or not {"step", "mode"} <= set(a)):
                 continue
             kind = "uav" if name in flown.plan.uavs else "ugv"
-            if not keeps_history(kind, str(a.get("mode")), int(a.get("step", 0)), routes[name], new[name]):
+            # a UAV turned around in the air is at its waypoint at the horizon: not once the fleet is past it
+            before = float(state.get("t", 0.0)) <= cur.effective_s + HOLD_EPS_S
+            if not keeps_history(kind, str(a.get("mode")), int(a.get("step", 0)), routes[name], new[name],
+                                 lambda _, before=before: before):
                 self._drop_to(revision, f"{name} flew on with revision {revision} past revision {cur.number}'s "
                                         f"horizon ({cur.effective_s / 60:.1f} min): it is at step {a.get('step')} "
                                         f"({a.get('mode')}), which revision {cur.number} changes", out)

@@ -5,6 +5,8 @@
   changes nothing. A repeated task id with the same coordinates is accepted and changes nothing.
 - `prepare(horizon_s)` folds the queued changes into a planning job: an `Instance` with `state`
   (docs/PROBLEM.md section 3) at the horizon, built from the committed prefixes of the current plan.
+  From the fleet's report it may turn a UAV around in the air (`_turns`): the visit it flies to is
+  given up, and its leg ends at a waypoint, an aerial task where it will be at the horizon.
 - `accept(job, plan)` joins committed prefixes and the new plan into the whole-mission plan, and
   makes it current only if `simulate()` finds both the new part and the whole mission feasible.
 - `drop_to(number)` goes back to an earlier revision that the fleet flies on, when it cannot take
@@ -25,18 +27,19 @@ from dataclasses import dataclass, field
 from ..problem.errors import InputError
 from ..problem.instance import (AERIAL, GROUND, Instance, MissionState, Task, Team, UavState,
                                 UgvState, aerial_position)
-from ..simulation.plan import Plan
+from ..simulation.plan import RECHARGE, VISIT, Plan, Step
 from ..problem.params import MAX_BATTERY_RESERVE
 from ..problem.rules import Rules, rules_of
 from ..simulation.simulator import StepTiming, simulate
 from .commit import Commitment, commitment, recharge_pairs, state_after
-from .measured import UNMEASURED_RESERVE, measured_state
+from .measured import UNMEASURED_RESERVE, draw_ahead, leg_rate, measured_state
 from .messages import MessageError, TaskMessage, TeamMessage, parse_task_message, parse_team_message
 
 ROAD_TOLERANCE_M = 1.0
 HISTORY_KEEP = 3  # revisions kept in memory besides the first
 NOTES_KEEP = 100
 _CACHED = ("flight_distances", "positions", "is_ground", "ground_indices", "road_nodes")
+TURN_MIN_M = 100.0  # a UAV this close to the point it flies to at the horizon is not turned around: it is there
 
 
 @dataclass
@@ -64,6 +67,7 @@ class Job:
     prefix_tl: dict | None = None
     whole: Instance | None = None  # the whole-mission instance this job makes
     measured: bool = False  # planned from the fleet's report or measured vehicles, not the plan's prediction
+    waypoints: tuple = ()  # ids of the waypoints where UAVs turned around in the air end their leg
 
 
 @dataclass
@@ -130,6 +134,8 @@ class MissionModel:
         self.error: str | None = None  # the remaining team cannot finish the mission (set, never cleared)
         self.energy_margin = 0.0  # plans draw this much more per metre than the vehicles do (planning_params)
         self.reserve_from_noise = False  # plans keep the reserve the measured noise needs, not less than the floor
+        # aerial tasks that are where a UAV turned around in the air (`_turns`): no task to serve, visited once
+        self.waypoints: set = set()
 
     # ---- the mission once queued changes are in ---------------------------------------------
     def _projected(self):
@@ -370,7 +376,8 @@ class MissionModel:
     def prepare(self, horizon_s: float, report: dict | None = None, estimate=None) -> Job:
         """A planning job folding every queued change in at `horizon_s`; InputError if the result
         is not a valid instance (the changes stay queued). `report` (the fleet state message) and
-        `estimate` (mission/measured.WorldEstimate): plan from what the fleet measured."""
+        `estimate` (mission/measured.WorldEstimate): plan from what the fleet measured; a UAV that
+        could not fly its committed steps keeping the reserve is turned around in the air (`_turns`)."""
         with self.lock:
             cur = self.current
             assert cur is not None, "no current plan"
@@ -388,7 +395,21 @@ class MissionModel:
                 else:
                     uavs, ugvs = _apply_team(c.msg, uavs, ugvs)
             leaving = frozenset(set(self.team.uavs) - set(uavs) - self.lost)  # they fly on to their next landing
-            com = commitment(cur.plan, cur.timelines, horizon_s, leaving, self._lost_done(cur.plan))
+            lost_done = self._lost_done(cur.plan)
+            com = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_done)
+            params = self.planning_params(estimate, notes)
+            flown = report if report is not None and report.get("revision") == cur.number else None
+            ground = [t for t in tasks.values() if t.kind == GROUND]
+            turned = {}
+            if flown is not None:
+                # a UAV turned around gives up the steps from its leg under way on: a UGV bound for its recharge
+                # is released; a turn that would take a recharge from another UAV as well is not made
+                for u, turn_at in self._turns(cur, com.counts, horizon_s, flown, params, ground,
+                                              leaving | self.lost | set(com.converted), set(tasks)).items():
+                    trial = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_done,
+                                       {**{v: t[0] for v, t in turned.items()}, u: turn_at[0]})
+                    if trial.converted == com.converted:
+                        turned[u], com = turn_at, trial
             counts = com.counts
             pplan, ptl = com.prefixes(cur.plan, cur.timelines)
             for u, ku in sorted(com.converted.items()):
@@ -398,6 +419,14 @@ class MissionModel:
             for g, kg in sorted(com.released.items()):
                 p = cur.plan.ugvs[g][kg].point
                 notes.append(f"{g} was bound for a recharge at {p} that will not happen: released there")
+            for u, (k, waypoint, timing) in sorted(turned.items()):
+                tasks[waypoint.id] = waypoint
+                counts[u] = k + 1
+                pplan.uavs[u] = pplan.uavs[u][:k] + [Step(VISIT, waypoint.id)]
+                ptl[u] = ptl[u][:k] + [timing]
+                notes.append(f"{u} is turned around in the air: its leg to {cur.plan.uavs[u][k].point} ends at "
+                             f"waypoint {waypoint.id} ({waypoint.x:.0f}, {waypoint.y:.0f}) at {horizon_s / 60:.1f} "
+                             f"min with {timing.battery_j / 1000:.1f} kJ, and it is planned from there")
             done = set()
             for a, steps in {**pplan.uavs, **pplan.ugvs}.items():
                 done.update(s.point for s in steps)
@@ -406,6 +435,8 @@ class MissionModel:
             for a, steps in {**pplan.uavs, **pplan.ugvs}.items():
                 if a not in self.lost:
                     trusted.update(s.point for s in steps)
+            for tid in sorted(self.waypoints & set(tasks) - done - self.reported_visited):
+                tasks.pop(tid)  # its UAV did not get there (lost before it): no point to visit
             for tid in removals:
                 if tid in done:
                     notes.append(f"task {tid} was already committed when its removal was folded in; kept")
@@ -418,9 +449,10 @@ class MissionModel:
             task_list = list(tasks.values())
             team = Team(tuple(uavs), tuple(ugvs))
             full = self._whole_instance(task_list, joined, team)
-            splan = Plan(cur.plan.instance, {u: (pplan.uavs[u] if u in com.converted else s)
+            cut = set(com.converted) | set(turned)  # routes that end differently from the current plan's
+            splan = Plan(cur.plan.instance, {u: (pplan.uavs[u] if u in cut else s)
                                              for u, s in cur.plan.uavs.items()}, dict(cur.plan.ugvs))
-            stl = {a: (ptl[a] if a in com.converted else tl) for a, tl in cur.timelines.items()}
+            stl = {a: (ptl[a] if a in cut else tl) for a, tl in cur.timelines.items()}
             state, visited = state_after(full, splan, stl, counts, horizon_s, uavs, ugvs,
                                          {a: t for a,
                                           t in joined.items() if a not in cur.plan.uavs and a not in cur.plan.ugvs})
@@ -428,12 +460,13 @@ class MissionModel:
                 if g in state.ugvs:
                     node = full.task(cur.plan.ugvs[g][kg].point).road_node
                     state.ugvs[g] = UgvState(node, max(cur.timelines[g][kg].arrive_s, horizon_s))
-            params = self.planning_params(estimate, notes)
             measured = params is not self.base.params
-            if report is not None and report.get("revision") == cur.number:
+            if flown is not None:
                 state, said = measured_state(full, state, splan, stl, counts, report, params)
                 notes.extend(said)
                 measured = True
+                for u in turned:  # at its waypoint at the horizon, as the report's velocity puts it
+                    state.uavs[u] = UavState(state.uavs[u].at, horizon_s, state.uavs[u].battery_j)
             if measured:
                 state = self._within_reach(state, params, full, notes)
             if self.lost:
@@ -450,7 +483,53 @@ class MissionModel:
                 full = dataclasses.replace(full, params=self.base.params.with_reserve(params.battery_reserve))
             retired = set(self.retired) | (set(self.team.uavs) - set(uavs)) | (set(self.team.ugvs) - set(ugvs))
             return Job(self.next_number(), horizon_s, plan_inst, counts, last_seq, team, task_list, joined, retired,
-                       notes, com, pplan, ptl, full, measured)
+                       notes, com, pplan, ptl, full, measured, tuple(w.id for _, w, _ in turned.values()))
+
+    def _turns(self, cur: Revision, counts: dict, horizon_s: float, report: dict, params, ground: list,
+               skip, taken: set) -> dict:
+        """UAV -> (k, waypoint, its timing) for each UAV of `report` (the fleet state for `cur`) to
+        turn around in the air: flying to the visit of step k at the horizon, more than TURN_MIN_M
+        short of that point, at a waypoint within every UAV's reach (the plan's vehicles and the
+        mission's, so the executed mission checks), and unable to fly its committed steps (`counts`)
+        to their first landing, or to their end and on to a ground point, keeping the mission's
+        battery reserve: the rest of the leg under way at its own rate, the later legs at `params`
+        (the measured vehicles with the plan's margin). Not the larger reserve a plan keeps for the
+        noise: turning a UAV around gives up its visit, which costs a sortie where it would have
+        made it. The waypoint is where the report's position and velocity put it at the horizon;
+        the battery there what the report's leg draws to it. Its id is none of `taken`."""
+        out = {}
+        inst, rules, mission_rules = cur.instance, Rules(params), rules_of(self.base)
+        t_now, leg_starts = float(report.get("t", 0.0)), report.get("leg_starts") or {}
+        for name, a in sorted((report.get("agents") or {}).items()):
+            steps, tl = cur.plan.uavs.get(name), cur.timelines.get(name, [])
+            if not steps or name in skip or not isinstance(a, dict) or a.get("mode") != "flying":
+                continue
+            try:
+                k, c = int(a["step"]), counts.get(name, 0)
+                x, y, vx, vy, battery = (float(a[f]) for f in ("x", "y", "vx", "vy", "battery_j"))
+            except (KeyError, TypeError, ValueError):
+                continue  # a fleet that does not say where it is going
+            if not k < c <= min(len(steps), len(tl)) or steps[k].action != VISIT:
+                continue
+            aim, ahead_s = inst.task(steps[k].point), horizon_s - t_now
+            wx, wy = x + vx * ahead_s, y + vy * ahead_s
+            if ahead_s < 0 or math.hypot(vx, vy) * ahead_s + TURN_MIN_M >= math.hypot(aim.x - x, aim.y - y):
+                continue  # the report is past the horizon, or the UAV is (nearly) there by then
+            home_m = min(math.hypot(wx - g.x, wy - g.y) for g in ground)
+            if not (rules.within_reach(home_m) and mission_rules.within_reach(home_m)):
+                continue
+            end = next((i for i in range(k, c) if steps[i].action == RECHARGE), c - 1)
+            last = inst.task(steps[end].point)
+            left_j = battery - draw_ahead(inst, a, steps, end + 1, params, leg_starts.get(name))[0]
+            home_j = (0.0 if steps[end].action == RECHARGE else
+                      min(math.hypot(last.x - g.x, last.y - g.y) for g in ground) * params.energy_per_m)
+            if left_j >= home_j + mission_rules.reserve_j:
+                continue  # it can fly them: the plan goes on from there
+            there_j = battery - math.hypot(wx - x, wy - y) * leg_rate(a, leg_starts.get(name), params)
+            wid = _free_id(f"{name}_waypoint_{self.next_number()}", taken | {t.id for t in inst.tasks})
+            at = StepTiming(VISIT, wid, None, tl[k].depart_s, horizon_s, horizon_s, horizon_s, max(there_j, 0.0))
+            out[name] = (k, Task(wid, AERIAL, wx, wy), at)
+        return out
 
     @staticmethod
     def _within_reach(state: MissionState, params, whole: Instance, notes: list) -> MissionState:
@@ -574,7 +653,8 @@ class MissionModel:
                                                   self.waited, [c for c in self.pending if c.seq <= job.last_seq]))
                 del self.superseded[:-HISTORY_KEEP]
             rev = Revision(job.revision, job.horizon_s, whole, whole_inst, dict(job.counts), mission,
-                           timelines, latency_s, method, tuple(t.id for t in job.tasks if t.id not in old_ids))
+                           timelines, latency_s, method,
+                           tuple(t.id for t in job.tasks if t.id not in old_ids and t.id not in job.waypoints))
             # fold the changes in
             self.tasks = list(job.tasks)
             self.team = job.team
@@ -587,6 +667,7 @@ class MissionModel:
             self.joined = dict(job.joined)
             self.retired = set(job.retired)
             self.waited = waited
+            self.waypoints.update(job.waypoints)
             self.folded = [c for c in self.pending if c.seq <= job.last_seq]  # for the node's results
             self.pending = [c for c in self.pending if c.seq > job.last_seq]
             self.notes.extend(job.notes)
@@ -655,13 +736,15 @@ class MissionModel:
         with self.lock:
             self.progress[agent] = max(self.progress.get(agent, 0), int(done))
 
-    def largest_reserve(self, params=None) -> float:
+    def largest_reserve(self, params=None, waypoints: bool = False) -> float:
         """The largest battery reserve every task of the mission (queued ones too) can be served with
-        (by the model's vehicles, or those of `params`)."""
-        return Rules(params or self.base.params).largest_reserve(self._farthest_task_m())
+        (by the model's vehicles, or those of `params`); with `waypoints`, that keeps the waypoints
+        within reach too (the executed mission is checked with them)."""
+        return Rules(params or self.base.params).largest_reserve(self._farthest_task_m(waypoints))
 
-    def _farthest_task_m(self) -> float:
-        """Metres from the aerial task farthest from any ground point to its nearest one."""
+    def _farthest_task_m(self, waypoints: bool = False) -> float:
+        """Metres from the aerial task farthest from any ground point to its nearest one (a task to
+        serve, or with `waypoints` also one where a UAV turned around in the air)."""
         with self.lock:
             tasks = {t.id: t for t in self.tasks}
             for c in self.pending:
@@ -670,7 +753,8 @@ class MissionModel:
                         tasks.setdefault(t.id, t)
             ground = [t for t in tasks.values() if t.kind == GROUND]
             return max((min(math.hypot(t.x - g.x, t.y - g.y) for g in ground)
-                        for t in tasks.values() if t.kind == AERIAL), default=0.0)
+                        for t in tasks.values() if t.kind == AERIAL and (waypoints or t.id not in self.waypoints)),
+                       default=0.0)
 
     def set_battery_reserve(self, reserve: float) -> None:
         """Plan every later revision keeping `reserve` of the battery (InputError naming
@@ -683,7 +767,7 @@ class MissionModel:
                 params = self.base.params.with_reserve(reserve)
             except InputError as e:
                 raise InputError("battery_reserve", e.reason) from None
-            most = self.largest_reserve()
+            most = self.largest_reserve(waypoints=True)
             if reserve > most + 1e-9:
                 raise InputError("battery_reserve", f"{reserve:g} leaves some task out of reach: the farthest "
                                  f"aerial task allows at most {most:.4f}")
@@ -691,7 +775,7 @@ class MissionModel:
 
     def counts(self) -> dict:
         with self.lock:
-            known = [t.id for t in self.tasks]
+            known = [t.id for t in self.tasks if t.id not in self.waypoints]
             visited = sum(1 for t in known if t in self.reported_visited)
             return {"tasks": len(known), "visited": visited, "remaining": len(known) - visited,
                     "pending_changes": len(self.pending)}
@@ -708,6 +792,7 @@ class MissionModel:
                 "joined": self.joined, "retired": sorted(self.retired),
                 "all_uavs": self.all_uavs, "all_ugvs": self.all_ugvs,
                 "reported_visited": sorted(self.reported_visited), "lost": sorted(self.lost),
+                "waypoints": sorted(self.waypoints),
                 "progress": dict(self.progress), "error": self.error, "replans": self.replans,
                 "waited": self.waited,
                 "notes": self.notes[-20:],
@@ -732,6 +817,7 @@ class MissionModel:
         m.all_uavs, m.all_ugvs = list(d["all_uavs"]), list(d["all_ugvs"])
         m.reported_visited = set(d["reported_visited"])
         m.lost = set(d.get("lost", []))
+        m.waypoints = set(d.get("waypoints", []))
         m.progress = {k: int(v) for k, v in d.get("progress", d.get("recharges_started", {})).items()}
         m.error = d.get("error")
         m.waited = bool(d.get("waited", False))
@@ -818,6 +904,15 @@ def _change_dict(c: Change) -> dict:
     else:
         text = json.dumps({"op": c.msg.op, "uavs": list(c.msg.uavs), "ugvs": list(c.msg.ugvs), **rid})
     return {"kind": c.kind, "text": text}
+
+
+def _free_id(wanted: str, used: set) -> str:
+    """`wanted`, or with a suffix where it is one of `used`."""
+    out, n = wanted, 1
+    while out in used:
+        n += 1
+        out = f"{wanted}_{n}"
+    return out
 
 
 def _named(msg, request_id):

@@ -16,7 +16,9 @@ lands inside the reserve breaks the reserve rule and flies on.
 
 Replacing the plan (`load`) keeps what has been done: the new route of each agent must start with
 the steps it has done or is doing; steps from the new plan's `committed` count on wait for its
-`effective_s`.
+`effective_s`. One change to a step under way is taken: a UAV flying to a visit may be turned
+around in the air, its leg ending at a waypoint (an aerial task of the new instance) where it will
+be at `effective_s` (within TURN_TOLERANCE_M); it flies on from there.
 """
 from __future__ import annotations
 
@@ -30,6 +32,10 @@ from ..problem.rules import BATTERY_SLACK_J, Rules, rules_of
 from .disturbance import World
 
 HOLD_EPS_S = 1e-3  # = mission.commit.EPS_S: a step starting this close to a horizon is not committed
+# how far a waypoint that ends a leg under way may lie from where the UAV will be at the horizon: the
+# report's rounding (x, y to the cm, the velocity to the mm/s over a minute or two); no more, so a
+# revision planned from where the UAV is not is refused
+TURN_TOLERANCE_M = 5.0
 IDLE, FLYING, DRIVING, WAITING, RECHARGING = "idle", "flying", "driving", "waiting", "recharging"
 
 
@@ -75,6 +81,7 @@ class Agent:
     energy: float = 0.0  # UAV: energy of the leg under way
     depleting: bool = False  # UAV: the leg under way ends where the battery runs empty
     leg: dict = field(default_factory=dict)  # UAV: time and energy the world took for its last landing leg
+    full_leg: list = field(default_factory=list)  # UAV: [arrival s, joules] of the whole leg under way
 
 
 class Fleet:
@@ -107,7 +114,9 @@ class Fleet:
             route = list((plan.uavs if kind == "uav" else plan.ugvs).get(name, []))
             routes[name] = (kind, route)
             a = self.agents.get(name)
-            if a is not None and not a.dead and not a.dying and not keeps_history(a.kind, a.mode, a.k, a.route, route):
+            turn = None if a is None else lambda p, a=a: self._can_turn(a, instance, p, effective_s)
+            if a is not None and not a.dead and not a.dying and not keeps_history(a.kind, a.mode, a.k, a.route, route,
+                                                                                  turn):
                 problems.append(self._violate(a, "plan_rewrites_history",
                                               f"revision {revision} changes steps {name} has done or is doing "
                                               f"(step {a.k}, {a.mode}); revision refused", **refused))
@@ -136,6 +145,8 @@ class Fleet:
             if a.dead or a.dying:  # what it has done, and a recharge it is doing
                 a.route = a.route[:a.k + (1 if a.dying else 0)]
             else:
+                if turns_mid_leg(a.kind, a.mode, a.k, a.route, route):
+                    self._end_leg_at(a, instance.task(route[a.k].point))
                 self._retarget(a, route)
                 a.route = route
             a.floor_from = committed.get(name, 0)
@@ -146,6 +157,32 @@ class Fleet:
         self._routes_done_sent = False
         self.revision = revision if revision is not None else self.revision + 1
         return problems
+
+    def _can_turn(self, a: Agent, instance: Instance, point: str, t_s: float) -> bool:
+        """Can UAV `a`, flying to a visit, end its leg under way at `point` of `instance`? Only
+        where it will be at `t_s` (within TURN_TOLERANCE_M), a time it has not passed, before it
+        gets to the leg's end."""
+        if a.kind != "uav" or a.mode != FLYING or len(a.full_leg) != 2 or not instance.has_task(point):
+            return False
+        t_full = a.full_leg[0]
+        if self.t > t_s + HOLD_EPS_S or t_s >= t_full - HOLD_EPS_S:
+            return False
+        t0, x0, y0 = a.path[0][:3]
+        aim, w = self.instance.task(a.route[a.k].point), instance.task(point)
+        f = (t_s - t0) / (t_full - t0) if t_full > t0 else 0.0
+        return math.hypot(w.x - (x0 + f * (aim.x - x0)), w.y - (y0 + f * (aim.y - y0))) <= TURN_TOLERANCE_M
+
+    def _end_leg_at(self, a: Agent, waypoint):
+        """The leg under way ends at `waypoint` (a share of it, at the leg's own time and energy per
+        metre), unless the battery runs empty before it gets there."""
+        t0, x0, y0, n0 = a.path[0]
+        aim = self.instance.task(a.route[a.k].point)
+        f = min(1.0, math.hypot(waypoint.x - x0, waypoint.y - y0) / max(math.hypot(aim.x - x0, aim.y - y0), 1e-9))
+        t1, joules = t0 + f * (a.full_leg[0] - t0), f * a.full_leg[1]
+        if a.depleting and joules > max(a.battery, 0.0) + BATTERY_SLACK_J:
+            return  # it runs empty before the waypoint, where it would have
+        a.t1, a.energy, a.depleting, a.full_leg = t1, joules, False, [t1, joules]
+        a.path = [(t0, x0, y0, n0), (t1, waypoint.x, waypoint.y, -1)]
 
     def _retarget(self, a: Agent, route: list):
         """A recharge under way but not started, changed by a new revision (docs/ROS.md, Reliability)."""
@@ -279,6 +316,7 @@ class Fleet:
             physics = self.vehicle_rules
             a.t1 = t + physics.flight_s(d) / speed
             a.energy = physics.energy_j(d) * power / speed  # the power, for the longer or shorter time
+            a.full_leg = [a.t1, a.energy]
             x1, y1 = task.x, task.y
             a.depleting = a.energy > max(a.battery, 0.0) + BATTERY_SLACK_J
             if a.depleting:  # the battery runs empty on the way: the leg ends there
@@ -418,12 +456,16 @@ class Fleet:
 
     def agent_report(self, name: str) -> dict:
         """What the fleet's state message says of one agent: kind, position, mode, the step of its
-        route under way and the route's length, and a UAV's battery (docs/ROS.md, fleet/state)."""
+        route under way and the route's length, and a UAV's battery and, flying, its velocity
+        (docs/ROS.md, fleet/state)."""
         a = self.agents[name]
         x, y = self.pose(name)[:2]
         info = {"kind": a.kind, "x": round(x, 2), "y": round(y, 2), "mode": a.mode, "step": a.k, "steps": len(a.route)}
         if a.kind == "uav":
             info["battery_j"] = round(self.battery(name), 1)
+            if a.mode == FLYING:  # where it will be: the planner may end the leg there (a waypoint)
+                vx, vy = self.pose(name)[3:]
+                info["vx"], info["vy"] = round(vx, 3), round(vy, 3)
         return info
 
     def state_report(self, hidden=()) -> dict:
@@ -482,12 +524,23 @@ def _bound_for_recharge(mode: str, k: int, route: list) -> bool:
     return mode in (FLYING, DRIVING, WAITING) and k < len(route) and route[k].action == RECHARGE
 
 
-def keeps_history(kind: str, mode: str, k: int, route: list, new_route: list) -> bool:
+def turns_mid_leg(kind: str, mode: str, k: int, route: list, new_route: list) -> bool:
+    """Does `new_route` turn a UAV flying to a visit (step `k` of `route`) around in the air: the
+    steps before it kept, and the leg under way ending at another point, a waypoint, visited instead?"""
+    return (kind == "uav" and mode == FLYING and k < len(route) and route[k].action == VISIT
+            and len(new_route) > k and new_route[k].action == VISIT and new_route[k].point != route[k].point
+            and [_key(s) for s in new_route[:k]] == [_key(s) for s in route[:k]])
+
+
+def keeps_history(kind: str, mode: str, k: int, route: list, new_route: list, turns_at=None) -> bool:
     """Does the fleet take `new_route` for an agent at step `k` of `route`, in `mode` (the modes of
     its state message)? Only if it keeps every step done or under way, but for a recharge not
     started yet, which may be given up (a UAV's: for a visit of that point, or a recharge there on
-    another UGV). The planner reads the fleet's state by this rule too: a revision it breaks for
-    some agent is one the fleet can never take."""
+    another UGV), and a visit under way that `new_route` ends at a waypoint (`turns_mid_leg`) where
+    `turns_at(waypoint)` says the UAV can. The planner reads the fleet's state by this rule too:
+    a revision it breaks for some agent is one the fleet can never take."""
+    if turns_at is not None and turns_mid_leg(kind, mode, k, route, new_route):
+        return bool(turns_at(new_route[k].point))
     if _bound_for_recharge(mode, k, route) and [_key(s) for s in new_route[:k]] == [_key(s) for s in route[:k]]:
         if kind == "ugv" or (len(new_route) > k and new_route[k].point == route[k].point):
             return True
@@ -497,7 +550,7 @@ def keeps_history(kind: str, mode: str, k: int, route: list, new_route: list) ->
 
 AGENT_FIELDS = ("name", "kind", "x", "y", "t_free", "k", "mode", "floor_from", "floor_s", "battery", "node", "t0",
                 "t1", "arrived_s", "partner", "rc_end", "active", "lost", "dead", "dying", "released", "energy",
-                "depleting", "leg")
+                "depleting", "leg", "full_leg")
 
 
 def fleet_to_dict(f: "Fleet") -> dict:
