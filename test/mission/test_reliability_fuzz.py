@@ -22,7 +22,7 @@ from coroute_ros.problem.instance import Instance
 from coroute_ros.simulation.plan import Plan
 from coroute_ros.simulation.simulator import simulate
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 BASE = generate(6, 4, 2, 1, seed=5)
 BASE_DOC = BASE.to_dict()
 PLAN_DOC = plan_greedy_construct(BASE).to_dict()
