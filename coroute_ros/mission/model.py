@@ -172,12 +172,15 @@ class MissionModel:
     def submit_tasks(self, text, request_id: str | None = None) -> dict:
         """Validate and queue a task message; returns {"queued": n, "unchanged": m}. `request_id`
         names the change when the message does not (its results echo it)."""
+        return self._submit("tasks", parse_task_message, self._submit_tasks, text, request_id)
+
+    def _submit(self, topic: str, parse, submit, text, request_id):
+        """Parse and queue one message under the lock; a refusal is recorded (the status shows it) and raised."""
         with self.lock:
             try:
-                msg = _named(parse_task_message(text), request_id)
-                return self._submit_tasks(msg)
+                return submit(_named(parse(text), request_id))
             except MessageError as e:
-                self._refuse("tasks", e)
+                self._refuse(topic, e)
                 raise
 
     def _submit_tasks(self, msg: TaskMessage) -> dict:
@@ -252,13 +255,8 @@ class MissionModel:
         return rules_of(self.base).within_reach(min((math.hypot(x - g.x, y - g.y) for g in ground), default=math.inf))
 
     def submit_team(self, text, request_id: str | None = None) -> dict:
-        with self.lock:
-            try:
-                msg = _named(parse_team_message(text), request_id)
-                return self._submit_team(msg)
-            except MessageError as e:
-                self._refuse("team", e)
-                raise
+        """Validate and queue a team message (as submit_tasks)."""
+        return self._submit("team", parse_team_message, self._submit_team, text, request_id)
 
     def _submit_team(self, msg: TeamMessage) -> dict:
         _, uavs, ugvs = self._projected()
