@@ -20,12 +20,11 @@ from ..bags.names import AGENT, TopicSelection, resolve
 from ..bags.writer import BagError, MissionBag, OfferedQos
 from . import interfaces
 
-RESULTS = interfaces.RESULTS  # the planner's per-command results
 
 STRING = "std_msgs/msg/String"
 RECORDED = {interfaces.CLOCK: "rosgraph_msgs/msg/Clock", interfaces.STATUS: STRING, interfaces.PLAN: STRING,
             interfaces.EVENTS: STRING,
-            RESULTS: STRING, interfaces.MARKERS: "visualization_msgs/msg/MarkerArray"}
+            interfaces.RESULTS: STRING, interfaces.MARKERS: "visualization_msgs/msg/MarkerArray"}
 LATCHED_TOPICS = {interfaces.STATUS, interfaces.PLAN, interfaces.MARKERS}
 PER_AGENT = [interfaces.path_topic(AGENT), interfaces.odom_topic(AGENT), interfaces.battery_topic(AGENT)]
 RECORD_DEPTH = 1000  # the recorder's queue: it must not drop what a burst brings
