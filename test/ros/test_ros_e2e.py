@@ -16,6 +16,9 @@ rclpy = pytest.importorskip("rclpy")
 ROOT = Path(__file__).resolve().parents[2]
 DOMAIN = 1 + (os.getpid() * 7 + 13) % 100
 SPEEDUP = 1500.0
+# until this test has caught the first plan: its first recharge (about 30 min in) is then 90 s away, so the
+# replan it brings cannot replace revision 1 before a late-joining test node sees it
+START_SPEEDUP = 20.0
 SCENARIO = "U15G5-uniform-s1"
 
 
@@ -54,6 +57,12 @@ def _completed(p: subprocess.Popen, timeout: float) -> subprocess.CompletedProce
     return subprocess.CompletedProcess(p.args, p.returncode, out, err)
 
 
+def _tails(out: Path, lines: int = 15) -> str:
+    """The last lines of each node's log, for a failure message that says what the nodes did."""
+    return "".join(f"\n--- {log.name}\n" + "\n".join(log.read_text().splitlines()[-lines:])
+                   for log in sorted(out.glob("*.log")))
+
+
 @pytest.fixture(scope="module")
 def mission(tmp_path_factory):
     out = tmp_path_factory.mktemp("e2e")
@@ -62,8 +71,9 @@ def mission(tmp_path_factory):
     logs = {k: open(out / f"{k}.log", "w") for k in ("fleet", "planner")}
     py = sys.executable
     procs = [
-        subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args", "-p", f"speedup:={SPEEDUP}",
-                          "-p", f"out_dir:={out}", "-p", "exit_on_complete:=true", "-p", "ack_timeout:=20.0"],
+        subprocess.Popen([py, "-m", "coroute_ros.ros.mock_fleet_node", "--ros-args",
+                          "-p", f"speedup:={START_SPEEDUP}", "-p", f"out_dir:={out}", "-p", "exit_on_complete:=true",
+                          "-p", "ack_timeout:=20.0"],
                          cwd=ROOT, env=env, stdout=logs["fleet"], stderr=subprocess.STDOUT),
         subprocess.Popen([py, "-m", "coroute_ros.ros.planner_node", "--ros-args", "--params-file",
                           str(ROOT / "config" / "planner.yaml"), "-p", "method:=greedy-construct",
@@ -85,8 +95,8 @@ def mission(tmp_path_factory):
     res = {"out": out, "refusals": [], "paths": paths}
     try:
         assert node.wait_for(lambda: interfaces.PLAN in node.last and (node.status or {}).get("revision") == 1
-                             and node.wait_planner(0.0), 40.0), "no plan from the planner"
-        assert node.wait_for(lambda: len(paths) == 3, 10.0), "paths missing"
+                             and node.wait_planner(0.0), 40.0), f"no plan from the planner: {_tails(out)}"
+        assert node.wait_for(lambda: len(paths) == 3, 10.0), f"paths missing: {_tails(out)}"
         first = node.last[interfaces.PLAN]
         res["first_plan"] = first
         t1 = first["mission_time_s"]
@@ -112,6 +122,10 @@ def mission(tmp_path_factory):
             res["refusals"].append((text, reason, v["accepted"], v["detail"],
                                     {k: (before.get(k), after.get(k)) for k in
                                      ("revision", "pending_changes", "tasks", "team")}))
+        assert fleet_params.wait_for_services(10.0)
+        fut = fleet_params.set_parameters([Parameter("speedup", value=SPEEDUP)])
+        rclpy.spin_until_future_complete(node, fut, timeout_sec=10.0)
+        assert fut.result().results[0].successful
         # changes mid-mission
         script = [(0.15, "tasks", json.dumps({"op": "add", "tasks": [{"id": "n0", "kind": "aerial",
                                                                       "x": 7200.0, "y": 9400.0}]})),
