@@ -486,8 +486,9 @@ class MissionModel:
     def _turns(self, cur: Revision, counts: dict, horizon_s: float, report: dict, params, ground: list,
                skip, taken: set) -> dict:
         """UAV -> (k, waypoint, its timing) for each UAV of `report` (the fleet state for `cur`) to
-        turn around in the air: flying to the visit of step k at the horizon, more than TURN_MIN_M
-        short of that point, at a waypoint within every UAV's reach (the plan's vehicles and the
+        turn around in the air: flying to step k at the horizon, more than TURN_MIN_M short of that
+        point (a visit; or its landing, when a ground point nearer where it will be leaves it more
+        battery), at a waypoint within every UAV's reach (the plan's vehicles and the
         mission's, so the executed mission checks), and unable to fly its committed steps (`counts`)
         to their first landing, or to their end and on to a ground point, keeping the mission's
         battery reserve: the rest of the leg under way at its own rate, the later legs at `params`
@@ -507,13 +508,14 @@ class MissionModel:
                 x, y, vx, vy, battery = (float(a[f]) for f in ("x", "y", "vx", "vy", "battery_j"))
             except (KeyError, TypeError, ValueError):
                 continue  # a fleet that does not say where it is going
-            if not k < c <= min(len(steps), len(tl)) or steps[k].action != VISIT:
+            if not k < c <= min(len(steps), len(tl)):
                 continue
             aim, ahead_s = inst.task(steps[k].point), horizon_s - t_now
             wx, wy = x + vx * ahead_s, y + vy * ahead_s
             if ahead_s < 0 or math.hypot(vx, vy) * ahead_s + TURN_MIN_M >= math.hypot(aim.x - x, aim.y - y):
                 continue  # the report is past the horizon, or the UAV is (nearly) there by then
-            home_m = min(math.hypot(wx - g.x, wy - g.y) for g in ground)
+            home = min(ground, key=lambda g: math.hypot(wx - g.x, wy - g.y))
+            home_m = math.hypot(wx - home.x, wy - home.y)
             if not (rules.within_reach(home_m) and mission_rules.within_reach(home_m)):
                 continue
             end = next((i for i in range(k, c) if steps[i].action == RECHARGE), c - 1)
@@ -524,6 +526,9 @@ class MissionModel:
             if left_j >= home_j + mission_rules.reserve_j:
                 continue  # it can fly them: the plan goes on from there
             there_j = battery - math.hypot(wx - x, wy - y) * leg_rate(a, leg_starts.get(name), params)
+            if steps[k].action == RECHARGE and (home.id == aim.id or
+                                                there_j - home_m * params.energy_per_m <= left_j):
+                continue  # on its last leg, and no ground point it lands at with more: it flies on
             wid = _free_id(f"{name}_waypoint_{self.next_number()}", taken | {t.id for t in inst.tasks})
             at = StepTiming(VISIT, wid, None, tl[k].depart_s, horizon_s, horizon_s, horizon_s, max(there_j, 0.0))
             out[name] = (k, Task(wid, AERIAL, wx, wy), at)

@@ -16,8 +16,8 @@ lands inside the reserve breaks the reserve rule and flies on.
 
 Replacing the plan (`load`) keeps what has been done: the new route of each agent must start with
 the steps it has done or is doing; steps from the new plan's `committed` count on wait for its
-`effective_s`. One change to a step under way is taken: a UAV flying to a visit may be turned
-around in the air, its leg ending at a waypoint (an aerial task of the new instance) where it will
+`effective_s`. One change to a step under way is taken: a UAV flying to a visit or to its landing
+may be turned around in the air, its leg ending at a waypoint (an aerial task of the new instance) where it will
 be at `effective_s` (within TURN_TOLERANCE_M); it flies on from there.
 """
 from __future__ import annotations
@@ -159,7 +159,7 @@ class Fleet:
         return problems
 
     def _can_turn(self, a: Agent, instance: Instance, point: str, t_s: float) -> bool:
-        """Can UAV `a`, flying to a visit, end its leg under way at `point` of `instance`? Only
+        """Can UAV `a`, flying to a visit or a landing, end its leg under way at `point` of `instance`? Only
         where it will be at `t_s` (within TURN_TOLERANCE_M), a time it has not passed, before it
         gets to the leg's end."""
         if a.kind != "uav" or a.mode != FLYING or len(a.full_leg) != 2 or not instance.has_task(point):
@@ -525,9 +525,10 @@ def _bound_for_recharge(mode: str, k: int, route: list) -> bool:
 
 
 def turns_mid_leg(kind: str, mode: str, k: int, route: list, new_route: list) -> bool:
-    """Does `new_route` turn a UAV flying to a visit (step `k` of `route`) around in the air: the
-    steps before it kept, and the leg under way ending at another point, a waypoint, visited instead?"""
-    return (kind == "uav" and mode == FLYING and k < len(route) and route[k].action == VISIT
+    """Does `new_route` turn a UAV flying to a visit or a landing (step `k` of `route`) around in the
+    air: the steps before it kept, and the leg under way ending at another point, a waypoint, visited
+    instead?"""
+    return (kind == "uav" and mode == FLYING and k < len(route) and route[k].action in (VISIT, RECHARGE)
             and len(new_route) > k and new_route[k].action == VISIT and new_route[k].point != route[k].point
             and [_key(s) for s in new_route[:k]] == [_key(s) for s in route[:k]])
 

@@ -27,11 +27,12 @@ class LandingForecast:
 
 def forecast(inst, plan, timelines: dict, report: dict, params, committed: dict | None = None,
              leg_starts: dict | None = None) -> list:
-    """A LandingForecast per reported UAV in the air whose next recharge in `plan` (of the revision
-    `report` is for) a replan could still move: visits lie before it, and it is not among the steps
-    the revision took over as committed (`committed`: agent -> count; their times are the older
-    prediction's). `params`: the vehicles as measured; `leg_starts`: {uav: (x, y, battery)} where
-    each began its leg under way, whose own rate then draws the rest of it (mission/measured.py)."""
+    """A LandingForecast per reported UAV in the air with a recharge ahead in `plan` (of the revision
+    `report` is for): committed or not, and on its last leg too, since a replan can turn a UAV
+    around in the air (mission/model.py `_turns`). Late only where the landing is not among the
+    steps the revision took over as committed (`committed`: agent -> count), whose times are the
+    older prediction's. `params`: the vehicles as measured; `leg_starts`: {uav: (x, y, battery)}
+    where each began its leg under way, whose own rate then draws the rest of it (mission/measured.py)."""
     out = []
     t_now = float(report.get("t", 0.0))
     for name, a in (report.get("agents") or {}).items():
@@ -40,13 +41,13 @@ def forecast(inst, plan, timelines: dict, report: dict, params, committed: dict 
             continue
         k = int(a.get("step", 0))
         landing = next((i for i in range(k, len(steps)) if steps[i].action == RECHARGE), None)
-        if landing is None or landing == k or landing < (committed or {}).get(name, 0):
-            continue  # nothing a replan could change before that landing
+        if landing is None:
+            continue  # it lands for good at the end of its route: nothing to recharge for
         joules, metres = draw_ahead(inst, a, steps, landing + 1, params, (leg_starts or {}).get(name))
         battery = float(a["battery_j"]) - joules
         tl = timelines.get(name, [])
         # only a UAV under way is late by the world: one idle may be held there by the planner
         late = (t_now + metres / params.uav_speed - tl[landing].arrive_s
-                if a.get("mode") == "flying" and landing < len(tl) else 0.0)
+                if a.get("mode") == "flying" and (committed or {}).get(name, 0) <= landing < len(tl) else 0.0)
         out.append(LandingForecast(name, steps[landing].point, battery, late))
     return out

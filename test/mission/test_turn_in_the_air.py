@@ -3,6 +3,7 @@ on the tiny line instance (10 m/s, 0.1 J/m, 1000 J, a 10 % reserve), uav0 out fr
 (0, 3000) and on to land at g1 (2000, 0), 3605.55 m from a0, its first leg drawing twice the model
 (0.2 J/m); then a seeded gusty mission that lost a UAV without the turn and does not with it."""
 import dataclasses
+import math
 
 import pytest
 
@@ -138,3 +139,71 @@ def test_a_gusty_mission_that_lost_a_uav_turns_it_around_in_the_air_and_loses_no
     assert "uav1_waypoint_2" in [s.point for s in executed.uavs["uav1"]]
     res = simulate(mission.fleet.instance, executed)
     assert res.feasible, res.violations
+
+
+# from the waypoint: land at g0, then g1 (a ground point is served by a landing)
+LANDING_ELSEWHERE = plan_doc({"uav0": [{"recharge": "g0", "ugv": "ugv0"}, {"recharge": "g1", "ugv": "ugv0"}]},
+                             {"ugv0": [{"recharge": "g0", "uav": "uav0"}, {"recharge": "g1", "uav": "uav0"}]})
+A0_TO_G1 = (2000.0 / A0_TO_G1_M, -3000.0 / A0_TO_G1_M)  # the unit vector of uav0's way home
+
+
+def test_a_uav_on_its_last_leg_is_turned_to_a_nearer_ground_point_where_it_lands_with_more():
+    # a0 reached at 300 s with 700 J; the leg home to g1 draws twice the model (0.2 J/m): at 400 s, 1000 m
+    # along it, 500 J left and 2605.6 m to g1, which it would reach with -21.1 J. From where it will be at
+    # 460 s (1600 m along, 380 J left), g0 is 1890.0 m off and g1 2005.6 m: landing at g0 leaves 191 J.
+    inst = tiny_instance(params={"battery_reserve": 0.1})
+    model = MissionModel(inst)
+    model.accept(model.initial_job(), Plan.from_dict(OUT_AND_ON), 0.0, "hand")
+    cur = model.current
+    fleet = Fleet(cur.instance, cur.plan, cur.effective_s, cur.committed)
+    legs = {}
+
+    def uav_leg(agent):
+        legs[agent] = legs.get(agent, 0) + 1
+        return (2.0, 1.0) if legs[agent] == 2 else (1.0, 1.0)
+    fleet.world.uav_leg = uav_leg
+    fleet.advance(400.0)
+    report = {**fleet.state_report(), "revision": 1, "leg_starts": {"uav0": [0.0, 3000.0, 700.0]}}
+    a = report["agents"]["uav0"]
+    assert (a["step"], a["battery_j"]) == (1, pytest.approx(500.0))
+    assert (a["x"], a["y"]) == (pytest.approx(1000.0 * A0_TO_G1[0]), pytest.approx(3000.0 + 1000.0 * A0_TO_G1[1]))
+    horizon = 460.0
+    job = model.prepare(horizon, report)
+    (w,) = job.waypoints
+    waypoint = job.instance.task(w)
+    # (within the report's rounding of the velocity, to the mm/s)
+    assert (waypoint.x, waypoint.y) == (pytest.approx(1600.0 * A0_TO_G1[0], abs=0.05),
+                                        pytest.approx(3000.0 + 1600.0 * A0_TO_G1[1], abs=0.05))
+    assert job.instance.state.uavs["uav0"].battery_j == pytest.approx(700.0 - 1600.0 * 0.2, abs=0.01)
+    assert job.instance.state.visited == {"g0", w} and not job.instance.has_task("a0")  # a0 was visited: done
+    assert any("its leg to g1 ends at waypoint" in n for n in job.notes)
+    rev = model.accept(job, Plan.from_dict(LANDING_ELSEWHERE), 0.0, "hand")
+    fleet.advance(horizon, before=True)
+    assert fleet.load(rev.instance, rev.plan, rev.effective_s, rev.committed, rev.number) == []
+    while not fleet.done():
+        fleet.advance(fleet.next_event_time())
+    assert fleet.violations == [] and not fleet.agents["uav0"].dead
+    executed = fleet.executed_for_check()
+    assert [s.point for s in executed.uavs["uav0"]] == ["a0", w, "g0", "g1"]
+    res = simulate(fleet.instance, executed)
+    assert res.feasible, res.violations
+    home_m = math.hypot(1600.0 * A0_TO_G1[0], 3000.0 + 1600.0 * A0_TO_G1[1])
+    assert res.timelines["uav0"][2].battery_j == pytest.approx(380.0 - home_m * 0.1, abs=0.05)  # 191 J at g0
+
+
+def test_a_uav_on_its_last_leg_flies_on_when_no_ground_point_is_better():
+    # the same leg at 1.2 times the model: at 400 s 580 J, g1 reached with 580 - 2605.6 x 0.12 = 267 J; no turn
+    inst = tiny_instance(params={"battery_reserve": 0.1})
+    model = MissionModel(inst)
+    model.accept(model.initial_job(), Plan.from_dict(OUT_AND_ON), 0.0, "hand")
+    cur = model.current
+    fleet = Fleet(cur.instance, cur.plan, cur.effective_s, cur.committed)
+    legs = {}
+
+    def uav_leg(agent):
+        legs[agent] = legs.get(agent, 0) + 1
+        return (1.2, 1.0) if legs[agent] == 2 else (1.0, 1.0)
+    fleet.world.uav_leg = uav_leg
+    fleet.advance(400.0)
+    report = {**fleet.state_report(), "revision": 1, "leg_starts": {"uav0": [0.0, 3000.0, 700.0]}}
+    assert model.prepare(460.0, report).waypoints == ()

@@ -27,7 +27,7 @@ def tiny_forecast(agent, leg_starts=None, committed=None):
     plan = Plan.from_dict(OUT_AND_BACK)
     tl = simulate(inst, plan, check_claim=False).timelines  # lands at g0 at 600 s
     report = {"t": 200.0, "agents": {"uav0": agent}}
-    return forecast(inst, plan, tl, report, inst.params, {"uav0": 1} if committed is None else committed, leg_starts)
+    return forecast(inst, plan, tl, report, inst.params, committed or {}, leg_starts)
 
 
 def test_a_landing_is_forecast_from_the_rate_the_leg_under_way_draws():
@@ -42,13 +42,19 @@ def test_a_landing_is_forecast_from_the_rate_the_leg_under_way_draws():
     assert g.battery_j == pytest.approx(800.0 - 4500.0 * 0.1)
 
 
-def test_no_forecast_where_a_replan_could_change_nothing():
-    on_the_way_home = {"x": 0.0, "y": 1500.0, "mode": "flying", "step": 1, "battery_j": 500.0}
-    assert tiny_forecast(on_the_way_home, committed={"uav0": 0}) == []  # the landing is the leg under way
+def test_the_last_leg_is_forecast_too_and_a_landed_uav_is_not():
+    # on its way home (3000 m from g0 at 0.1 J/m) with 500 J: a replan can still turn it to another ground point
+    on_the_way_home = {"x": 0.0, "y": 3000.0, "mode": "flying", "step": 1, "battery_j": 500.0}
+    (f,) = tiny_forecast(on_the_way_home)
+    assert f.point == "g0" and f.battery_j == pytest.approx(500.0 - 3000.0 * 0.1)
+    assert f.late_s == pytest.approx(200.0 + 3000.0 / 10.0 - 600.0)
     waiting = {"x": 0.0, "y": 0.0, "mode": "waiting", "step": 1, "battery_j": 400.0}
     assert tiny_forecast(waiting) == []  # landed already
-    out = {"x": 0.0, "y": 1500.0, "mode": "flying", "step": 0, "battery_j": 800.0}
-    assert tiny_forecast(out, committed={"uav0": 2}) == []  # the revision took the landing over as committed
+    done = {"x": 0.0, "y": 0.0, "mode": "flying", "step": 2, "battery_j": 400.0}
+    assert tiny_forecast(done) == []  # no recharge ahead: nothing to land for
+    # a landing the revision took over as committed: its battery is watched, its time (the older prediction's) not
+    (c,) = tiny_forecast(on_the_way_home, committed={"uav0": 2})
+    assert c.battery_j == pytest.approx(f.battery_j) and c.late_s == 0.0
 
 
 class Clock:
