@@ -147,10 +147,9 @@ LANDING_ELSEWHERE = plan_doc({"uav0": [{"recharge": "g0", "ugv": "ugv0"}, {"rech
 A0_TO_G1 = (2000.0 / A0_TO_G1_M, -3000.0 / A0_TO_G1_M)  # the unit vector of uav0's way home
 
 
-def test_a_uav_on_its_last_leg_is_turned_to_a_nearer_ground_point_where_it_lands_with_more():
-    # a0 reached at 300 s with 700 J; the leg home to g1 draws twice the model (0.2 J/m): at 400 s, 1000 m
-    # along it, 500 J left and 2605.6 m to g1, which it would reach with -21.1 J. From where it will be at
-    # 460 s (1600 m along, 380 J left), g0 is 1890.0 m off and g1 2005.6 m: landing at g0 leaves 191 J.
+def flying_home(factor: float):
+    """(model, fleet, report) at 400 s: uav0 reached a0 at 300 s with 700 J and is 1000 m along its leg home
+    to g1, which draws `factor` times the model."""
     inst = tiny_instance(params={"battery_reserve": 0.1})
     model = MissionModel(inst)
     model.accept(model.initial_job(), Plan.from_dict(OUT_AND_ON), 0.0, "hand")
@@ -160,10 +159,17 @@ def test_a_uav_on_its_last_leg_is_turned_to_a_nearer_ground_point_where_it_lands
 
     def uav_leg(agent):
         legs[agent] = legs.get(agent, 0) + 1
-        return (2.0, 1.0) if legs[agent] == 2 else (1.0, 1.0)
+        return (factor, 1.0) if legs[agent] == 2 else (1.0, 1.0)
     fleet.world.uav_leg = uav_leg
     fleet.advance(400.0)
-    report = {**fleet.state_report(), "revision": 1, "leg_starts": {"uav0": [0.0, 3000.0, 700.0]}}
+    return model, fleet, {**fleet.state_report(), "revision": 1, "leg_starts": {"uav0": [0.0, 3000.0, 700.0]}}
+
+
+def test_a_uav_on_its_last_leg_is_turned_to_a_nearer_ground_point_where_it_lands_with_more():
+    # the leg home to g1 draws twice the model (0.2 J/m): at 400 s, 500 J left and 2605.6 m to g1, which it
+    # would reach with -21.1 J. From where it will be at 460 s (1600 m along, 380 J left), g0 is 1890.0 m
+    # off and g1 2005.6 m: landing at g0 leaves 191 J.
+    model, fleet, report = flying_home(2.0)
     a = report["agents"]["uav0"]
     assert (a["step"], a["battery_j"]) == (1, pytest.approx(500.0))
     assert (a["x"], a["y"]) == (pytest.approx(1000.0 * A0_TO_G1[0]), pytest.approx(3000.0 + 1000.0 * A0_TO_G1[1]))
@@ -193,17 +199,5 @@ def test_a_uav_on_its_last_leg_is_turned_to_a_nearer_ground_point_where_it_lands
 
 def test_a_uav_on_its_last_leg_flies_on_when_no_ground_point_is_better():
     # the same leg at 1.2 times the model: at 400 s 580 J, g1 reached with 580 - 2605.6 x 0.12 = 267 J; no turn
-    inst = tiny_instance(params={"battery_reserve": 0.1})
-    model = MissionModel(inst)
-    model.accept(model.initial_job(), Plan.from_dict(OUT_AND_ON), 0.0, "hand")
-    cur = model.current
-    fleet = Fleet(cur.instance, cur.plan, cur.effective_s, cur.committed)
-    legs = {}
-
-    def uav_leg(agent):
-        legs[agent] = legs.get(agent, 0) + 1
-        return (1.2, 1.0) if legs[agent] == 2 else (1.0, 1.0)
-    fleet.world.uav_leg = uav_leg
-    fleet.advance(400.0)
-    report = {**fleet.state_report(), "revision": 1, "leg_starts": {"uav0": [0.0, 3000.0, 700.0]}}
+    model, fleet, report = flying_home(1.2)
     assert model.prepare(460.0, report).waypoints == ()
