@@ -5,6 +5,12 @@ import contextlib
 import os
 
 
+def add_client_args(p, namespace=True, timeout_help="seconds to wait for the planner"):
+    """The arguments of a command that talks to a running mission: how long to wait, and where it is."""
+    p.add_argument("--timeout", type=float, default=10.0, help=timeout_help)
+    add_domain_arg(p, namespace)
+
+
 def add_domain_arg(p, namespace=True):
     p.add_argument("--domain-id", type=int, default=None,
                    help="ROS_DOMAIN_ID to use (default: the environment's, else 0)")

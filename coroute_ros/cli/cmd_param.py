@@ -16,8 +16,7 @@ def register(sub):
         q.add_argument("name", help="parameter name, e.g. samples or team.uavs")
         if op == "set":
             q.add_argument("value")
-        q.add_argument("--timeout", type=float, default=10.0)
-        _ros.add_domain_arg(q, namespace=False)
+        _ros.add_client_args(q, namespace=False, timeout_help="seconds to wait for the node")
         q.set_defaults(func=run)
 
 

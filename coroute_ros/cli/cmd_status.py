@@ -12,8 +12,7 @@ def register(sub):
     p = sub.add_parser("status", help="print the running mission's status (ROS 2)")
     p.add_argument("--follow", action="store_true", help="keep printing every status message")
     p.add_argument("--json", action="store_true", help="print the raw JSON")
-    p.add_argument("--timeout", type=float, default=10.0)
-    _ros.add_domain_arg(p)
+    _ros.add_client_args(p, timeout_help="seconds to wait for a status")
     p.set_defaults(func=run)
 
 

@@ -20,8 +20,7 @@ def register(sub):
     r = ops.add_parser("remove", help="remove tasks not yet visited")
     r.add_argument("ids", nargs="+")
     for q in (a, r):
-        q.add_argument("--timeout", type=float, default=10.0, help="seconds to wait for the planner")
-        _ros.add_domain_arg(q)
+        _ros.add_client_args(q)
         q.set_defaults(func=run)
 
 

@@ -20,8 +20,7 @@ def register(sub):
         q = ops.add_parser(op, help=text)
         q.add_argument("--uavs", default="", help="comma-separated UAV names, e.g. uav0,uav1")
         q.add_argument("--ugvs", default="", help="comma-separated UGV names")
-        q.add_argument("--timeout", type=float, default=10.0)
-        _ros.add_domain_arg(q)
+        _ros.add_client_args(q)
         q.set_defaults(func=run)
 
 

@@ -127,6 +127,11 @@ def commitment(plan, timelines: dict, horizon_s: float, land: frozenset = frozen
         released = {g: k for g, k in released.items() if k == caps.get(g)}
 
 
+def _kept(routes: dict, timelines: dict, counts: dict, agent: str) -> tuple:
+    """(how many steps `agent` keeps, its route, its timeline)."""
+    return counts.get(agent, 0), routes.get(agent, []), timelines.get(agent, [])
+
+
 def state_after(inst, plan, timelines: dict, counts: dict, horizon_s: float, agents_uav, agents_ugv,
                 joined: dict | None = None) -> tuple:
     """(MissionState at the end of the committed prefixes, set of task ids visited by them).
@@ -139,10 +144,7 @@ def state_after(inst, plan, timelines: dict, counts: dict, horizon_s: float, age
     uavs, ugvs = {}, {}
     joined = joined or {}
     for u in agents_uav:
-        k = counts.get(u, 0)
-        steps, tl = plan.uavs.get(u, []), timelines.get(u, [])
-        for s in steps[:k]:
-            visited.add(s.point)
+        k, steps, tl = _kept(plan.uavs, timelines, counts, u)
         if u in joined:
             uavs[u] = UavState(inst.depot, max(joined[u], horizon_s), full_j)
         elif k == 0:
@@ -156,10 +158,7 @@ def state_after(inst, plan, timelines: dict, counts: dict, horizon_s: float, age
                 idle = k == len(steps)
                 uavs[u] = UavState(last.point, max(t.end_s, horizon_s) if idle else t.end_s, max(t.battery_j, 0.0))
     for g in agents_ugv:
-        k = counts.get(g, 0)
-        steps, tl = plan.ugvs.get(g, []), timelines.get(g, [])
-        for s in steps[:k]:
-            visited.add(s.point)
+        k, steps, tl = _kept(plan.ugvs, timelines, counts, g)
         if g in joined:
             ugvs[g] = UgvState(inst.task(inst.depot).road_node, max(joined[g], horizon_s))
         elif k == 0:
@@ -167,7 +166,7 @@ def state_after(inst, plan, timelines: dict, counts: dict, horizon_s: float, age
             ugvs[g] = UgvState(s0.at_node, max(s0.ready_s, horizon_s))
         else:
             ugvs[g] = UgvState(inst.task(steps[k - 1].point).road_node, max(tl[k - 1].end_s, horizon_s))
-    # steps of agents leaving the team also count
+    # the kept steps of every agent, those leaving the team too
     for a, steps in {**plan.uavs, **plan.ugvs}.items():
         for s in steps[:counts.get(a, 0)]:
             visited.add(s.point)

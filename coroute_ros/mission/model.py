@@ -139,20 +139,27 @@ class MissionModel:
 
     # ---- the mission once queued changes are in ---------------------------------------------
     def _projected(self):
-        """(tasks by id, removed ids, uavs, ugvs) once every queued change is folded in."""
-        tasks = {t.id: t for t in self.tasks}
+        """(tasks by id, uavs, ugvs) once every queued change is folded in."""
+        tasks, removed, uavs, ugvs = self._folded()
+        return {tid: t for tid, t in tasks.items() if tid not in removed}, uavs, ugvs
+
+    def _folded(self):
+        """(tasks by id, the ids of those the changes remove, uavs, ugvs): every queued change folded
+        in, in order (the removed tasks stay among the tasks, where they were: a committed one is kept)."""
+        tasks, removed = {t.id: t for t in self.tasks}, set()
         uavs, ugvs = list(self.team.uavs), list(self.team.ugvs)
         for c in self.pending:
-            if c.kind == "tasks":
-                if c.msg.op == "add":
-                    for t in c.msg.tasks:
-                        tasks.setdefault(t.id, t)
-                else:
-                    for tid in c.msg.ids:
-                        tasks.pop(tid, None)
-            else:
+            if c.kind != "tasks":
                 uavs, ugvs = _apply_team(c.msg, uavs, ugvs)
-        return tasks, uavs, ugvs
+            elif c.msg.op == "add":
+                for t in c.msg.tasks:
+                    if t.id in removed:  # removed, then added again: the latest
+                        tasks.pop(t.id)
+                        removed.discard(t.id)
+                    tasks.setdefault(t.id, t)
+            else:
+                removed.update(tid for tid in c.msg.ids if tid in tasks)
+        return tasks, removed, uavs, ugvs
 
     def projected_team(self) -> tuple:
         """(uavs, ugvs) once every queued change is in."""
@@ -380,18 +387,8 @@ class MissionModel:
             cur = self.current
             assert cur is not None, "no current plan"
             last_seq = self._seq
-            tasks = {t.id: t for t in self.tasks}
-            uavs, ugvs = list(self.team.uavs), list(self.team.ugvs)
-            removals, notes = [], []
-            for c in self.pending:
-                if c.kind == "tasks":
-                    if c.msg.op == "add":
-                        for t in c.msg.tasks:
-                            tasks.setdefault(t.id, t)
-                    else:
-                        removals.extend(c.msg.ids)
-                else:
-                    uavs, ugvs = _apply_team(c.msg, uavs, ugvs)
+            tasks, removed, uavs, ugvs = self._folded()
+            notes = []
             leaving = frozenset(set(self.team.uavs) - set(uavs) - self.lost)  # they fly on to their next landing
             lost_done = self._lost_done(cur.plan)
             com = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_done)
@@ -403,7 +400,8 @@ class MissionModel:
                 # a UAV turned around gives up the steps from its leg under way on: a UGV bound for its recharge
                 # is released; a turn that would take a recharge from another UAV as well is not made
                 for u, turn_at in self._turns(cur, com.counts, horizon_s, flown, params, ground,
-                                              leaving | self.lost | set(com.converted), set(tasks)).items():
+                                              leaving | self.lost | set(com.converted),
+                                              set(tasks)).items():
                     trial = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_done,
                                        {**{v: t[0] for v, t in turned.items()}, u: turn_at[0]})
                     if trial.converted == com.converted:
@@ -435,11 +433,11 @@ class MissionModel:
                     trusted.update(s.point for s in steps)
             for tid in sorted(self.waypoints & set(tasks) - done - self.reported_visited):
                 tasks.pop(tid)  # its UAV did not get there (lost before it): no point to visit
-            for tid in removals:
+            for tid in sorted(removed):
                 if tid in done:
                     notes.append(f"task {tid} was already committed when its removal was folded in; kept")
                 else:
-                    tasks.pop(tid, None)
+                    tasks.pop(tid)
             joined = dict(self.joined)
             for a in set(uavs) | set(ugvs):
                 if a not in self.all_uavs and a not in self.all_ugvs:
