@@ -259,3 +259,19 @@ def test_ugv_removed_and_task_removed_mid_mission():
     assert len(ex.ugvs["ugv1"]) == rev.committed["ugv1"]
     assert m.team.ugvs == ("ugv0",)
     assert f.visited() >= {t.id for t in f.instance.tasks}
+
+
+def test_a_task_removed_and_added_again_before_the_replan_is_kept():
+    m = new_model(aerial=20, ground=6, uavs=2, ugvs=2, seed=3)
+    t1 = m.current.mission_time_s
+    last = max((t for a, tl in m.current.timelines.items() if a.startswith("uav") for t in tl if t.action == "visit"),
+               key=lambda t: t.arrive_s).point
+    task = next(t for t in m.tasks if t.id == last)
+    again = {"id": last, "kind": "aerial", "x": task.x, "y": task.y}
+    script = [(0.2 * t1, "tasks", json.dumps({"op": "remove", "ids": [last]})),
+              (0.2 * t1, "tasks", json.dumps({"op": "add", "tasks": [again]}))]
+    f, replans = play(m, script, late=True)
+    assert len(replans) == 1
+    assert last in {t.id for t in f.instance.tasks} and last in f.visited()
+    res = simulate(f.instance, f.executed_for_check())
+    assert res.feasible, res.violations
