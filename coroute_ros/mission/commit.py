@@ -27,17 +27,20 @@ def recharge_pairs(plan):
 
 
 def committed_counts(plan, timelines: dict, horizon_s: float, land: frozenset = frozenset(),
-                     caps: dict | None = None, skip: set = frozenset()) -> dict:
+                     caps: dict | None = None, skip: set = frozenset(), started: dict | None = None) -> dict:
     """agent -> number of leading steps that stay as they are when a replan takes effect at `horizon_s`.
-    `caps`: agent -> at most this many (nothing pulls it further); `skip`: (agent, step) that pull nothing."""
+    `caps`: agent -> at most this many (nothing pulls it further); `skip`: (agent, step) that pull nothing;
+    `started`: agent -> steps the fleet reports done or under way (kept though the plan's times say
+    they start later: the world is ahead of them)."""
     routes = {**plan.uavs, **plan.ugvs}
-    caps = caps or {}
+    caps, started = caps or {}, started or {}
     n = {}
     for a, steps in routes.items():
         tl = timelines.get(a, [])
         k = 0
         while k < len(steps) and k < len(tl) and tl[k].depart_s < horizon_s - EPS_S:
             k += 1
+        k = max(k, min(started.get(a, 0), len(steps), len(tl)))
         n[a] = min(k, caps.get(a, k))
     for u in land:  # leaving UAVs fly on to their next landing
         steps = plan.uavs.get(u, [])
@@ -88,7 +91,7 @@ class Commitment:
 
 
 def commitment(plan, timelines: dict, horizon_s: float, land: frozenset = frozenset(),
-               lost_done: dict | None = None, turned: dict | None = None) -> Commitment:
+               lost_done: dict | None = None, turned: dict | None = None, started: dict | None = None) -> Commitment:
     """`committed_counts`, and then recharges that will not happen released: a lost agent `a` does
     only the first `lost_done[a]` steps of its route, the ones the fleet reported done or under way
     (a UGV: the recharges it started; a UAV: its visits, and a recharge it had started), and a UAV
@@ -99,11 +102,11 @@ def commitment(plan, timelines: dict, horizon_s: float, land: frozenset = frozen
     keeps both partners."""
     caps = {a: int(n) for a, n in {**(lost_done or {}), **(turned or {})}.items()}
     if not caps:
-        return Commitment(committed_counts(plan, timelines, horizon_s, land))
+        return Commitment(committed_counts(plan, timelines, horizon_s, land, started=started))
     converted, released = {}, {}
     u2g, g2u = recharge_pairs(plan)
     while True:
-        n = committed_counts(plan, timelines, horizon_s, land, caps, set(converted.items()))
+        n = committed_counts(plan, timelines, horizon_s, land, caps, set(converted.items()), started)
         bad = None
         for (a, ka), (b, kb) in list(u2g.items()) + list(g2u.items()):
             if (a, ka) in converted.items() or (b, kb) in converted.items():

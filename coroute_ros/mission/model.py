@@ -391,9 +391,10 @@ class MissionModel:
             notes = []
             leaving = frozenset(set(self.team.uavs) - set(uavs) - self.lost)  # they fly on to their next landing
             lost_done = self._lost_done(cur.plan)
-            com = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_done)
-            params = self.planning_params(estimate, notes)
             flown = report if report is not None and report.get("revision") == cur.number else None
+            started = _started(flown)
+            com = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_done, started=started)
+            params = self.planning_params(estimate, notes)
             ground = [t for t in tasks.values() if t.kind == GROUND]
             turned = {}
             if flown is not None:
@@ -403,7 +404,7 @@ class MissionModel:
                                               leaving | self.lost | set(com.converted),
                                               set(tasks)).items():
                     trial = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_done,
-                                       {**{v: t[0] for v, t in turned.items()}, u: turn_at[0]})
+                                       {**{v: t[0] for v, t in turned.items()}, u: turn_at[0]}, started)
                     if trial.converted == com.converted:
                         turned[u], com = turn_at, trial
             counts = com.counts
@@ -918,6 +919,18 @@ def _free_id(wanted: str, used: set) -> str:
 
 def _named(msg, request_id):
     return msg if msg.request_id or not request_id else dataclasses.replace(msg, request_id=request_id)
+
+
+def _started(report: dict | None) -> dict:
+    """agent -> the steps `report` (a fleet state for the current revision) shows it has done or is
+    doing: a UAV flying its step k or an agent recharging at it has started it, whatever the plan's
+    times say (the fleet ahead of them would refuse a revision that changes it)."""
+    out = {}
+    for name, a in ((report or {}).get("agents") or {}).items():
+        if isinstance(a, dict) and isinstance(a.get("step"), int):
+            flying = a.get("kind") == "uav" and a.get("mode") == "flying"
+            out[name] = a["step"] + (1 if flying or a.get("mode") == "recharging" else 0)
+    return out
 
 
 def _apply_team(msg: TeamMessage, uavs: list, ugvs: list):

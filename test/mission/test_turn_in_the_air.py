@@ -201,3 +201,33 @@ def test_a_uav_on_its_last_leg_flies_on_when_no_ground_point_is_better():
     # the same leg at 1.2 times the model: at 400 s 580 J, g1 reached with 580 - 2605.6 x 0.12 = 267 J; no turn
     model, fleet, report = flying_home(1.2)
     assert model.prepare(460.0, report).waypoints == ()
+
+
+TWO_SORTIES = plan_doc({"uav0": [{"visit": "a0"}, {"recharge": "g0", "ugv": "ugv0"}, {"visit": "a1"},
+                                 {"recharge": "g1", "ugv": "ugv0"}]},
+                       {"ugv0": [{"recharge": "g0", "uav": "uav0"}, {"recharge": "g1", "uav": "uav0"}]})
+
+
+def test_a_step_the_fleet_reports_under_way_is_committed_though_the_plan_says_it_starts_later():
+    # the world flies uav0 at 1.5 times the model: its second sortie (to a1) starts 200 s before the plan's
+    # time. A replan 10 s after the fleet reports it flying there keeps that leg: by the plan's times it starts
+    # after the horizon, and a revision that changed it is one the fleet refuses
+    inst = tiny_instance(aerial=((0.0, 3000.0), (2000.0, 3000.0)), params={"battery_reserve": 0.1})
+    model = MissionModel(inst)
+    model.accept(model.initial_job(), Plan.from_dict(TWO_SORTIES), 0.0, "hand")
+    cur = model.current
+    planned = cur.timelines["uav0"][2].depart_s
+    fleet = Fleet(cur.instance, cur.plan, cur.effective_s, cur.committed)
+    fleet.world.uav_leg = lambda agent: (1.0, 1.5)
+    t = 0.0
+    while fleet.agent_report("uav0")["step"] < 2 or fleet.agent_report("uav0")["mode"] != "flying":
+        t += 10.0
+        fleet.advance(t)
+    assert t + 10.0 < planned - 100.0
+    report = {**fleet.state_report(), "revision": 1}
+    job = model.prepare(t + 10.0, report)
+    assert job.counts["uav0"] == 3  # a0, the recharge at g0, and the leg to a1 under way
+    rest = plan_doc({"uav0": [{"recharge": "g1", "ugv": "ugv0"}]}, {"ugv0": [{"recharge": "g1", "uav": "uav0"}]})
+    rev = model.accept(job, Plan.from_dict(rest), 0.0, "hand")
+    fleet.advance(t + 10.0, before=True)
+    assert fleet.load(rev.instance, rev.plan, rev.effective_s, rev.committed, rev.number) == []
