@@ -25,7 +25,7 @@ coroute_planner:
     lost_timeout: 0.0              # live; wall seconds of silence before an agent is lost (0: off)
     battery_reserve: 0.03          # live; the least share of the UAV battery every landing keeps (0..0.499; docs/ROS.md)
     watch: true                    # live; replan between recharge events when a landing is predicted low or late
-    reserve_alarm: 0.05            # live; ... low: predicted to land with less than this share of the battery
+    reserve_alarm: 0.02            # live; ... low: predicted to land with less than this share of the battery
     max_delay_s: 120.0             # live; ... late: predicted to land this many mission seconds behind the plan
     learn_world: true              # live; replan from the fleet's report and the measured vehicles
     energy_margin: 0.1             # live; plans draw this share more per metre until the noise is measured

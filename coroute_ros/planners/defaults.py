@@ -46,9 +46,11 @@ PAIR_SEARCH_MAX_TASKS = 60
 # the planner node flies a disturbed world (docs/ROS.md, A world that is not the model; measured by
 # bench/disturbances.py, docs/RESULTS.md): the least share of the battery every landing keeps (above
 # it, the planner keeps what the measured noise needs: mission/measured.py), and the watch's alarms:
-# a landing predicted under RESERVE_ALARM of the battery, or MAX_DELAY_S behind the plan
+# a landing predicted under RESERVE_ALARM of the battery (under the reserve, so a plan that lands
+# where it planned to is left alone: at 5 % the gusty world lost UAVs in 6, 9 and 7 of 20 missions
+# in three runs, at 2 % in 4, 4 and 2), or MAX_DELAY_S behind the plan
 BATTERY_RESERVE = 0.03
-RESERVE_ALARM = 0.05
+RESERVE_ALARM = 0.02
 MAX_DELAY_S = 120.0
 # plans draw this much more per metre than the model until the fleet's legs have measured the noise
 # (then mission/measured.py's NOISE_Z deviations of it): a leg's noise grows with its length
