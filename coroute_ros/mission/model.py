@@ -401,8 +401,7 @@ class MissionModel:
                 # a UAV turned around gives up the steps from its leg under way on: a UGV bound for its recharge
                 # is released; a turn that would take a recharge from another UAV as well is not made
                 for u, turn_at in self._turns(cur, com.counts, horizon_s, flown, params, ground,
-                                              leaving | self.lost | set(com.converted),
-                                              set(tasks)).items():
+                                              leaving | self.lost | set(com.converted), set(tasks)).items():
                     trial = commitment(cur.plan, cur.timelines, horizon_s, leaving, lost_done,
                                        {**{v: t[0] for v, t in turned.items()}, u: turn_at[0]}, started)
                     if trial.converted == com.converted:
