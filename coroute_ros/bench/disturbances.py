@@ -200,6 +200,23 @@ def _plot(summary, presets, reserves, missions, title, path):
     import matplotlib.pyplot as plt
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4))
+    if len(reserves) == 1:  # one reserve (the planner's): bars a world, the watch off and on side by side
+        xs = range(len(presets))
+        for shift, watch in ((-0.2, False), (0.2, True)):
+            cells = [summary[(p, float(reserves[0]), watch)] for p in presets]
+            label = f"watch {'on' if watch else 'off'}"
+            ax1.bar([x + shift for x in xs], [c["losing"] / missions for c in cells], 0.4, label=label)
+            ax2.bar([x + shift for x in xs], [100 * c["cost"] for c in cells], 0.4, label=label)
+        for ax in (ax1, ax2):
+            ax.set_xticks(list(xs), presets)
+        ax1.set(xlabel="world", ylabel="share of missions losing a UAV",
+                title=f"UAVs lost ({title}, reserve {reserves[0]:.0%})")
+        ax2.set(xlabel="world", ylabel="mission time vs undisturbed (%)", title="the time safety costs")
+        ax2.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        return
     rs = [100 * r for r in reserves]
     for n, preset in enumerate(presets):
         colour = f"C{n}"  # one colour a world; the watch off dashed, on solid
