@@ -66,8 +66,10 @@ SECTIONS = [
             "(docs/MAPS.md): the shipped model, the model fine-tuned on that map, and bilevel-ts"),
     Section("disturbances/U15G5-uniform-2-1", "A world that is not the model", SUITES["disturbances"].description,
             kind="disturbances"),
-    Section("disturbances-defaults/U15G5-uniform-2-1", "A world that is not the model, at the planner's defaults",
-            SUITES["disturbances-defaults"].description, kind="disturbances"),
+    *(Section(f"disturbances-defaults/{config}", f"A world that is not the model, at the planner's defaults{where}",
+              SUITES["disturbances-defaults"].description, kind="disturbances")
+      for config, where in (("U15G5-uniform-2-1", ""), ("U45G15-uniform-2-1", ": U45G15 2-1"),
+                            ("U45G15-uniform-4-2", ": U45G15 4-2"))),
 ]
 
 

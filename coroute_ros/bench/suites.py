@@ -110,7 +110,8 @@ SUITES = {
                                                                                                                4, 2)),
                                    instances=100, methods="drl:samples=128:time_limit=0.5",
                                    description="the disturbance suite at the planner node's battery reserve only, "
-                                               "100 missions a world, the watch off and on"),
+                                               "the watch off and on (100 missions a world unless --instances "
+                                               "says otherwise)"),
     "smoke": Suite("smoke", (Config(6, 4, 1, 1), Config(6, 4, 2, 2)), instances=3,
                    methods="greedy-construct,bilevel-gls:time_limit=0.5",
                    description="CI: 3 tiny instances, two teams, short limits"),
