@@ -209,24 +209,19 @@ def _plot(summary, presets, reserves, missions, title, path):
             ax2.bar([x + shift for x in xs], [100 * c["cost"] for c in cells], 0.4, label=label)
         for ax in (ax1, ax2):
             ax.set_xticks(list(xs), presets)
-        ax1.set(xlabel="world", ylabel="share of missions losing a UAV",
-                title=f"UAVs lost ({title}, reserve {reserves[0]:.0%})")
-        ax2.set(xlabel="world", ylabel="mission time vs undisturbed (%)", title="the time safety costs")
-        ax2.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        plt.close(fig)
-        return
-    rs = [100 * r for r in reserves]
-    for n, preset in enumerate(presets):
-        colour = f"C{n}"  # one colour a world; the watch off dashed, on solid
-        for watch, style in ((False, "--"), (True, "-")):
-            cells = [summary[(preset, float(r), watch)] for r in reserves]
-            label = f"{preset}, watch {'on' if watch else 'off'}"
-            ax1.plot(rs, [c["losing"] / missions for c in cells], style, color=colour, marker="o", label=label)
-            ax2.plot(rs, [100 * c["cost"] for c in cells], style, color=colour, marker="o", label=label)
-    ax1.set(xlabel="battery reserve (%)", ylabel="share of missions losing a UAV", title=f"UAVs lost ({title})")
-    ax2.set(xlabel="battery reserve (%)", ylabel="mission time vs undisturbed (%)", title="the time safety costs")
+        xlabel, title = "world", f"{title}, reserve {reserves[0]:.0%}"
+    else:
+        rs = [100 * r for r in reserves]
+        for n, preset in enumerate(presets):
+            colour = f"C{n}"  # one colour a world; the watch off dashed, on solid
+            for watch, style in ((False, "--"), (True, "-")):
+                cells = [summary[(preset, float(r), watch)] for r in reserves]
+                label = f"{preset}, watch {'on' if watch else 'off'}"
+                ax1.plot(rs, [c["losing"] / missions for c in cells], style, color=colour, marker="o", label=label)
+                ax2.plot(rs, [100 * c["cost"] for c in cells], style, color=colour, marker="o", label=label)
+        xlabel = "battery reserve (%)"
+    ax1.set(xlabel=xlabel, ylabel="share of missions losing a UAV", title=f"UAVs lost ({title})")
+    ax2.set(xlabel=xlabel, ylabel="mission time vs undisturbed (%)", title="the time safety costs")
     ax2.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

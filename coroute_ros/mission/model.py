@@ -747,11 +747,7 @@ class MissionModel:
         """Metres from the aerial task farthest from any ground point to its nearest one (a task to
         serve, or with `waypoints` also one where a UAV turned around in the air)."""
         with self.lock:
-            tasks = {t.id: t for t in self.tasks}
-            for c in self.pending:
-                if c.kind == "tasks" and c.msg.op == "add":
-                    for t in c.msg.tasks:
-                        tasks.setdefault(t.id, t)
+            tasks = self._folded()[0]  # queued removals kept: the reserve must serve them until they are folded in
             ground = [t for t in tasks.values() if t.kind == GROUND]
             return max((min(math.hypot(t.x - g.x, t.y - g.y) for g in ground)
                         for t in tasks.values() if t.kind == AERIAL and (waypoints or t.id not in self.waypoints)),

@@ -17,8 +17,8 @@ lands inside the reserve breaks the reserve rule and flies on.
 Replacing the plan (`load`) keeps what has been done: the new route of each agent must start with
 the steps it has done or is doing; steps from the new plan's `committed` count on wait for its
 `effective_s`. One change to a step under way is taken: a UAV flying to a visit or to its landing
-may be turned around in the air, its leg ending at a waypoint (an aerial task of the new instance) where it will
-be at `effective_s` (within TURN_TOLERANCE_M); it flies on from there.
+may be turned around in the air, its leg ending at a waypoint (an aerial task of the new instance)
+where it will be at `effective_s` (within TURN_TOLERANCE_M); it flies on from there.
 """
 from __future__ import annotations
 
@@ -537,7 +537,7 @@ def keeps_history(kind: str, mode: str, k: int, route: list, new_route: list, tu
     """Does the fleet take `new_route` for an agent at step `k` of `route`, in `mode` (the modes of
     its state message)? Only if it keeps every step done or under way, but for a recharge not
     started yet, which may be given up (a UAV's: for a visit of that point, or a recharge there on
-    another UGV), and a visit under way that `new_route` ends at a waypoint (`turns_mid_leg`) where
+    another UGV), and a leg under way that `new_route` ends at a waypoint (`turns_mid_leg`) where
     `turns_at(waypoint)` says the UAV can. The planner reads the fleet's state by this rule too:
     a revision it breaks for some agent is one the fleet can never take."""
     if turns_at is not None and turns_mid_leg(kind, mode, k, route, new_route):
