@@ -69,7 +69,7 @@ def play(m, script=(), until=math.inf, silent=(), lost_at=None, late=False):
 
 
 # ---- messages --------------------------------------------------------------------------------
-@pytest.mark.parametrize("text, field", [
+BAD_TASK_MESSAGES = [
     ('{"op": "add", "tasks": [{"id": "n1", "kind": "aerial", "x": NaN, "y": 1}]}', "tasks[0].x"),
     ('{"op": "add", "tasks": [{"id": "n1", "kind": "aerial", "x": 1, "y": Infinity}]}', "tasks[0].y"),
     ('{"op": "add", "tasks": [{"id": "n1", "kind": "hover", "x": 1, "y": 1}]}', "tasks[0].kind"),
@@ -79,14 +79,8 @@ def play(m, script=(), until=math.inf, silent=(), lost_at=None, late=False):
     ('{"op": "move"}', "op"),
     ('{"op": "add", "tasks": [', "message"),
     ('[1, 2]', "message"),
-])
-def test_bad_task_messages_are_named(text, field):
-    with pytest.raises(MessageError) as e:
-        parse_task_message(text)
-    assert e.value.field == field
-
-
-@pytest.mark.parametrize("text, field", [
+]
+BAD_TEAM_MESSAGES = [
     ('{"op": "set", "uavs": [], "ugvs": ["ugv0"]}', "uavs"),
     ('{"op": "set", "uavs": ["uav0"], "ugvs": []}', "ugvs"),
     ('{"op": "set", "uavs": ["uav 0"], "ugvs": ["ugv0"]}', "uavs[0]"),
@@ -94,10 +88,14 @@ def test_bad_task_messages_are_named(text, field):
     ('{"op": "add"}', "message"),
     ('{"op": "set", "uavs": "uav0"}', "uavs"),
     ('not json', "message"),
-])
-def test_bad_team_messages_are_named(text, field):
+]
+
+
+@pytest.mark.parametrize("parse, text, field", [(parse_task_message, *case) for case in BAD_TASK_MESSAGES]
+                         + [(parse_team_message, *case) for case in BAD_TEAM_MESSAGES])
+def test_bad_messages_are_named(parse, text, field):
     with pytest.raises(MessageError) as e:
-        parse_team_message(text)
+        parse(text)
     assert e.value.field == field
 
 
