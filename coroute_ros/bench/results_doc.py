@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..planners.defaults import BATTERY_RESERVE
-from . import best_known, machine, optimum, vehicle_report
+from . import best_known, machine, optimum, pareto, vehicle_report
 from .paper import PAPER
 from .runner import CSV_NAME, OK, read_rows
 from .suites import SUITES
@@ -64,6 +64,7 @@ SECTIONS = [
             "U45G15 2-2"),
     Section("map_helsinki", "A real map: Helsinki", "U45G15 2-1 on the Helsinki OpenStreetMap extract "
             "(docs/MAPS.md): the shipped model, the model fine-tuned on that map, and bilevel-ts"),
+    Section("pareto", "Mission time against the time budget", SUITES["pareto"].description, kind="pareto"),
     Section("disturbances/U15G5-uniform-2-1", "A world that is not the model", SUITES["disturbances"].description,
             kind="disturbances"),
     *(Section(f"disturbances-defaults/{config}", f"A world that is not the model, at the planner's defaults{where}",
@@ -338,6 +339,20 @@ def disturbances_section(root: Path, sec: Section) -> tuple[str, dict]:
                              "command": command}
 
 
+def pareto_section(root: Path, sec: Section) -> tuple[str, dict]:
+    """The pareto suite's tables and plots, remade from its results.csv (bench/pareto.py)."""
+    d = root / sec.folder
+    body = pareto.write(d).replace("](plots/", f"]({Path('..') / d.relative_to(root.parent.parent)}/plots/")
+    body = body.replace("## Mission time against the time budget\n", "", 1)
+    runs = machine.read_runs(d)
+    table = pareto.curves(read_rows(d / CSV_NAME))
+    head = pareto.headline(table)
+    text = [f"## {sec.title} (`{sec.folder}`)", "", sec.what + ".", "", f"**Headline:** {head}.", "",
+            _runs_text(runs, set(runs)), "", body]
+    return "\n".join(text), {"title": sec.title, "folder": sec.folder, "what": sec.what, "headline": head,
+                             "runs": list(runs.values())}
+
+
 def _summary_cells(summary: str) -> tuple[list, list]:
     """The sweep's summary.md table: (header, one dict per row)."""
     header, cells = None, []
@@ -413,6 +428,10 @@ def build(root="bench/results") -> str:
             if not d.exists():
                 continue
             text, info = disturbances_section(root, sec)
+        elif sec.kind == "pareto":
+            if not (d / CSV_NAME).exists():
+                continue
+            text, info = pareto_section(root, sec)
         else:
             if not (d / CSV_NAME).exists():
                 continue

@@ -16,6 +16,8 @@ from ..problem.road_networks import spec_tag
 from ..problem.vehicle_sets import VEHICLE_SETS, vehicle_set
 
 SEED_BASE = 10000
+PARETO_BUDGETS = (0.25, 0.5, 1.0, 2.0, 4.0, 8.0)  # the pareto suite's time limits (s), and its methods
+PARETO_METHODS = ("drl", "drl-greedy", "bilevel-ts", "construct-search")
 PAPER_TEAMS = ((1, 1), (2, 1), (2, 2), (4, 2))
 
 
@@ -112,6 +114,11 @@ SUITES = {
                                    description="the disturbance suite at the planner node's battery reserve only, "
                                                "the watch off and on (100 missions a world unless --instances "
                                                "says otherwise)"),
+    "pareto": Suite("pareto", (Config(15, 5, 2, 1), Config(45, 15, 2, 2), Config(6, 4, 2, 1)), instances=10,
+                    methods=",".join(f"{m}:time_limit={b:g}" for m in PARETO_METHODS for b in PARETO_BUDGETS),
+                    description="mission time against the time budget (0.25-8 s) for drl, drl-greedy, bilevel-ts "
+                                "and the same searches from greedy-construct (construct-search), at U15G5 2-1, "
+                                "U45G15 2-2 and 10 task points 2-1 (against the proven optimum)"),
     "smoke": Suite("smoke", (Config(6, 4, 1, 1), Config(6, 4, 2, 2)), instances=3,
                    methods="greedy-construct,bilevel-gls:time_limit=0.5",
                    description="CI: 3 tiny instances, two teams, short limits"),

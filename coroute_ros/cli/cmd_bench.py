@@ -66,6 +66,8 @@ def run(args) -> int:
         return _disturbances(configs, n, specs, out, args, defaults_only=suite.name == "disturbances-defaults")
     counts = run_bench(configs, n, specs, out, jobs=args.jobs, seed_base=args.seed_base,
                        progress=not args.no_progress, command=_command_line())
+    if suite.name == "pareto":
+        return _pareto(configs, n, out, counts, args)
     title = f"coroute bench --suite {suite.name}"
     try:
         text = write_report(out, include_paper=not args.no_paper, title=title) + _gaps(out)
@@ -83,6 +85,20 @@ def _command_line() -> str:
     import shlex
 
     return "coroute " + " ".join(shlex.quote(a) for a in sys.argv[1:])
+
+
+def _pareto(configs, n: int, out, counts: dict, args) -> int:
+    """The pareto suite's references (the exact optimum where it is proven), then its tables and plots."""
+    from ..bench import pareto
+    from ..bench.runner import parse_methods, run_bench
+
+    small = pareto.reference_configs(configs)
+    if small:
+        more = run_bench(small, n, parse_methods(pareto.REFERENCE), out, jobs=args.jobs, seed_base=args.seed_base,
+                         progress=not args.no_progress, command=_command_line())
+        counts["failed"] += more["failed"]
+    print(pareto.write(out), end="")
+    return 1 if counts["failed"] else 0
 
 
 def _gaps(out_dir) -> str:

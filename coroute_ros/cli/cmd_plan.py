@@ -3,8 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..planners.defaults import (PAIR_SEARCH_MAX_TASKS, PAIR_SEARCH_S, POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S,
-                                 RESAMPLE_MAX_TASKS, RESAMPLE_ROUNDS, RESPLIT_MAX_TASKS, RESPLIT_MIN_S, RESPLIT_SHARE)
+from ..planners.defaults import DEFAULT_BUDGET_MIN_S, DEFAULT_BUDGET_PER_TASK_S, RESAMPLE_ROUNDS
 from ..methods.registry import METHODS, plan as run_planner
 from ..problem.errors import InputError
 from ..problem.instance import Instance
@@ -22,23 +21,21 @@ def register(sub):
     p.add_argument("--samples", type=int, default=None, help="DRL: sampled routes to keep the best of")
     p.add_argument("--augment", action="store_true", help="DRL: x8 coordinate symmetry augmentation")
     p.add_argument("--model", default=None, help="DRL: model weights (default: the shipped model)")
-    p.add_argument("--time-limit", type=float, default=None, help="seconds (anytime DRL, heuristics)")
-    searches = (
-        ("--polish", "DRL: seconds of local search on the best sample (default: one quick descent, or "
-                     f"{POLISH_ITERATE_S:g} s iterated on missions of up to {POLISH_ITERATE_MAX_TASKS} open tasks "
-                     "that the order-and-split search does not serve; 0: off)"),
-        ("--resplit", "DRL, one UAV with one UGV: seconds of the order-and-split search after the polish "
-                      f"(default: {RESPLIT_SHARE:g} of the sampling time, at least {RESPLIT_MIN_S:g} s, up to "
-                      f"{RESPLIT_MAX_TASKS} open tasks; 0: off)"),
-        ("--pairs", "DRL, as many UAVs as UGVs (two or more): seconds of the pair search (each UAV with one UGV) "
-                    f"after the polish, its plan polished too (default: {PAIR_SEARCH_S:g} s on missions of up to "
-                    f"{PAIR_SEARCH_MAX_TASKS} open tasks planned from their start; 0: off)"))
-    for flag, text in searches:
-        p.add_argument(flag, type=float, default=None, help=text)
+    p.add_argument("--time-limit", type=float, default=None,
+                   help="seconds the planner may take: drl and construct-search spend them on their stages "
+                        f"(default: {DEFAULT_BUDGET_PER_TASK_S:g} s per open task point, at least "
+                        f"{DEFAULT_BUDGET_MIN_S:g} s); the heuristics stop by then")
+    stages = (("--polish", "seconds of the local search on the best plan"),
+              ("--pairs", "seconds of the pair search (each UAV with one UGV; teams of as many UAVs as UGVs)"),
+              ("--resplit", "seconds of the order-and-split search (one UAV with one UGV)"))
+    for flag, text in stages:
+        p.add_argument(flag, type=float, default=None,
+                       help=f"experiments, drl and construct-search: {text} instead of its share of the time "
+                            "limit (0: off)")
     p.add_argument("--resample", type=int, default=None,
-                   help="DRL: rounds of re-sampling from prefixes of the best sample, whose best fresh sample is "
-                        f"polished too (default: {RESAMPLE_ROUNDS} on missions of up to {RESAMPLE_MAX_TASKS} open "
-                        "tasks planned from their start, none on mid-mission replans; 0: off)")
+                   help="experiments, drl: rounds of re-sampling from prefixes of the best sample (default: "
+                        f"{RESAMPLE_ROUNDS} on missions planned from their start, within its share of the time; "
+                        "0: off)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("-o", "--output", default=None, help="plan file (coroute.plan/1)")
     p.add_argument("--png", default=None, help="also draw the routes")

@@ -9,6 +9,7 @@ each chunk reuses the same cache. Everything runs under torch.inference_mode.
 from __future__ import annotations
 
 import time
+from collections import defaultdict, deque
 from dataclasses import dataclass
 
 import torch
@@ -22,6 +23,7 @@ _CENTRE = 0.5
 
 
 FIRST_CHUNK = 64  # rows per instance that an anytime decode always finishes (a few % of the usual time)
+MIN_CUT_ROWS = 16  # a chunk cut to the time left runs only if at least this many rows fit
 
 
 def symmetry_coords(coords: torch.Tensor) -> torch.Tensor:
@@ -62,6 +64,39 @@ def _repeat_batch(batch, times: int):
     return out
 
 
+class RolloutTimes:
+    """Seconds a rollout of k rows takes, per instance size, as a + b k fitted to the latest ones this
+    process ran: a step's fixed cost dominates (measured, U45G15 2-2 on 2 cores: 64 rows 0.29 s, 1024
+    rows 0.78 s), so an anytime decode sizes its next chunk by the fit, not by the rate of a small one."""
+
+    FIXED_SHARE = 0.8  # with rollouts of one size only: the share of their time taken to be the fixed cost
+
+    def __init__(self, keep: int = 16):
+        self.seen = defaultdict(lambda: deque(maxlen=keep))
+
+    def add(self, key, rows: int, seconds: float) -> None:
+        self.seen[key].append((int(rows), float(seconds)))
+
+    def rows_within(self, key, seconds: float) -> int:
+        """How many rows a rollout of `key` can take in `seconds` (0 if even the fixed cost does not fit)."""
+        pts = self.seen.get(key)
+        if not pts:
+            return 0
+        ks = [k for k, _ in pts]
+        if len(set(ks)) > 1:
+            mk, mt = sum(ks) / len(ks), sum(t for _, t in pts) / len(pts)
+            var = sum((k - mk) ** 2 for k in ks)
+            b = max(1e-7, sum((k - mk) * (t - mt) for k, t in pts) / var)
+            a = max(0.0, mt - b * mk)
+        else:
+            k, t = ks[-1], pts[-1][1]
+            a, b = self.FIXED_SHARE * t, (1.0 - self.FIXED_SHARE) * t / k
+        return max(0, int((seconds - a) / b))
+
+
+ROLLOUT_TIMES = RolloutTimes()
+
+
 def decode(policy, env, batch, mode: str = "sample", samples: int = SAMPLES, augment: bool = False,
            chunk: int = 512, generator: torch.Generator | None = None, deadline: float | None = None,
            want_plans: bool = True, temperature: float = 1.0, greedy_first: bool = True,
@@ -72,11 +107,13 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = SAMPLES, aug
     are split between them, chunks taken in turn, all decoded with the one shared cache, and the
     best over all kept. Returns (best_cost [B], list of Plan or None per instance, info dict).
     With `deadline` (a time.perf_counter() value) sampling is anytime: a small first chunk always
-    runs to the end, every later chunk stops unfinished (and is dropped) once the clock passes the
-    deadline, and the best found so far is returned.
+    runs to the end; a later chunk is cut to the rows that fit in the time left at the last chunk's
+    rate per row (none under MIN_CUT_ROWS), stops unfinished (and is dropped) if the clock passes the
+    deadline all the same, and the best found so far is returned.
 
-    `resample` = (rows, rounds): then re-sample from prefixes of each instance's best sample
-    (prefix_search.py), `rows` rows per prefix; with one environment, without augmentation.
+    `resample` = (rows, rounds) or (rows, rounds, until): then re-sample from prefixes of each
+    instance's best sample (prefix_search.py), `rows` rows per prefix; with one environment, without
+    augmentation; `until()`, called as the re-sampling starts, gives its deadline (else `deadline`).
     """
     t0 = time.perf_counter()
     envs = list(env) if isinstance(env, (list, tuple)) else [env]
@@ -97,13 +134,17 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = SAMPLES, aug
             best_row = [0] * nb
             best_env = [envs[0]] * nb
             # the chunks to decode, (env, rows per instance view, first of its env), envs in turn
+            size_key = (batch.num_nodes, nb * views, candidates is not None)
+            # a deadline's first chunk: FIRST_CHUNK, or as many rows as this process's rollouts say fit
+            fits_now = 0 if deadline is None else \
+                ROLLOUT_TIMES.rows_within(size_key, 0.9 * (deadline - time.perf_counter()) / len(envs))
             queues = []
             for e in envs:
                 if mode == "greedy":
                     sizes = [1]
                 else:
                     per_env = max(1, -(-max(1, -(-samples // views)) // len(envs)))
-                    first = min(per_env, chunk, FIRST_CHUNK) if deadline is not None else 0
+                    first = min(per_env, chunk, max(FIRST_CHUNK, fits_now)) if deadline is not None else 0
                     sizes = ([first] if first else []) + [min(chunk, per_env - i)
                                                          for i in range(first, per_env, max(1, chunk))]
                 queues.append([(e, k, i == 0) for i, k in enumerate(sizes)])
@@ -111,12 +152,21 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = SAMPLES, aug
             done = 0
             timed_out = False
             for n_job, (e, k, first) in enumerate(jobs):
+                if deadline is not None and n_job > 0:
+                    fits = ROLLOUT_TIMES.rows_within(size_key, 0.9 * (deadline - time.perf_counter()))
+                    if fits < min(k, MIN_CUT_ROWS):
+                        timed_out = True
+                        break
+                    if fits < k:
+                        k, timed_out = fits, True  # the rows that do not fit are left out, the rest kept
+                started = time.perf_counter()
                 out = rollout(policy, e, env_batch, cache, k, mode, generator, temperature=temperature,
                               greedy_first=greedy_first and first, abort_at=deadline if n_job > 0 else None,
                               candidates=candidates)
                 if out is None:
                     timed_out = True
                     break
+                ROLLOUT_TIMES.add(size_key, k, time.perf_counter() - started)
                 cost, _, state = out
                 cost = cost.detach().float().cpu().view(nb, views * k)
                 c, j = cost.min(1)
@@ -127,14 +177,16 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = SAMPLES, aug
                         best_row[i] = i * views * k + int(j[i])
                         best_env[i] = e
                 done += views * k
-                if deadline is not None and time.perf_counter() >= deadline and n_job + 1 < len(jobs):
+                if timed_out or deadline is not None and time.perf_counter() >= deadline and n_job + 1 < len(jobs):
                     timed_out = True
                     break
             resampled = 0
             earlier = []  # (instance, state, row) of the incumbents the re-sampling replaced, oldest first
-            if resample and mode == "sample" and len(envs) == 1 and views == 1 and not timed_out:
+            # re-sampling with its own deadline runs whether or not the sampling filled its time
+            if resample and mode == "sample" and len(envs) == 1 and views == 1 and (len(resample) > 2 or not timed_out):
+                until = resample[2]() if len(resample) > 2 else deadline
                 resampled = resample_prefixes(policy, envs[0], env_batch, cache, best, best_state, best_row,
-                                              int(resample[0]), int(resample[1]), generator, deadline,
+                                              int(resample[0]), int(resample[1]), generator, until,
                                               earlier=earlier)
             plans = [None] * nb
             replaced = [[] for _ in range(nb)]  # their plans, oldest (the best fresh sample) first

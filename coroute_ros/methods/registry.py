@@ -13,6 +13,7 @@ from ..problem.errors import InputError
 # method -> (module, proposer, fixed options)
 METHODS = {
     "greedy-construct": ("coroute_ros.planners.greedy_construct", "plan_greedy_construct", {}),
+    "construct-search": ("coroute_ros.heuristics.search_pipeline", "propose_construct_search", {}),
     "drl": ("coroute_ros.learning.planner", "propose_drl", {"decode": "sample"}),
     "drl-greedy": ("coroute_ros.learning.planner", "propose_drl", {"decode": "greedy"}),
     "drl-mf": ("coroute_ros.learning.planner", "propose_drl", {"decode": "sample", "agent_selection": "mf"}),

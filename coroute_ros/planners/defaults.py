@@ -12,37 +12,29 @@ FALLBACK_METHOD = "greedy-construct"  # what the planner contract falls back on 
 SAMPLES = 1024  # sampled rollouts of the drl methods
 REPLAN_TIME_BUDGET_S = 2.0  # wall seconds a replan may take (the planner node's time_limit)
 BILEVEL_TIME_LIMIT_S = 10.0  # the bilevel heuristic's default time limit
-POLISH_CAP_SHARE = 0.12  # drl's default polish (one descent) stops at this share of the sampling time
-# ... except on missions of at most POLISH_ITERATE_MAX_TASKS open tasks for teams the order-and-split
-# search does not serve: there it iterates (perturb, descend) for POLISH_ITERATE_S (measured, U45G15 2-1
-# under the seven other vehicle sets: DRL / bilevel-ts 0.946 -> 0.938; U45G15 2-2: 0.3 % shorter)
-POLISH_ITERATE_S = 0.5
-POLISH_ITERATE_MAX_TASKS = 60
-POLISH_PATIENCE_MIN = 20  # ... and stops after max(this, open tasks) perturbations in a row without a better plan
-# drl's order-and-split search for 1-UAV-1-UGV teams (heuristics/split.py): by default it runs for this
-# share of the sampling time, at least RESPLIT_MIN_S, on missions of at most RESPLIT_MAX_TASKS open tasks
-# (measured on the 10-task optimum suite: 0.1 s takes DRL(1024)'s mean gap from 2.95 % to 0.46 %; on
-# U15G5 1-1, 20 instances: 1.0 s takes it from 1.02 % to 0.46 % above the best known, 0.1 s -> 1.0 s)
-RESPLIT_SHARE = 0.25
-RESPLIT_MIN_S = 1.0
-RESPLIT_MAX_TASKS = 40
-# ... and stops after max(RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK x open tasks) kicks in a row without
-# a new best (100 at U15G5's 20 tasks, as before; a 6-task mission stops after 30)
+# drl's pipeline (learning/planner.py, heuristics/search_pipeline.py) under one time budget: with no
+# --time-limit, DEFAULT_BUDGET_PER_TASK_S per open task, at least DEFAULT_BUDGET_MIN_S (1.5 s at U15G5's
+# 20 tasks, 4.5 s at U45G15's 60). Each stage, as it starts, takes the share of the time left that its
+# weight has among the stages still to run that apply; one that converges early hands its time on.
+DEFAULT_BUDGET_PER_TASK_S = 0.075
+DEFAULT_BUDGET_MIN_S = 1.0
+SAMPLE_WEIGHT = 1.0  # sampling (at most `samples` rollouts)
+RESAMPLE_WEIGHT = 0.5  # re-sampling from prefixes of the best sample (missions planned from their start)
+POLISH_WEIGHT = 1.0  # the local search on the best sample (heuristics/polish.py, iterated)
+PAIRS_WEIGHT = 1.0  # the pair search, teams of as many UAVs as UGVs (heuristics/pair_split.py)
+RESPLIT_WEIGHT = 1.0  # the order-and-split search, one UAV with one UGV (heuristics/split.py)
+# the polish stops after max(this, open tasks) perturbations in a row without a better plan
+POLISH_PATIENCE_MIN = 20
+# the order-and-split search stops after max(RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK x open tasks)
+# kicks in a row without a new best (100 at U15G5's 20 tasks; a 6-task mission stops after 30)
 RESPLIT_PATIENCE_MIN = 20
 RESPLIT_PATIENCE_PER_TASK = 5
-# drl's re-sampling from prefixes of the best sample (learning/prefix_search.py): rounds, and rows per
-# prefix (samples / divisor, at least the minimum), on missions of at most RESAMPLE_MAX_TASKS open tasks
-# planned from their start (not on mid-mission replans, which the fleet holds for: learning/planner.py)
+# the re-sampling: at most this many rounds, rows per prefix samples / divisor (at least the minimum); not on
+# mid-mission replans, whose latency the fleet waits for
 RESAMPLE_ROUNDS = 2
 RESAMPLE_ROWS_DIVISOR = 8
 RESAMPLE_MIN_ROWS = 16
-RESAMPLE_MAX_TASKS = 100
 RESAMPLE_EXTRA_STARTS = 1  # the incumbents it replaced (oldest first: the best fresh sample) polished too
-# drl's pair search for teams of as many UAVs as UGVs (at least two) from the mission's start
-# (heuristics/pair_split.py): seconds, then the polish of its plan; on missions of at most
-# PAIR_SEARCH_MAX_TASKS open tasks (measured at U45G15 2-2, `git show 5eb694b^:docs/RESULTS.md`)
-PAIR_SEARCH_S = 1.5
-PAIR_SEARCH_MAX_TASKS = 60
 # the planner node flies a disturbed world (docs/ROS.md, A world that is not the model; measured by
 # bench/disturbances.py, docs/RESULTS.md): the least share of the battery every landing keeps (above
 # it, the planner keeps what the measured noise needs: mission/measured.py), and the watch's alarms:
@@ -70,3 +62,8 @@ def node_defaults() -> dict:
             "battery_reserve": BATTERY_RESERVE, "reserve_alarm": RESERVE_ALARM, "max_delay_s": MAX_DELAY_S,
             "energy_margin": ENERGY_MARGIN,
             **vehicle_defaults()}
+
+
+def default_budget_s(open_tasks: int) -> float:
+    """The seconds drl plans a mission of `open_tasks` open task points in when no time limit is given."""
+    return max(DEFAULT_BUDGET_MIN_S, DEFAULT_BUDGET_PER_TASK_S * open_tasks)

@@ -192,43 +192,46 @@ def test_polish_after_sampling_never_worse(untrained):
         drl.plan_drl(inst, samples=4, model=untrained, polish=-1.0)
 
 
-def test_default_polish_iterates_on_small_missions_the_split_search_does_not_serve(untrained, monkeypatch):
-    """By default the polish iterates for POLISH_ITERATE_S on small missions of teams other than one
-    UAV with one UGV (those get the order-and-split search), and is one descent elsewhere; an
-    explicit --polish S always iterates for S; a time limit caps the budget."""
+def test_one_time_budget_is_shared_by_the_stages(untrained, monkeypatch):
+    """With a time limit every stage's deadline lies within it (the polish gets its weight's share of
+    what is left when it starts); an explicit --polish S gets S seconds; 0 turns the stage off; with no
+    time limit the budget is the default for the mission's size."""
     import time
 
     import coroute_ros.heuristics.polish as polish_module
-    from coroute_ros.planners.defaults import POLISH_ITERATE_MAX_TASKS, POLISH_ITERATE_S, POLISH_PATIENCE_MIN
+    from coroute_ros.planners.defaults import POLISH_PATIENCE_MIN, default_budget_s
 
     calls = []
 
     def spy(inst, plan, deadline, seed=0, rounds=None, patience=None):
-        calls.append((deadline - time.perf_counter(), rounds, patience))
+        calls.append((time.perf_counter(), deadline, patience))
         return None
 
     monkeypatch.setattr(polish_module, "polish", spy)
     small_two = generate(10, 4, 2, 1, seed=3)
-    drl.plan_drl(small_two, samples=8, model=untrained, resplit=0)
-    assert calls[-1][1] is None and calls[-1][0] > 0.9 * POLISH_ITERATE_S
+    t0 = time.perf_counter()
+    p = drl.plan_drl(small_two, samples=8, model=untrained, time_limit=0.6)
+    end = t0 + 0.6
+    assert calls and all(d <= end + 0.02 for _, d, _ in calls)
     assert calls[-1][2] == max(POLISH_PATIENCE_MIN, len(small_two.tasks))  # and it stops once converged
-    drl.plan_drl(generate(10, 4, 1, 1, seed=3), samples=8, model=untrained, resplit=0)
-    assert calls[-1][1] == 0  # 1-1: one descent, then the split search
-    big = generate(POLISH_ITERATE_MAX_TASKS, 5, 2, 1, seed=3)
-    assert len(big.tasks) > POLISH_ITERATE_MAX_TASKS
-    drl.plan_drl(big, samples=8, model=untrained)
-    assert calls[-1][1] == 0
-    drl.plan_drl(generate(10, 4, 1, 1, seed=3), samples=8, model=untrained, polish=0.3, resplit=0)
-    assert calls[-1][1] is None and 0.2 < calls[-1][0] <= 0.3 and calls[-1][2] is None  # S seconds, all of them
-    drl.plan_drl(small_two, samples=8, model=untrained, time_limit=0.2)
-    assert calls[-1][0] <= 0.2
+    assert p.planner["budget_s"] == 0.6 and "polish" in p.planner["seconds_by_stage"]
+    # 2-1: the polish is the only search, so the last start's deadline is the budget's end
+    assert calls[-1][1] == pytest.approx(end, abs=0.05)
+    calls.clear()
+    drl.plan_drl(small_two, samples=8, model=untrained, polish=0.3, resample=0)
+    (start, deadline, _), = calls
+    assert 0.25 < deadline - start <= 0.3
+    calls.clear()
+    p = drl.plan_drl(small_two, samples=8, model=untrained, polish=0, resample=0)
+    assert not calls and "polish" not in p.planner["seconds_by_stage"]
+    open_tasks = len(small_two.tasks) - len(small_two.start_visited())
+    assert p.planner["budget_s"] == pytest.approx(default_budget_s(open_tasks), abs=1e-3)
 
 
-def test_resampling_by_default_on_missions_up_to_its_size_and_its_option(untrained, monkeypatch):
+def test_resampling_by_default_on_missions_planned_from_their_start_and_its_option(untrained):
     """Prefix re-sampling runs RESAMPLE_ROUNDS rounds of 4 prefixes x max(RESAMPLE_MIN_ROWS, samples / 8) rows on
-    missions of at most RESAMPLE_MAX_TASKS open tasks planned from their start (not on mid-mission
-    replans), `resample` rounds when given, none with 0; the option must be a whole number >= 0."""
-    from coroute_ros.learning import planner as planner_module
+    missions planned from their start (not on mid-mission replans), `resample` rounds when given, none
+    with 0; the option must be a whole number >= 0."""
     from coroute_ros.learning.prefix_search import FRACTIONS
     from coroute_ros.planners.defaults import RESAMPLE_MIN_ROWS, RESAMPLE_ROUNDS, RESAMPLE_ROWS_DIVISOR
 
@@ -247,19 +250,18 @@ def test_resampling_by_default_on_missions_up_to_its_size_and_its_option(untrain
     assert mid.state is not None
     assert "resampled_rows" not in drl.plan_drl(mid, samples=32, model=untrained, polish=0).planner
     assert drl.plan_drl(mid, samples=32, model=untrained, polish=0, resample=1).planner["resampled_rows"] > 0
-    monkeypatch.setattr(planner_module, "RESAMPLE_MAX_TASKS", len(inst.tasks) - 2)
-    assert "resampled_rows" not in drl.plan_drl(inst, samples=32, model=untrained).planner
     for bad in (-1, 1.5, True, "2"):
         with pytest.raises(InputError, match="resample"):
             drl.plan_drl(inst, samples=4, model=untrained, resample=bad)
 
 
 def test_the_better_of_two_polished_starts_is_kept():
-    """_polish_starts polishes each start and keeps the best; planner["polished_from_s"] is the
+    """polish_starts polishes each start and keeps the best; planner["polished_from_s"] is the
     winner's time before its polish (a poor greedy-construct plan and a DRL one, either order)."""
     import time
 
     from coroute_ros.heuristics.polish import polish
+    from coroute_ros.heuristics.search_pipeline import polish_starts
     from coroute_ros.planners.greedy_construct import plan_greedy_construct
 
     inst = generate(10, 4, 2, 1, seed=6)
@@ -271,7 +273,7 @@ def test_the_better_of_two_polished_starts_is_kept():
             s.mission_time_s = simulate(inst, s).mission_time_s
         times = [s.mission_time_s for s in starts]
         planner = {}
-        out = drl._polish_starts(inst, list(starts), 5.0, None, 0, 0, None, planner)
+        out = polish_starts(inst, list(starts), time.perf_counter() + 10.0, 0, planner, rounds=0, patience=None)
         r = simulate(inst, out)
         polished = [(polish(inst, s, time.perf_counter() + 5.0, 0, rounds=0) or s).mission_time_s for s in starts]
         assert r.feasible and r.mission_time_s == pytest.approx(min(polished), abs=1e-6)
