@@ -18,7 +18,9 @@ BILEVEL_TIME_LIMIT_S = 10.0  # the bilevel heuristic's default time limit
 # weight has among the stages still to run that apply; one that converges early hands its time on.
 DEFAULT_BUDGET_PER_TASK_S = 0.075
 DEFAULT_BUDGET_MIN_S = 1.0
-SAMPLE_WEIGHT = 1.0  # sampling (at most `samples` rollouts)
+# sampling (at most `samples` rollouts): measured, 10 instances each at 1 s / 4 s, weight 2 against 1: U45G15 1-1
+# 352.6 / 350.4 min against 359.5 / 350.6; U45G15 2-2 185.2 / 182.1 against 185.2 / 181.7; U15G5 2-1 the same
+SAMPLE_WEIGHT = 2.0
 RESAMPLE_WEIGHT = 0.5  # re-sampling from prefixes of the best sample (missions planned from their start)
 POLISH_WEIGHT = 1.0  # the local search on the best sample (heuristics/polish.py, iterated)
 PAIRS_WEIGHT = 1.0  # the pair search, teams of as many UAVs as UGVs (heuristics/pair_split.py)
