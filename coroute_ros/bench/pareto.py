@@ -54,7 +54,7 @@ def curves(rows) -> dict:
             for b, vals in sorted(budgets.items()):
                 gaps = [(t - optimum[(config, k)]) / optimum[(config, k)] * 100.0 for k, t, _ in vals
                         if (config, k) in optimum]
-                table[name][b] = {"mean": statistics.fmean(t for _, t, _ in vals),
+                table[name][b] = {"mean": statistics.fmean(t for _, t, _ in vals), "by_instance": {k: t for k, t, _ in vals},
                                   "gap": statistics.fmean(gaps) if has_ref and gaps else None,
                                   "worst_gap": max(gaps) if has_ref and gaps else None,
                                   "seconds": statistics.fmean(s for _, _, s in vals), "n": len(vals),
@@ -147,24 +147,36 @@ def reference_configs(configs) -> list:
     return [c for c in configs if c.aerial + c.ground <= REFERENCE_MAX_TASKS and c.ugvs == 1]
 
 
+def _ratio(mine: dict, other: dict) -> float | None:
+    """Mean of `mine` over the mean of `other` on the instances both planned (None: none in common)."""
+    common = sorted(set(mine) & set(other))
+    if not common:
+        return None
+    return statistics.fmean(mine[k] for k in common) / statistics.fmean(other[k] for k in common)
+
+
 def headline(table: dict, budget: float = 1.0) -> str:
-    """At `budget` s, per configuration: drl's mean mission time over the best other method's, and the
-    budgets at which drl's mean is below every other method's."""
+    """At `budget` s, per configuration: drl's mean mission time over the best other method's (on the
+    instances both planned), its gap to the optimum, and at how many budgets drl's mean is the lowest."""
     parts = []
     for config in sorted(table):
         methods = table[config]["methods"]
         drl = methods.get("drl", {})
         if budget not in drl:
             continue
-        others = {m: c[budget]["mean"] for m, c in methods.items() if m != "drl" and budget in c}
         text = config
-        if others:
-            best = min(others, key=others.get)
-            text += f": drl {drl[budget]['mean'] / others[best]:.3f} of {best} at {budget:g} s"
+        ratios = {m: _ratio(drl[budget]["by_instance"], c[budget]["by_instance"]) for m, c in methods.items()
+                  if m != "drl" and budget in c}
+        ratios = {m: r for m, r in ratios.items() if r is not None}
+        if ratios:
+            best = max(ratios, key=ratios.get)  # the other method closest to drl (or ahead of it)
+            text += f": drl {ratios[best]:.3f} of {best} at {budget:g} s"
         if drl[budget]["gap"] is not None:
             text += f", {drl[budget]['gap']:.2f} % from the optimum"
-        wins = [b for b, c in sorted(drl.items())
-                if all(c["mean"] < o[b]["mean"] + 1e-9 for m, o in methods.items() if m != "drl" and b in o)]
-        text += f"; best of all at {len(wins)} of {len(drl)} budgets"
+        contested = [b for b in sorted(drl) if any(b in c for m, c in methods.items() if m != "drl")]
+        wins = [b for b in contested
+                if all((_ratio(drl[b]["by_instance"], c[b]["by_instance"]) or 0.0) < 1.0 + 1e-9
+                       for m, c in methods.items() if m != "drl" and b in c)]
+        text += f"; lowest of all at {len(wins)} of {len(contested)} budgets"
         parts.append(text)
     return "; ".join(parts) if parts else "no runs yet"
