@@ -54,7 +54,8 @@ def curves(rows) -> dict:
             for b, vals in sorted(budgets.items()):
                 gaps = [(t - optimum[(config, k)]) / optimum[(config, k)] * 100.0 for k, t, _ in vals
                         if (config, k) in optimum]
-                table[name][b] = {"mean": statistics.fmean(t for _, t, _ in vals), "by_instance": {k: t for k, t, _ in vals},
+                table[name][b] = {"mean": statistics.fmean(t for _, t, _ in vals),
+                                  "by_instance": {k: t for k, t, _ in vals},
                                   "gap": statistics.fmean(gaps) if has_ref and gaps else None,
                                   "worst_gap": max(gaps) if has_ref and gaps else None,
                                   "seconds": statistics.fmean(s for _, _, s in vals), "n": len(vals),
