@@ -25,6 +25,10 @@ DEFAULT_MODEL = "models/coroute_drl.pt"
 _MODELS: dict = {}
 _LOCK = threading.Lock()
 _THREADS_SET = False
+# the sampling temperature of the rounds after the first: more varied starts (measured, 10 instances each at 2 s
+# / 4 s, 1.6 against 1: 10-task 2-1 missions 111.6 / 111.6 min against 112.5 / 112.3; U15G5 2-1 191.4 / 190.3 against
+# 191.4 / 189.5)
+RESTART_TEMPERATURE = 1.6
 
 
 def _model_path(model) -> Path:
@@ -124,8 +128,13 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     The pipeline: sample (at most `samples` rollouts; or the greedy decoding), re-sample from prefixes
     of the best sample (learning/prefix_search.py; missions planned from their start), then the
     searches (heuristics/search_pipeline.py: polish, pair search, order-and-split). Each stage takes
-    its weight's share of the time left as it starts, and stops early once converged. drl-greedy is
-    the paper's greedy decoding; given a `time_limit`, the searches spend the rest of it.
+    its weight's share of the time left as it starts, and stops early once converged. Without a
+    `time_limit` the plan is reproducible: all `samples` are drawn and every re-sampling round run,
+    and only the searches share the default budget. Given one, the sampling is anytime and a round that
+    converged early leaves time: while it holds a round as long as the first, another round from fresh
+    samples runs in it, and the best plan is kept (missions planned from their start: a mid-mission
+    replan, which the fleet waits for, ends when its round does). drl-greedy is the paper's greedy
+    decoding; given a `time_limit`, the searches spend it.
 
     For experiments, per stage: `polish`, `pairs`, `resplit` seconds (0: off) instead of the stage's
     share; `resample` rounds (0: off; default RESAMPLE_ROUNDS where it applies).
@@ -182,25 +191,41 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     g = torch.Generator().manual_seed(int(seed))
     sampling = decode == "sample"
     searching = sampling or time_limit is not None
-    clock = Clock(default_budget_s(_open_tasks(inst)) if time_limit is None else float(time_limit), start=t0)
+    total = default_budget_s(_open_tasks(inst)) if time_limit is None else float(time_limit)
+    anytime = time_limit is not None  # else reproducible: every sample drawn, the searches' shares of the default
     overrides = {"polish": polish, "pairs": pairs, "resplit": resplit}
     searches = stage_weights(inst, overrides=overrides) if searching else 0.0
     rounds = 0 if not sampling else (_default_resample(inst) if resample is None else resample)
+    rows = max(RESAMPLE_MIN_ROWS, int(samples) // RESAMPLE_ROWS_DIVISOR)
     planner = {} if planner is None else planner
     planner.clear()
     planner.update({"method": {"sample": "drl", "greedy": "drl-greedy"}[decode] if agent_selection == "sortie"
                     else "drl-mf", "samples": 1 if decode == "greedy" else int(samples), "model": shown,
-                    "budget_s": round(clock.end - t0, 3)})
-    try:
-        rows = max(RESAMPLE_MIN_ROWS, int(samples) // RESAMPLE_ROWS_DIVISOR)
-        deadline = clock.until(SAMPLE_WEIGHT, (RESAMPLE_WEIGHT if rounds else 0.0) + searches) if sampling else None
-        resampling = (rows, rounds, lambda: clock.until(RESAMPLE_WEIGHT, searches)) if rounds else None
-        costs, plans, info = run_decode(policy, env, batch, decode, int(samples), augment, chunk, g, deadline,
-                                        candidates=restrict, resample=resampling)
-    except InputError:
-        raise
-    except Exception as e:  # the contract falls back, with this reason
-        raise NoPlan(f"decoding failed: {type(e).__name__}: {e}") from e
+                    "budget_s": round(total, 3)})
+
+    def one_round(clock: Clock, info_out: dict, temperature: float = 1.0):
+        """(the round's plan or None, the decode's info): sample (and re-sample), then the searches."""
+        try:
+            deadline = resampling = None
+            if anytime and sampling:
+                deadline = clock.until(SAMPLE_WEIGHT, (RESAMPLE_WEIGHT if rounds else 0.0) + searches)
+            if rounds:
+                resampling = (rows, rounds) + ((lambda: clock.until(RESAMPLE_WEIGHT, searches)),) * anytime
+            _, plans, info = run_decode(policy, env, batch, decode, int(samples), augment, chunk, g, deadline,
+                                        candidates=restrict, resample=resampling, temperature=temperature)
+        except InputError:
+            raise
+        except Exception as e:  # the contract falls back, with this reason
+            raise NoPlan(f"decoding failed: {type(e).__name__}: {e}") from e
+        found = plans[0]
+        if found is not None and searching:
+            # the best fresh sample too, where the re-sampling replaced it: a better start is not always
+            # the better plan once polished (measured: U45G15 2-2, `git show 5eb694b^:docs/RESULTS.md`)
+            earlier = (info.get("replaced") or [[]])[0][:RESAMPLE_EXTRA_STARTS]
+            found = run_searches(inst, found, clock, seed, info_out, starts=earlier, overrides=overrides)
+        return found, info
+
+    plan, info = one_round(Clock(total, start=t0), planner)
     planner["samples"] = int(info["samples"]) if sampling else 1
     if info.get("resampled"):
         planner["resampled_rows"] = int(info["resampled"])
@@ -209,15 +234,20 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         planner["candidates"] = list(restrict)
     if info.get("timed_out"):
         planner["time_limited"] = True
-    plan = plans[0]
     if plan is None:
         raise NoPlan("no feasible sample")
-    if searching:
-        # the best fresh sample too, where the re-sampling replaced it: a better start is not always
-        # the better plan once polished (measured: U45G15 2-2, `git show 5eb694b^:docs/RESULTS.md`)
-        earlier = (info.get("replaced") or [[]])[0][:RESAMPLE_EXTRA_STARTS]
-        plan = run_searches(inst, plan, clock, seed, planner, starts=earlier, overrides=overrides)
     planner["seconds_by_stage"] = {"decode": round(info["seconds"], 3), **planner.pop("stages", {})}
+    # a round that converged early leaves time: more rounds from fresh samples (the generator goes on)
+    # in what is left, the best plan kept, each started only if the time left holds a round as long as the
+    # first; not on mid-mission replans, which the fleet waits for (as the re-sampling)
+    took, done = time.perf_counter() - t0, 1
+    while anytime and sampling and inst.state is None and t0 + total - time.perf_counter() >= took:
+        found, _ = one_round(Clock(t0 + total - time.perf_counter()), {}, RESTART_TEMPERATURE)
+        done += 1
+        if found is not None and found.mission_time_s < plan.mission_time_s - 1e-6:
+            plan, planner["best_round"] = found, done
+    if done > 1:
+        planner["rounds"] = done
     plan.planner = planner
     plan.instance = inst.name
     return plan

@@ -280,3 +280,26 @@ def test_the_better_of_two_polished_starts_is_kept():
         assert min(polished) <= min(times) + 1e-6
         if "polished_from_s" in planner:
             assert any(planner["polished_from_s"] == pytest.approx(t, abs=0.1) for t in times)
+
+
+def test_a_budget_past_the_default_runs_more_rounds_and_keeps_the_best(untrained):
+    """A round that converges early leaves time for more rounds from fresh samples, within the budget;
+    the best plan is kept. A tiny mission's round converges long before three default budgets end."""
+    import time
+
+    from coroute_ros.planners.defaults import default_budget_s
+
+    inst = generate(8, 4, 2, 1, seed=21)
+    open_tasks = len(inst.tasks) - len(inst.start_visited())
+    budget = 3 * default_budget_s(open_tasks)
+    t = time.perf_counter()
+    more = drl.plan_drl(inst, samples=16, model=untrained, time_limit=budget)
+    assert time.perf_counter() - t < budget + 0.5
+    r = simulate(inst, more)
+    assert r.feasible and abs(r.mission_time_s - more.mission_time_s) < 0.1
+    assert more.planner["rounds"] >= 2 and more.planner.get("best_round", 1) <= more.planner["rounds"]
+    # a mid-mission replan ends with its first round
+    from builders import frozen_mid_mission
+
+    mid, _ = frozen_mid_mission(inst, 0.3)
+    assert "rounds" not in drl.plan_drl(mid, samples=16, model=untrained, time_limit=budget).planner
