@@ -209,8 +209,10 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
             deadline = resampling = None
             if anytime and sampling:
                 deadline = clock.until(SAMPLE_WEIGHT, (RESAMPLE_WEIGHT if rounds else 0.0) + searches)
-            if rounds:
-                resampling = (rows, rounds) + ((lambda: clock.until(RESAMPLE_WEIGHT, searches)),) * anytime
+            if rounds and anytime:
+                resampling = (rows, rounds, lambda: clock.until(RESAMPLE_WEIGHT, searches))
+            elif rounds:
+                resampling = (rows, rounds)
             _, plans, info = run_decode(policy, env, batch, decode, int(samples), augment, chunk, g, deadline,
                                         candidates=restrict, resample=resampling, temperature=temperature)
         except InputError:
