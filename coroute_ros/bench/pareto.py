@@ -120,6 +120,9 @@ def plots(table: dict, out_dir) -> list:
             ys = [c["gap"] if t["reference"] else c["mean"] for _, c in pts]
             ax.plot([b for b, _ in pts], ys, marker="o", label=name)
         ax.set_xscale("log", base=2)
+        budgets = sorted({b for m in t["methods"].values() for b in m})
+        ax.set_xticks(budgets, [f"{b:g}" for b in budgets])
+        ax.minorticks_off()
         ax.set_xlabel("time budget (s)")
         ax.set_ylabel("mean gap to the optimum (%)" if t["reference"] else "mean mission time (min)")
         ax.set_title(f"{config}: mission time against the budget")

@@ -345,10 +345,16 @@ def pareto_section(root: Path, sec: Section) -> tuple[str, dict]:
     body = pareto.write(d).replace("](plots/", f"]({Path('..') / d.relative_to(root.parent.parent)}/plots/")
     body = body.replace("## Mission time against the time budget\n", "", 1)
     runs = machine.read_runs(d)
-    table = pareto.curves(read_rows(d / CSV_NAME))
+    rows = read_rows(d / CSV_NAME)
+    table = pareto.curves(rows)
     head = pareto.headline(table)
+    letters = _run_letters(runs)
+    by_method = defaultdict(set)
+    for r in rows:
+        by_method[r["method"].split(":")[0]].add(letters.get(r.get("run"), "?"))
+    which = "; ".join(f"{m}: {', '.join(sorted(v))}" for m, v in sorted(by_method.items()))
     text = [f"## {sec.title} (`{sec.folder}`)", "", sec.what + ".", "", f"**Headline:** {head}.", "",
-            _runs_text(runs, set(runs)), "", body]
+            _runs_text(runs, set(runs)), "", f"Rows by run: {which}.", "", body]
     return "\n".join(text), {"title": sec.title, "folder": sec.folder, "what": sec.what, "headline": head,
                              "runs": list(runs.values())}
 
