@@ -195,7 +195,7 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     anytime = time_limit is not None  # else reproducible: every sample drawn, the searches' shares of the default
     overrides = {"polish": polish, "pairs": pairs, "resplit": resplit}
     searches = stage_weights(inst, overrides=overrides) if searching else 0.0
-    rounds = 0 if not sampling else (_default_resample(inst) if resample is None else resample)
+    resample_rounds = 0 if not sampling else (_default_resample(inst) if resample is None else resample)
     rows = max(RESAMPLE_MIN_ROWS, int(samples) // RESAMPLE_ROWS_DIVISOR)
     planner = {} if planner is None else planner
     planner.clear()
@@ -208,11 +208,11 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         try:
             deadline = resampling = None
             if anytime and sampling:
-                deadline = clock.until(SAMPLE_WEIGHT, (RESAMPLE_WEIGHT if rounds else 0.0) + searches)
-            if rounds and anytime:
-                resampling = (rows, rounds, lambda: clock.until(RESAMPLE_WEIGHT, searches))
-            elif rounds:
-                resampling = (rows, rounds)
+                deadline = clock.until(SAMPLE_WEIGHT, (RESAMPLE_WEIGHT if resample_rounds else 0.0) + searches)
+            if resample_rounds and anytime:
+                resampling = (rows, resample_rounds, lambda: clock.until(RESAMPLE_WEIGHT, searches))
+            elif resample_rounds:
+                resampling = (rows, resample_rounds)
             _, plans, info = run_decode(policy, env, batch, decode, int(samples), augment, chunk, g, deadline,
                                         candidates=restrict, resample=resampling, temperature=temperature)
         except InputError:
@@ -242,14 +242,14 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     # a round that converged early leaves time: more rounds from fresh samples (the generator goes on)
     # in what is left, the best plan kept, each started only if the time left holds a round as long as the
     # first; not on mid-mission replans, which the fleet waits for (as the re-sampling)
-    took, done = time.perf_counter() - t0, 1
+    took, rounds_run = time.perf_counter() - t0, 1
     while anytime and sampling and inst.state is None and t0 + total - time.perf_counter() >= took:
         found, _ = one_round(Clock(t0 + total - time.perf_counter()), {}, RESTART_TEMPERATURE)
-        done += 1
+        rounds_run += 1
         if found is not None and found.mission_time_s < plan.mission_time_s - 1e-6:
-            plan, planner["best_round"] = found, done
-    if done > 1:
-        planner["rounds"] = done
+            plan, planner["best_round"] = found, rounds_run
+    if rounds_run > 1:
+        planner["rounds"] = rounds_run
     plan.planner = planner
     plan.instance = inst.name
     return plan
