@@ -90,11 +90,12 @@ SUITES = {
                     description="U75G25 with larger teams 5-3, 6-4 (paper Table 3)"),
     "table4": Suite("table4", tuple(_grid([(45, 15)], PAPER_TEAMS, ("gaussian", "rayleigh"))),
                     description="gaussian and rayleigh task points at U45G15 x teams (paper Table 4)"),
-    "optimum": Suite("optimum", tuple(Config(a, g, u, 1, roads=r) for r in ("paper", "grid:4x4")
-                                      for a, g in ((3, 3), (6, 4)) for u in (1, 2)),
-                     instances=50, methods="exact,greedy-construct,drl-greedy,drl:samples=1024,bilevel-ts:time_limit=3",
+    "optimum": Suite("optimum", tuple(Config(a, g, u, v, roads=r) for r in ("paper", "grid:4x4")
+                                      for a, g in ((3, 3), (6, 4)) for u, v in ((1, 1), (2, 1), (3, 1), (2, 2))),
+                     instances=50, methods="exact,greedy-construct,drl-greedy,drl:samples=1024,drl:time_limit=2,"
+                                           "bilevel-ts:time_limit=3",
                      description="6 and 10 task points (U3G3, U6G4) on the paper's roads and a 4x4 street grid, "
-                                 "teams 1-1 and 2-1, against the proven optimum (exact)"),
+                                 "teams 1-1, 2-1, 3-1 and 2-2, against the proven optimum (exact)"),
     "large": Suite("large", (Config(150, 50, 4, 3, roads="grid:8x8"), Config(300, 60, 8, 5, roads="grid:8x8")),
                    instances=5, methods="greedy-construct,drl:samples=1024,bilevel-ts",
                    description="U150G50 4-3 and U300G60 8-5 on an 8x8 street grid (time, peak memory)"),

@@ -4,7 +4,8 @@ exact (1 UAV, 1 UGV): with one UAV and one UGV every recharge starts with both v
 ground point and battery full, and the next recharge starts at the later of the two arrivals at the
 next landing point (simulate(): max(UAV landing, UGV arrival)). So the mission time is the sum over
 sorties of max(flight / uav_speed, road / ugv_speed) + recharge_s, and the shortest path over
-(visited set, ground point) is the optimum of every plan the simulator accepts.
+(visited set, ground point) is the optimum of every plan the simulator accepts. Larger teams (several
+UAVs, several UGVs): the label-setting search of label_search.py over every UGV's recharge sequence.
 
 lower-bound (m UAVs, 1 UGV): with one UGV the recharges form one sequence p_1..p_k on it, and every
 plan satisfies both
@@ -29,7 +30,7 @@ from ..simulation.plan import Plan, recharge, visit
 from ..problem.rules import FIXED, rules_of
 from ..simulation.simulator import simulate
 from .dp import solve
-from .one_ugv import search
+from .label_search import search
 from .sorties import SortieTable, build_sortie_table
 
 MAX_TASKS = 10
@@ -136,8 +137,8 @@ def _best_known(inst: Instance, table: SortieTable, single) -> Plan:
     """The better of the one-UAV optimum (the other UAVs stay at the depot) and greedy-construct."""
     uav, ugv = inst.team.uavs[0], inst.team.ugvs[0]
     u_steps, g_steps = _steps(inst, table, single.moves, uav, ugv)
-    plan = Plan(inst.name, {n: (u_steps if n == uav else []) for n in inst.team.uavs}, {ugv: g_steps}, None,
-                {"plan_from": "one-UAV optimum"})
+    plan = Plan(inst.name, {n: (u_steps if n == uav else []) for n in inst.team.uavs},
+                {n: (g_steps if n == ugv else []) for n in inst.team.ugvs}, None, {"plan_from": "one-UAV optimum"})
     plan.mission_time_s = simulate(inst, plan, check_claim=False).mission_time_s
     greedy = plan_greedy_construct(inst)
     if greedy.mission_time_s < plan.mission_time_s:
@@ -147,22 +148,21 @@ def _best_known(inst: Instance, table: SortieTable, single) -> Plan:
 
 
 def _search_plan(inst: Instance, table: SortieTable, events) -> Plan:
-    ugv = inst.team.ugvs[0]
     uavs = {n: [] for n in inst.team.uavs}
-    ugv_steps = []
-    for x, take_off, landing, mask in events:
-        name = inst.team.uavs[x]
+    ugvs = {n: [] for n in inst.team.ugvs}
+    for x, y, take_off, landing, mask in events:
+        name, ugv = inst.team.uavs[x], inst.team.ugvs[y]
         uavs[name] += [visit(inst.tasks[j].id) for j in table.order(take_off, landing, mask)]
         point = inst.tasks[int(table.ground[landing])].id
         uavs[name].append(recharge(point, ugv))
-        ugv_steps.append(recharge(point, name))
-    plan = Plan(inst.name, uavs, {ugv: ugv_steps}, None, {"plan_from": "exact search"})
+        ugvs[ugv].append(recharge(point, name))
+    plan = Plan(inst.name, uavs, ugvs, None, {"plan_from": "exact search"})
     plan.mission_time_s = simulate(inst, plan, check_claim=False).mission_time_s
     return plan
 
 
-def _several_uavs(inst: Instance, table: SortieTable, time_limit: float):
-    """(plan, proven lower bound, finished) for a team of several UAVs and one UGV."""
+def _label_search(inst: Instance, table: SortieTable, time_limit: float):
+    """(plan, proven lower bound, finished) for a team of several UAVs or UGVs."""
     single = one_uav_optimum(inst, table)
     known = _best_known(inst, table, single)
     found = search(inst, table, _flight_s(inst, table), known.mission_time_s, time_limit)
@@ -176,32 +176,33 @@ def _several_uavs(inst: Instance, table: SortieTable, time_limit: float):
 def _start(inst: Instance, method: str, max_tasks: int, time_limit: float, t0: float) -> tuple:
     """(time limit, the plan of a trivial instance or None, the sortie table): what both methods check first."""
     _check_size(inst, method, max_tasks)
-    if len(inst.team.ugvs) != 1:
+    if method == "lower-bound" and len(inst.team.ugvs) != 1:  # its relaxation is of one UGV's timeline
         raise InputError("team", f"{method} is for teams with one UGV (this one has {len(inst.team.ugvs)})")
-    # one UAV: every sortie leaves full, so a recharge's length is the sortie's own (any model); the
-    # several-UAV search and its bound take every recharge to last the same
-    if inst.params.recharge_model != FIXED and len(inst.team.uavs) > 1:
-        raise InputError("params.recharge_model", f"{method} handles the fixed recharge model only for several UAVs "
-                         f"(every recharge the same length), got {inst.params.recharge_model!r}")
+    # one UAV with one UGV: every sortie leaves full, so a recharge's length is the sortie's own (any
+    # model); the label search and the bound take every recharge to last the same
+    if inst.params.recharge_model != FIXED and (len(inst.team.uavs) > 1 or len(inst.team.ugvs) > 1):
+        raise InputError("params.recharge_model", f"{method} handles the fixed recharge model only for several "
+                         f"UAVs or UGVs (every recharge the same length), got {inst.params.recharge_model!r}")
     trivial = _trivial(inst, method, t0)
     return float(time_limit), trivial, None if trivial is not None else build_sortie_table(inst, inst.start_visited())
 
 
 def plan_exact(inst: Instance, max_tasks: int = MAX_TASKS, time_limit: float | None = None, **_) -> Plan:
-    """The proven optimum of an instance of at most `max_tasks` task points whose team has one UGV:
-    a dynamic program for one UAV, a label-setting search (at most `time_limit` s) for several."""
+    """The proven optimum of an instance of at most `max_tasks` task points: a dynamic program for one
+    UAV with one UGV, a label-setting search (at most `time_limit` s) for larger teams."""
     t0 = time.perf_counter()
     limit, trivial, table = _start(inst, "exact", max_tasks, EXACT_TIME_LIMIT_S if time_limit is None else time_limit,
                                    t0)
     if trivial is not None:
         return trivial
-    if len(inst.team.uavs) > 1:
-        plan, value, finished = _several_uavs(inst, table, limit)
+    if len(inst.team.uavs) > 1 or len(inst.team.ugvs) > 1:
+        plan, value, finished = _label_search(inst, table, limit)
         if not finished:
-            raise InputError("time_limit", f"the exact search for {len(inst.team.uavs)} UAVs did not finish in "
-                                           f"{limit:g} s; use --method lower-bound")
+            raise InputError("time_limit", f"the exact search for {len(inst.team.uavs)} UAVs and "
+                                           f"{len(inst.team.ugvs)} UGVs did not finish in {limit:g} s"
+                                           + ("; use --method lower-bound" if len(inst.team.ugvs) == 1 else ""))
         plan.planner = {"method": "exact", "optimal": True, "lower_bound_s": round(value, 3),
-                        "bound": "label-setting search over the UGV's recharge sequence: the optimum"}
+                        "bound": "label-setting search over the UGVs' recharge sequences: the optimum"}
         return _finish(inst, plan, t0)
     result = one_uav_optimum(inst, table)
     if not np.isfinite(result.value):
@@ -228,7 +229,7 @@ def plan_lower_bound(inst: Instance, max_tasks: int = MAX_TASKS, time_limit: flo
         plan, bound, how = _best_known(inst, table, result), result.value, "the one-UAV optimum"
     else:
         relaxed = one_ugv_lower_bound(inst, table)
-        plan, searched, finished = _several_uavs(inst, table, limit)
+        plan, searched, finished = _label_search(inst, table, limit)
         bound = max(relaxed, searched)
         how = ("the exact search (finished)" if finished else
                f"the better of the relaxation ({relaxed / 60:.2f} min) and the unfinished exact search "

@@ -8,7 +8,7 @@ import pytest
 import torch
 from builders import tiny_instance
 
-from coroute_ros.exact.one_ugv import search
+from coroute_ros.exact.label_search import search
 from coroute_ros.exact.planner import _flight_s, one_uav_optimum, one_ugv_lower_bound, plan_exact, plan_lower_bound
 from coroute_ros.exact.sorties import build_sortie_table
 from coroute_ros.methods import registry
@@ -95,6 +95,30 @@ def test_two_uavs_split_the_work_and_queue_at_the_one_ugv():
     assert all(plan.uavs[u][-1] == recharge("g1", "ugv0") for u in ("uav0", "uav1"))
 
 
+def test_two_ugvs_recharge_the_two_uavs_at_once():
+    # the layout above with a second UGV: both UAVs land at g1 together and each has its own UGV
+    # there, so the mission ends one recharge (100 s) after the landing instead of two
+    inst = tiny_instance(aerial=((2000.0, 3000.0), (2000.0, -3000.0)), uavs=("uav0", "uav1"), ugvs=("ugv0", "ugv1"))
+    plan = plan_exact(inst)
+    result = simulate(inst, plan)
+    assert result.feasible and plan.planner["optimal"] is True
+    assert result.mission_time_s == pytest.approx((DIAG + 3000.0) / 10.0 + 100.0, abs=1e-6)
+    assert {plan.uavs[u][-1].partner for u in ("uav0", "uav1")} == {"ugv0", "ugv1"}
+
+
+@pytest.mark.parametrize("aerial,ground,uavs,seed", [(3, 3, 1, 0), (5, 3, 2, 1), (6, 4, 2, 2), (4, 4, 2, 3)])
+def test_a_second_ugv_never_lengthens_the_optimum_and_no_planner_beats_it(aerial, ground, uavs, seed):
+    # every plan of the team with one UGV is a plan of the team with two (the second stays at the depot)
+    one = plan_exact(generate(aerial, ground, uavs, 1, seed=seed)).mission_time_s
+    inst = generate(aerial, ground, uavs, 2, seed=seed)
+    _, two = _optimum(inst)
+    assert two <= one + 1e-6
+    for method, options in [("greedy-construct", {}), ("drl", {"samples": 64}),
+                            ("construct-search", {"time_limit": 0.3}), ("bilevel-ts", {"time_limit": 0.5})]:
+        result = simulate(inst, registry.plan(inst, method, **options))
+        assert result.feasible and two <= result.mission_time_s + 1e-6, method
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_the_label_setting_search_agrees_with_the_dynamic_program_on_one_uav(seed):
     # two independent algorithms for the same optimum
@@ -144,10 +168,9 @@ def test_larger_instances_and_other_teams_are_refused_with_the_field_named():
     with pytest.raises(InputError, match="at most 10 task points") as e:
         plan_exact(generate(8, 3, 1, 1, seed=0))
     assert e.value.field == "tasks"
-    for method in (plan_exact, plan_lower_bound):
-        with pytest.raises(InputError) as e:
-            method(generate(3, 3, 2, 2, seed=0))
-        assert e.value.field == "team"
+    with pytest.raises(InputError) as e:
+        plan_lower_bound(generate(3, 3, 2, 2, seed=0))  # its relaxation is of one UGV's timeline
+    assert e.value.field == "team"
     with pytest.raises(InputError) as e:
         plan_exact(generate(6, 4, 3, 1, seed=0), time_limit=1e-9)
     assert e.value.field == "time_limit"

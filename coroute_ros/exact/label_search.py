@@ -1,0 +1,111 @@
+"""The exact optimum for teams of several UAVs and UGVs, by label setting.
+
+Each UGV's recharges form one sequence on it, and the simulator's times follow event by event: the
+next recharge is of some UAV x on some UGV y; x took off from its last landing point at the end of
+its last recharge and flies a sortie (tasks T, landing point h); the recharge starts at max(x's
+landing, y's arrival at h) and ends recharge_s later, freeing both there. A state is (visited set,
+every UGV's point, every UAV's point) with times (every UGV free, every UAV free); a label with no
+later time than another of the same state is at least as good, because every later start is a max
+of sums of those times. Labels are settled in order of the latest UGV time, which only grows and is
+the mission time once all is visited (every UAV's time is one of its recharges' ends), so the first
+complete label settled is optimal. An upper bound (a known plan's time) prunes.
+"""
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..problem.instance import Instance
+from ..problem.rules import rules_of
+from .sorties import SortieTable
+
+EPS_S = 1e-7
+
+
+@dataclass
+class SearchResult:
+    value: float  # optimal mission time (s), or the proven lower bound when not finished
+    finished: bool
+    events: list  # (uav index, ugv index, take-off ground, landing ground, task mask), in settling order
+    labels: int
+
+
+def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound_s: float,
+           time_limit_s: float) -> SearchResult:
+    """flight_s: [G, G, 2^m] sortie flight times, inf where over the battery."""
+    G, _, size = flight_s.shape
+    full = size - 1
+    masks = np.arange(size)
+    nodes = inst.road_nodes[table.ground]
+    road_s = rules_of(inst).drive_s(inst.roads.distances[np.ix_(nodes, nodes)])
+    depot = int(np.flatnonzero(table.ground == inst.index(inst.depot))[0])
+    n_uavs, n_ugvs = len(inst.team.uavs), len(inst.team.ugvs)
+    R = rules_of(inst).recharge_duration(0.0)  # the fixed model (exact.planner refuses the linear one)
+    # a state needs at least one more recharge unless complete
+    cutoff = upper_bound_s + EPS_S
+    fronts: dict = {}
+    parents: list = []  # label id -> (parent id, uav, ugv, take-off, landing, mask)
+    counter = itertools.count()
+    start = (0.0,) * (n_ugvs + n_uavs)  # the UGVs' times, then the UAVs'
+    key0 = (0, (depot,) * n_ugvs, (depot,) * n_uavs)
+    fronts[key0] = [(start, 0)]
+    parents.append(None)
+    heap = [(0.0, next(counter), 0, key0, start)]
+    t0 = time.perf_counter()
+    popped = 0
+    while heap:
+        t_latest, _, lid, key, times = heapq.heappop(heap)
+        if all(lid != other for _, other in fronts.get(key, [])):
+            continue  # dominated after it was queued
+        S, ugvs, pos = key
+        if S == full:
+            return SearchResult(t_latest, True, _events(parents, lid), len(parents))
+        popped += 1
+        if popped % 256 == 0 and time.perf_counter() - t0 > time_limit_s:
+            return SearchResult(t_latest, False, [], len(parents))
+        tasks = masks[(masks & S) == 0]
+        new_masks = S | tasks[None, :] | table.ground_bit[:, None]  # [G, k]
+        room = np.where(new_masks == full, cutoff, cutoff - R)  # incomplete states need one more
+        for y in range(n_ugvs):
+            arrive = times[y] + road_s[ugvs[y]]  # [G] UGV y at each landing point
+            for x in range(n_uavs):
+                land = times[n_ugvs + x] + flight_s[pos[x]][:, tasks]  # [G, k]
+                end = np.maximum(land, arrive[:, None]) + R
+                hs, ks = np.nonzero(end <= room)
+                for h, k in zip(hs.tolist(), ks.tolist()):
+                    e = float(end[h, k])
+                    nt = list(times)
+                    nt[y] = nt[n_ugvs + x] = e
+                    nt = tuple(nt)
+                    nkey = (int(new_masks[h, k]), ugvs[:y] + (h,) + ugvs[y + 1:], pos[:x] + (h,) + pos[x + 1:])
+                    if _insert(fronts, nkey, nt, len(parents)):
+                        parents.append((lid, x, y, pos[x], h, int(tasks[k])))
+                        heapq.heappush(heap, (max(nt[:n_ugvs]), next(counter), len(parents) - 1, nkey, nt))
+    return SearchResult(np.inf, True, [], len(parents))  # nothing within the upper bound
+
+
+def _insert(fronts: dict, key, times: tuple, lid: int) -> bool:
+    """Add the label unless one of the state's labels is no later in every time; drop those it beats."""
+    front = fronts.get(key)
+    if front is None:
+        fronts[key] = [(times, lid)]
+        return True
+    for other, _ in front:
+        if all(a <= b + EPS_S for a, b in zip(other, times)):
+            return False
+    front[:] = [(o, i) for o, i in front if not all(b <= a + EPS_S for a, b in zip(o, times))]
+    front.append((times, lid))
+    return True
+
+
+def _events(parents: list, lid: int) -> list:
+    out = []
+    while parents[lid] is not None:
+        parent, x, y, take_off, landing, mask = parents[lid]
+        out.append((x, y, take_off, landing, mask))
+        lid = parent
+    return out[::-1]
