@@ -69,13 +69,17 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
             return SearchResult(t_latest, False, [], len(parents))
         tasks = masks[(masks & S) == 0]
         new_masks = S | tasks[None, :] | table.ground_bit[:, None]  # [G, k]
-        room = np.where(new_masks == full, cutoff, cutoff - R)  # incomplete states need one more
+        complete = new_masks == full
         for y in range(n_ugvs):
             arrive = times[y] + road_s[ugvs[y]]  # [G] UGV y at each landing point
+            # an incomplete state needs one more recharge, on some UGV: it ends a recharge after that
+            # UGV is free at the earliest (this one once its recharge below ends, another where it is)
+            others = min((times[z] for z in range(n_ugvs) if z != y), default=np.inf)
             for x in range(n_uavs):
                 land = times[n_ugvs + x] + flight_s[pos[x]][:, tasks]  # [G, k]
                 end = np.maximum(land, arrive[:, None]) + R
-                hs, ks = np.nonzero(end <= room)
+                least = np.where(complete, end, np.maximum(end, np.minimum(end, others) + R))
+                hs, ks = np.nonzero(least <= cutoff)
                 for h, k in zip(hs.tolist(), ks.tolist()):
                     e = float(end[h, k])
                     nt = list(times)

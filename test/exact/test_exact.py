@@ -230,3 +230,12 @@ def test_exact_refuses_the_linear_recharge_model_for_several_uavs_by_name():
         with pytest.raises(InputError) as e:
             registry.get_planner(method)(inst)
         assert e.value.field == "params.recharge_model"
+
+
+def test_a_plan_of_the_optimum_suite_with_two_ugvs_does_not_beat_the_optimum():
+    # instance 6 of U6G4 2-2 in the optimum suite: drl's plan (75.53 min) beat a search that cut every
+    # incomplete label a recharge before the bound, as if the last recharge had to follow on the same UGV
+    inst = generate(6, 4, 2, 2, seed=10006)
+    drl = simulate(inst, registry.plan(inst, "drl"))
+    _, optimum = _optimum(inst)
+    assert drl.feasible and optimum <= drl.mission_time_s + 1e-6
