@@ -16,7 +16,6 @@ from .runner import CSV_NAME, OK, read_rows
 from .suites import PARETO_METHODS
 from .summary import save_figure
 
-METHODS = PARETO_METHODS
 REFERENCE = "exact"
 REFERENCE_MAX_TASKS = 10  # the configurations the optimum is proven for
 
@@ -65,7 +64,7 @@ def curves(rows) -> dict:
 
 
 def _ordered(methods: dict) -> list:
-    return [m for m in METHODS if m in methods] + sorted(m for m in methods if m not in METHODS)
+    return [m for m in PARETO_METHODS if m in methods] + sorted(m for m in methods if m not in PARETO_METHODS)
 
 
 def markdown(table: dict) -> str:
@@ -132,10 +131,11 @@ def plots(table: dict, out_dir) -> list:
     return paths
 
 
-def write(out_dir) -> str:
-    """OUT/summary.md (the tables) and OUT/plots/pareto-*.png from OUT/results.csv; returns the text."""
+def write(out_dir, table: dict | None = None) -> str:
+    """OUT/summary.md (the tables) and OUT/plots/pareto-*.png from `table` (default: the curves of
+    OUT/results.csv); returns the text."""
     out = Path(out_dir)
-    table = curves(read_rows(out / CSV_NAME))
+    table = curves(read_rows(out / CSV_NAME)) if table is None else table
     text = markdown(table)
     bad = inversions(table)
     text += "\n" + ("drl's mean mission time never grows with the budget here." if not bad else
@@ -148,7 +148,7 @@ def write(out_dir) -> str:
 
 
 def reference_configs(configs) -> list:
-    return [c for c in configs if c.aerial + c.ground <= REFERENCE_MAX_TASKS and c.ugvs == 1]
+    return [c for c in configs if c.aerial + c.ground <= REFERENCE_MAX_TASKS]
 
 
 def _ratio(mine: dict, other: dict) -> float | None:

@@ -342,11 +342,11 @@ def disturbances_section(root: Path, sec: Section) -> tuple[str, dict]:
 def pareto_section(root: Path, sec: Section) -> tuple[str, dict]:
     """The pareto suite's tables and plots, remade from its results.csv (bench/pareto.py)."""
     d = root / sec.folder
-    body = pareto.write(d).replace("](plots/", f"]({Path('..') / d.relative_to(root.parent.parent)}/plots/")
-    body = body.replace("## Mission time against the time budget\n", "", 1)
-    runs = machine.read_runs(d)
     rows = read_rows(d / CSV_NAME)
     table = pareto.curves(rows)
+    body = pareto.write(d, table).replace("](plots/", f"]({Path('..') / d.relative_to(root.parent.parent)}/plots/")
+    body = body.replace("## Mission time against the time budget\n", "", 1)
+    runs = machine.read_runs(d)
     head = pareto.headline(table)
     letters = _run_letters(runs)
     by_method = defaultdict(set)

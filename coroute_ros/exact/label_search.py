@@ -45,7 +45,6 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
     depot = int(np.flatnonzero(table.ground == inst.index(inst.depot))[0])
     n_uavs, n_ugvs = len(inst.team.uavs), len(inst.team.ugvs)
     R = rules_of(inst).recharge_duration(0.0)  # the fixed model (exact.planner refuses the linear one)
-    # a state needs at least one more recharge unless complete
     cutoff = upper_bound_s + EPS_S
     fronts: dict = {}
     parents: list = []  # label id -> (parent id, uav, ugv, take-off, landing, mask)

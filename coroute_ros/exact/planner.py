@@ -173,6 +173,11 @@ def _label_search(inst: Instance, table: SortieTable, time_limit: float):
     return _search_plan(inst, table, found.events), found.value, True
 
 
+def _one_pair(inst: Instance) -> bool:
+    """One UAV with one UGV: the dynamic program's team; larger teams take the label search."""
+    return len(inst.team.uavs) == 1 and len(inst.team.ugvs) == 1
+
+
 def _start(inst: Instance, method: str, max_tasks: int, time_limit: float, t0: float) -> tuple:
     """(time limit, the plan of a trivial instance or None, the sortie table): what both methods check first."""
     _check_size(inst, method, max_tasks)
@@ -180,7 +185,7 @@ def _start(inst: Instance, method: str, max_tasks: int, time_limit: float, t0: f
         raise InputError("team", f"{method} is for teams with one UGV (this one has {len(inst.team.ugvs)})")
     # one UAV with one UGV: every sortie leaves full, so a recharge's length is the sortie's own (any
     # model); the label search and the bound take every recharge to last the same
-    if inst.params.recharge_model != FIXED and (len(inst.team.uavs) > 1 or len(inst.team.ugvs) > 1):
+    if inst.params.recharge_model != FIXED and not _one_pair(inst):
         raise InputError("params.recharge_model", f"{method} handles the fixed recharge model only for several "
                          f"UAVs or UGVs (every recharge the same length), got {inst.params.recharge_model!r}")
     trivial = _trivial(inst, method, t0)
@@ -195,7 +200,7 @@ def plan_exact(inst: Instance, max_tasks: int = MAX_TASKS, time_limit: float | N
                                    t0)
     if trivial is not None:
         return trivial
-    if len(inst.team.uavs) > 1 or len(inst.team.ugvs) > 1:
+    if not _one_pair(inst):
         plan, value, finished = _label_search(inst, table, limit)
         if not finished:
             raise InputError("time_limit", f"the exact search for {len(inst.team.uavs)} UAVs and "

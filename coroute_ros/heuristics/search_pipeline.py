@@ -39,9 +39,6 @@ class Clock:
         now = time.perf_counter()
         return now + max(0.0, self.end - now) * share
 
-    def spent(self) -> float:
-        return time.perf_counter() - self.start
-
 
 @dataclass(frozen=True)
 class Stage:
@@ -115,7 +112,7 @@ def _resplit(inst, plan, starts, deadline, seed, info):
     return better
 
 
-def _pairs_apply(inst):
+def _pairs_applies(inst):
     from .pair_split import applies
     return applies(inst)
 
@@ -127,7 +124,7 @@ def _resplit_applies(inst):
 
 SEARCHES = (
     Stage("polish", POLISH_WEIGHT, lambda inst: True, _polish),
-    Stage("pairs", PAIRS_WEIGHT, _pairs_apply, _pairs),
+    Stage("pairs", PAIRS_WEIGHT, _pairs_applies, _pairs),
     Stage("resplit", RESPLIT_WEIGHT, _resplit_applies, _resplit),
 )
 

@@ -107,9 +107,9 @@ def decode(policy, env, batch, mode: str = "sample", samples: int = SAMPLES, aug
     are split between them, chunks taken in turn, all decoded with the one shared cache, and the
     best over all kept. Returns (best_cost [B], list of Plan or None per instance, info dict).
     With `deadline` (a time.perf_counter() value) sampling is anytime: a small first chunk always
-    runs to the end; a later chunk is cut to the rows that fit in the time left at the last chunk's
-    rate per row (none under MIN_CUT_ROWS), stops unfinished (and is dropped) if the clock passes the
-    deadline all the same, and the best found so far is returned.
+    runs to the end (larger where ROLLOUT_TIMES says more rows fit); a later chunk is cut to the rows
+    that ROLLOUT_TIMES says fit in the time left (none under MIN_CUT_ROWS), stops unfinished (and is
+    dropped) if the clock passes the deadline all the same, and the best found so far is returned.
 
     `resample` = (rows, rounds) or (rows, rounds, until): then re-sample from prefixes of each
     instance's best sample (prefix_search.py), `rows` rows per prefix; with one environment, without

@@ -151,7 +151,7 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     landings) instead of every action (learning/sparse_decoder.py). Off by default: measured on
     U150G50 4-3 and U300G60 8-5 (`git show 5eb694b^:docs/RESULTS.md`, large missions) it was not faster on this
     machine once the polish's share is counted, and its plans were worse."""
-    from ..heuristics.search_pipeline import Clock, run_searches, stage_weights
+    from ..heuristics.search_pipeline import Clock, open_tasks, run_searches, stage_weights
     from ..planners.contract import NoPlan
     from .decoding import decode as run_decode
     from .env import CorouteEnv
@@ -191,7 +191,7 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     g = torch.Generator().manual_seed(int(seed))
     sampling = decode == "sample"
     searching = sampling or time_limit is not None
-    total = default_budget_s(_open_tasks(inst)) if time_limit is None else float(time_limit)
+    total = default_budget_s(open_tasks(inst)) if time_limit is None else float(time_limit)
     anytime = time_limit is not None  # else reproducible: every sample drawn, the searches' shares of the default
     overrides = {"polish": polish, "pairs": pairs, "resplit": resplit}
     searches = stage_weights(inst, overrides=overrides) if searching else 0.0
@@ -263,10 +263,6 @@ def default_chunk(nodes: int, restricted: bool = False) -> int:
     # chunks are faster per sample (one chunk of 1024 against 655 + 369 at U150G50 4-3: 3.3 s
     # against 3.7 s; 9.0 against 10.5 s at U300G60 8-5), and a row's tensors are O(N)
     return max(128, min(1024, (1 << 20) // max(1, nodes)))
-
-
-def _open_tasks(inst) -> int:
-    return len(inst.tasks) - len(inst.start_visited())
 
 
 def _default_resample(inst) -> int:
