@@ -132,8 +132,7 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     `time_limit` the plan is reproducible: all `samples` are drawn and every re-sampling round run,
     and only the searches share the default budget. Given one, the sampling is anytime and a round that
     converged early leaves time: while it holds a round as long as the first, another round from fresh
-    samples runs in it, and the best plan is kept (missions planned from their start: a mid-mission
-    replan, which the fleet waits for, ends when its round does). drl-greedy is the paper's greedy
+    samples runs in it, and the best plan is kept (mid-mission replans too). drl-greedy is the paper's greedy
     decoding; given a `time_limit`, the searches spend it.
 
     For experiments, per stage: `polish`, `pairs`, `resplit` seconds (0: off) instead of the stage's
@@ -241,9 +240,11 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     planner["seconds_by_stage"] = {"decode": round(info["seconds"], 3), **planner.pop("stages", {})}
     # a round that converged early leaves time: more rounds from fresh samples (the generator goes on)
     # in what is left, the best plan kept, each started only if the time left holds a round as long as the
-    # first; not on mid-mission replans, which the fleet waits for (as the re-sampling)
+    # first. Mid-mission replans too: the fleet holds for the replan's budget anyway, and a 128-sample
+    # replan that used 0.07 s of its 0.5 s left most of it unused (measured: U15G5 2-1, 40 missions with
+    # one replan each, 186.2 min without the rounds, 182.2 with them; bench/disturbances.py)
     took, rounds_run = time.perf_counter() - t0, 1
-    while anytime and sampling and inst.state is None and t0 + total - time.perf_counter() >= took:
+    while anytime and sampling and t0 + total - time.perf_counter() >= took:
         found, _ = one_round(Clock(t0 + total - time.perf_counter()), {}, RESTART_TEMPERATURE)
         rounds_run += 1
         if found is not None and found.mission_time_s < plan.mission_time_s - 1e-6:

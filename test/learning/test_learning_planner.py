@@ -298,8 +298,11 @@ def test_a_budget_past_the_default_runs_more_rounds_and_keeps_the_best(untrained
     r = simulate(inst, more)
     assert r.feasible and abs(r.mission_time_s - more.mission_time_s) < 0.1
     assert more.planner["rounds"] >= 2 and more.planner.get("best_round", 1) <= more.planner["rounds"]
-    # a mid-mission replan ends with its first round
+    # a mid-mission replan spends its budget the same way (the fleet holds for it anyway)
     from builders import frozen_mid_mission
 
     mid, _ = frozen_mid_mission(inst, 0.3)
-    assert "rounds" not in drl.plan_drl(mid, samples=16, model=untrained, time_limit=budget).planner
+    t = time.perf_counter()
+    replan = drl.plan_drl(mid, samples=16, model=untrained, time_limit=budget)
+    assert time.perf_counter() - t < budget + 0.5
+    assert replan.planner["rounds"] >= 2 and simulate(mid, replan).feasible
