@@ -220,6 +220,35 @@ def plan_exact(inst: Instance, max_tasks: int = MAX_TASKS, time_limit: float | N
     return _finish(inst, plan, t0)
 
 
+def proves(inst: Instance) -> bool:
+    """The exact search can prove an optimum of `inst`: at most MAX_TASKS task points, planned from the
+    depot, every recharge the same length (or one UAV with one UGV)."""
+    return (len(inst.tasks) <= MAX_TASKS and inst.state is None and len(inst.start_visited()) < len(inst.tasks)
+            and (inst.params.recharge_model == FIXED or _one_pair(inst)))
+
+
+def optimum_within(inst: Instance, upper_bound_s: float, time_limit_s: float) -> tuple:
+    """(finished, plan): the optimum of `inst` (`proves` it) when it is shorter than `upper_bound_s`, a
+    known plan's mission time; plan None when that plan is optimal or the search did not finish within
+    `time_limit_s` (finished says which). The searches' exact stage (heuristics/search_pipeline.py)."""
+    t0 = time.perf_counter()
+    table = build_sortie_table(inst, inst.start_visited())
+    if _one_pair(inst):
+        result = one_uav_optimum(inst, table)
+        if not result.value < upper_bound_s - 1e-6:
+            return True, None
+        uav, ugv = inst.team.uavs[0], inst.team.ugvs[0]
+        u_steps, g_steps = _steps(inst, table, result.moves, uav, ugv)
+        plan = Plan(inst.name, {uav: u_steps}, {ugv: g_steps}, None, {})
+    else:
+        found = search(inst, table, _flight_s(inst, table), upper_bound_s, max(0.0, time_limit_s))
+        if not found.finished or not found.events:
+            return found.finished, None
+        plan = _search_plan(inst, table, found.events)
+    plan = _finish(inst, plan, t0)
+    return True, (plan if plan.mission_time_s < upper_bound_s - 1e-6 else None)
+
+
 def plan_lower_bound(inst: Instance, max_tasks: int = MAX_TASKS, time_limit: float | None = None, **_) -> Plan:
     """A proven lower bound for a team with one UGV and the best plan known beside it: the exact
     search's when it finishes within `time_limit` s (then the bound is the optimum), else the better

@@ -16,8 +16,8 @@ import time
 from dataclasses import dataclass
 from typing import Callable
 
-from ..planners.defaults import (PAIRS_WEIGHT, POLISH_PATIENCE_MIN, POLISH_WEIGHT, RESPLIT_PATIENCE_MIN,
-                                 RESPLIT_PATIENCE_PER_TASK, RESPLIT_WEIGHT)
+from ..planners.defaults import (EXACT_MAX_AGENTS, EXACT_WEIGHT, PAIRS_WEIGHT, POLISH_PATIENCE_MIN, POLISH_WEIGHT,
+                                 RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK, RESPLIT_WEIGHT)
 from ..problem.instance import Instance
 from ..simulation.plan import Plan
 from ..simulation.simulator import simulate
@@ -112,6 +112,27 @@ def _resplit(inst, plan, starts, deadline, seed, info):
     return better
 
 
+def _exact(inst, plan, starts, deadline, seed, info):
+    """The proven optimum (exact/planner.py) in the stage's time, with the plan so far as its bound:
+    info["optimal"] once proven (the stages after it have nothing to find)."""
+    from ..exact.planner import optimum_within
+
+    finished, better = optimum_within(inst, plan.mission_time_s, deadline - time.perf_counter())
+    if not finished:
+        return plan
+    info["optimal"] = True
+    if better is None:
+        return plan
+    info["exact_from_s"] = round(plan.mission_time_s, 1)
+    better.planner = dict(plan.planner)
+    return better
+
+
+def _exact_applies(inst):
+    from ..exact.planner import proves
+    return proves(inst) and len(inst.team.uavs) + len(inst.team.ugvs) <= EXACT_MAX_AGENTS
+
+
 def _pairs_applies(inst):
     from .pair_split import applies
     return applies(inst)
@@ -124,6 +145,7 @@ def _resplit_applies(inst):
 
 SEARCHES = (
     Stage("polish", POLISH_WEIGHT, lambda inst: True, _polish),
+    Stage("exact", EXACT_WEIGHT, _exact_applies, _exact),
     Stage("pairs", PAIRS_WEIGHT, _pairs_applies, _pairs),
     Stage("resplit", RESPLIT_WEIGHT, _resplit_applies, _resplit),
 )
@@ -146,7 +168,7 @@ def run_searches(inst: Instance, plan: Plan, clock: Clock, seed: int = 0, info: 
     active = [s for s in (SEARCHES if stages is None else stages) if s.applies(inst) and overrides.get(s.name) != 0]
     spent = info.setdefault("stages", {})
     for k, stage in enumerate(active):
-        if clock.left() <= 0:
+        if clock.left() <= 0 or info.get("optimal"):
             break
         seconds = overrides.get(stage.name)
         if seconds is None:

@@ -244,11 +244,13 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     # replan that used 0.07 s of its 0.5 s left most of it unused (measured: U15G5 2-1, 40 missions with
     # one replan each, 186.2 min without the rounds, 182.2 with them; bench/disturbances.py)
     took, rounds_run = time.perf_counter() - t0, 1
-    while anytime and sampling and t0 + total - time.perf_counter() >= took:
-        found, _ = one_round(Clock(t0 + total - time.perf_counter()), {}, RESTART_TEMPERATURE)
+    while anytime and sampling and not planner.get("optimal") and t0 + total - time.perf_counter() >= took:
+        proof: dict = {}
+        found, _ = one_round(Clock(t0 + total - time.perf_counter()), proof, RESTART_TEMPERATURE)
         rounds_run += 1
-        if found is not None and found.mission_time_s < plan.mission_time_s - 1e-6:
+        if found is not None and (found.mission_time_s < plan.mission_time_s - 1e-6 or proof.get("optimal")):
             plan, planner["best_round"] = found, rounds_run
+            planner["optimal"] = bool(proof.get("optimal"))
     if rounds_run > 1:
         planner["rounds"] = rounds_run
     plan.planner = planner

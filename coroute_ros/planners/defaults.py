@@ -23,6 +23,13 @@ DEFAULT_BUDGET_MIN_S = 1.0
 SAMPLE_WEIGHT = 2.0
 RESAMPLE_WEIGHT = 0.5  # re-sampling from prefixes of the best sample (missions planned from their start)
 POLISH_WEIGHT = 1.0  # the local search on the best sample (heuristics/polish.py, iterated)
+# the exact search with the plan so far as its bound (exact/planner.py), on missions it can prove (at most
+# 10 task points) with at most EXACT_MAX_AGENTS vehicles: measured on 10-task missions with drl and 2 s, 20
+# each, mean / worst gap to the optimum: 2-1 0.00 % / 0.00 % (all 20 proven, 0.85 s mean) against 1.09 % /
+# 12.3 % without it; 2-2 1.60 % / 11.1 % and 3-1 7.05 % / 34.5 % (1 and 5 of 20 proven: the search takes the
+# other stages' time) against 0.96 % / 7.5 % and 3.36 % / 17.7 %
+EXACT_WEIGHT = 4.0
+EXACT_MAX_AGENTS = 3
 PAIRS_WEIGHT = 1.0  # the pair search, teams of as many UAVs as UGVs (heuristics/pair_split.py)
 RESPLIT_WEIGHT = 1.0  # the order-and-split search, one UAV with one UGV (heuristics/split.py)
 # the polish stops after max(this, open tasks) perturbations in a row without a better plan

@@ -239,3 +239,22 @@ def test_a_plan_of_the_optimum_suite_with_two_ugvs_does_not_beat_the_optimum():
     drl = simulate(inst, registry.plan(inst, "drl"))
     _, optimum = _optimum(inst)
     assert drl.feasible and optimum <= drl.mission_time_s + 1e-6
+
+
+def test_the_optimum_within_a_known_plans_time_is_found_or_that_plan_proven_optimal():
+    """The searches' exact stage: below greedy-construct's time it finds the optimum; at the optimum's
+    time it proves there is nothing shorter; with no time it says it did not finish."""
+    from coroute_ros.exact.planner import optimum_within, proves
+    from coroute_ros.planners.greedy_construct import plan_greedy_construct
+
+    for team in ((2, 1), (1, 1)):
+        inst = generate(6, 4, *team, seed=2)
+        assert proves(inst)
+        best = plan_exact(inst).mission_time_s
+        greedy = plan_greedy_construct(inst).mission_time_s
+        assert greedy > best + 1.0  # a bound the optimum beats
+        finished, plan = optimum_within(inst, greedy, 30.0)
+        assert finished and simulate(inst, plan).feasible and plan.mission_time_s == pytest.approx(best, abs=1e-6)
+        assert optimum_within(inst, best, 30.0) == (True, None)
+    assert optimum_within(generate(6, 4, 2, 1, seed=2), greedy, 0.0) == (False, None)
+    assert not proves(generate(8, 4, 2, 1, seed=2))  # 12 task points: beyond the search
