@@ -11,7 +11,8 @@ from ..simulation.simulator import simulate
 
 # option -> (its least value, whether that value is allowed, its unit)
 BOUNDS = {"samples": (1, True, ""), "time_limit": (0, False, ""), "polish": (0, True, " seconds"),
-          "resplit": (0, True, " seconds"), "pairs": (0, True, " seconds"), "resample": (0, True, " rounds")}
+          "resplit": (0, True, " seconds"), "pairs": (0, True, " seconds"), "windows": (0, True, " seconds"),
+          "resample": (0, True, " rounds")}
 
 
 def register(sub):
@@ -32,6 +33,9 @@ def register(sub):
         p.add_argument(flag, type=float, default=None,
                        help=f"experiments, drl and construct-search: {text} instead of its share of the time "
                             "limit (0: off)")
+    p.add_argument("--windows", type=float, default=None,
+                   help="experiments, drl and construct-search: seconds of exact windows (windows of the plan "
+                        "re-solved by the exact search; off by default: measured, they did not pay)")
     p.add_argument("--resample", type=int, default=None,
                    help="experiments, drl: rounds of re-sampling from prefixes of the best sample (default: "
                         f"{RESAMPLE_ROUNDS} on missions planned from their start, within its share of the time; "

@@ -34,26 +34,42 @@ class SearchResult:
     labels: int
 
 
+@dataclass(frozen=True)
+class Start:
+    """Where the search starts: each UGV's and each UAV's ground point (index into the table's ground
+    points) and the time it is free there, every UAV with a full battery (it just recharged)."""
+
+    ugv_points: tuple
+    uav_points: tuple
+    ugv_times: tuple
+    uav_times: tuple
+
+
 def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound_s: float,
-           time_limit_s: float) -> SearchResult:
-    """flight_s: [G, G, 2^m] sortie flight times, inf where over the battery."""
+           time_limit_s: float, start: Start | None = None, goal: tuple | None = None) -> SearchResult:
+    """flight_s: [G, G, 2^m] sortie flight times, inf where over the battery. `start`: where the
+    vehicles are (None: the team at the depot at time 0); the UAVs and UGVs searched are its.
+    `goal`: (UGV points, UAV points) where they must end (None: anywhere)."""
     G, _, size = flight_s.shape
     full = size - 1
     masks = np.arange(size)
     nodes = inst.road_nodes[table.ground]
     road_s = rules_of(inst).drive_s(inst.roads.distances[np.ix_(nodes, nodes)])
-    depot = int(np.flatnonzero(table.ground == inst.index(inst.depot))[0])
-    n_uavs, n_ugvs = len(inst.team.uavs), len(inst.team.ugvs)
+    if start is None:
+        depot = int(np.flatnonzero(table.ground == inst.index(inst.depot))[0])
+        n_uavs, n_ugvs = len(inst.team.uavs), len(inst.team.ugvs)
+        start = Start((depot,) * n_ugvs, (depot,) * n_uavs, (0.0,) * n_ugvs, (0.0,) * n_uavs)
+    n_uavs, n_ugvs = len(start.uav_points), len(start.ugv_points)
     R = rules_of(inst).recharge_duration(0.0)  # the fixed model (exact.planner refuses the linear one)
     cutoff = upper_bound_s + EPS_S
     fronts: dict = {}
     parents: list = []  # label id -> (parent id, uav, ugv, take-off, landing, mask)
     counter = itertools.count()
-    start = (0.0,) * (n_ugvs + n_uavs)  # the UGVs' times, then the UAVs'
-    key0 = (0, (depot,) * n_ugvs, (depot,) * n_uavs)
-    fronts[key0] = [(start, 0)]
+    key0 = (0, tuple(start.ugv_points), tuple(start.uav_points))
+    times0 = tuple(map(float, start.ugv_times)) + tuple(map(float, start.uav_times))  # the UGVs' times, then the UAVs'
+    fronts[key0] = [(times0, 0)]
     parents.append(None)
-    heap = [(0.0, next(counter), 0, key0, start)]
+    heap = [(max(times0[:n_ugvs]), next(counter), 0, key0, times0)]
     t0 = time.perf_counter()
     popped = 0
     while heap:
@@ -61,7 +77,7 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
         if all(lid != other for _, other in fronts.get(key, [])):
             continue  # dominated after it was queued
         S, ugvs, pos = key
-        if S == full:
+        if S == full and (goal is None or (ugvs, pos) == goal):
             return SearchResult(t_latest, True, _events(parents, lid), len(parents))
         popped += 1
         if popped % 256 == 0 and time.perf_counter() - t0 > time_limit_s:

@@ -93,7 +93,7 @@ def one_ugv_lower_bound(inst: Instance, table: SortieTable) -> float:
     """The best lam A + (1 - lam) B over LAMBDAS (module docstring), in seconds."""
     R = recharge_s(inst)
     m_uavs = len(inst.team.uavs)
-    flight = _flight_s(inst, table)  # [G, G, 2^m]
+    flight = sortie_flight_s(inst, table)  # [G, G, 2^m]
     any_take_off = flight.min(axis=0)  # [G(landing), 2^m]
     road = _road_times(inst, table)
     depot = int(np.flatnonzero(table.ground == inst.index(inst.depot))[0])
@@ -129,7 +129,8 @@ def _trivial(inst: Instance, method: str, t0: float) -> Plan | None:
     return _finish(inst, empty, t0)
 
 
-def _flight_s(inst: Instance, table: SortieTable) -> np.ndarray:
+def sortie_flight_s(inst: Instance, table: SortieTable) -> np.ndarray:
+    """[G, G, 2^m] seconds of each shortest sortie of `table`, inf where it would not keep the reserve."""
     return rules_of(inst).flight_s(np.where(_flight_ok(inst, table.length), table.length, np.inf))
 
 
@@ -165,7 +166,7 @@ def _label_search(inst: Instance, table: SortieTable, time_limit: float):
     """(plan, proven lower bound, finished) for a team of several UAVs or UGVs."""
     single = one_uav_optimum(inst, table)
     known = _best_known(inst, table, single)
-    found = search(inst, table, _flight_s(inst, table), known.mission_time_s, time_limit)
+    found = search(inst, table, sortie_flight_s(inst, table), known.mission_time_s, time_limit)
     if not found.finished:
         return known, found.value, False
     if not found.events:  # nothing beats the known plan: it is optimal
@@ -241,7 +242,7 @@ def optimum_within(inst: Instance, upper_bound_s: float, time_limit_s: float) ->
         u_steps, g_steps = _steps(inst, table, result.moves, uav, ugv)
         plan = Plan(inst.name, {uav: u_steps}, {ugv: g_steps}, None, {})
     else:
-        found = search(inst, table, _flight_s(inst, table), upper_bound_s, max(0.0, time_limit_s))
+        found = search(inst, table, sortie_flight_s(inst, table), upper_bound_s, max(0.0, time_limit_s))
         if not found.finished or not found.events:
             return found.finished, None
         plan = _search_plan(inst, table, found.events)

@@ -46,6 +46,7 @@ class Stage:
     weight: float
     applies: Callable  # (inst) -> bool
     run: Callable  # (inst, plan, starts, deadline, seed, info) -> Plan, never worse than `plan`
+    optional: bool = False  # runs only when given seconds (`overrides`): measured not to pay by default
 
 
 def open_tasks(inst: Instance) -> int:
@@ -133,6 +134,23 @@ def _exact_applies(inst):
     return proves(inst) and len(inst.team.uavs) + len(inst.team.ugvs) <= EXACT_MAX_AGENTS
 
 
+def _windows(inst, plan, starts, deadline, seed, info):
+    """Windows of the plan re-solved exactly (heuristics/exact_windows.py), kept where shorter."""
+    from .exact_windows import improve
+
+    better = improve(inst, plan, deadline, info)
+    if better is None:
+        return plan
+    info["windows_from_s"] = round(plan.mission_time_s, 1)
+    better.planner = dict(plan.planner)
+    return better
+
+
+def _windows_apply(inst):
+    from .exact_windows import applies
+    return applies(inst) and not _exact_applies(inst)
+
+
 def _pairs_applies(inst):
     from .pair_split import applies
     return applies(inst)
@@ -146,6 +164,7 @@ def _resplit_applies(inst):
 SEARCHES = (
     Stage("polish", POLISH_WEIGHT, lambda inst: True, _polish),
     Stage("exact", EXACT_WEIGHT, _exact_applies, _exact),
+    Stage("windows", 0.0, _windows_apply, _windows, optional=True),
     Stage("pairs", PAIRS_WEIGHT, _pairs_applies, _pairs),
     Stage("resplit", RESPLIT_WEIGHT, _resplit_applies, _resplit),
 )
@@ -155,7 +174,7 @@ def stage_weights(inst: Instance, stages=None, overrides: dict | None = None) ->
     """The summed weight of the `stages` (SEARCHES) that will take a share of the time on `inst`."""
     overrides = overrides or {}
     return sum(s.weight for s in (SEARCHES if stages is None else stages)
-               if overrides.get(s.name) is None and s.applies(inst))
+               if overrides.get(s.name) is None and not s.optional and s.applies(inst))
 
 
 def run_searches(inst: Instance, plan: Plan, clock: Clock, seed: int = 0, info: dict | None = None,
@@ -165,7 +184,8 @@ def run_searches(inst: Instance, plan: Plan, clock: Clock, seed: int = 0, info: 
     stage run."""
     info = {} if info is None else info
     overrides = overrides or {}
-    active = [s for s in (SEARCHES if stages is None else stages) if s.applies(inst) and overrides.get(s.name) != 0]
+    active = [s for s in (SEARCHES if stages is None else stages)
+              if s.applies(inst) and overrides.get(s.name) != 0 and (not s.optional or overrides.get(s.name))]
     spent = info.setdefault("stages", {})
     for k, stage in enumerate(active):
         if clock.left() <= 0 or info.get("optimal"):
@@ -183,7 +203,7 @@ def run_searches(inst: Instance, plan: Plan, clock: Clock, seed: int = 0, info: 
 
 def propose_construct_search(inst: Instance, time_limit: float | None = None, seed: int = 0,
                              polish: float | None = None, pairs: float | None = None, resplit: float | None = None,
-                             planner: dict | None = None, **_) -> Plan:
+                             windows: float | None = None, planner: dict | None = None, **_) -> Plan:
     """The pipeline's searches from greedy-construct's plan, with no policy: what the searches earn on
     their own, in `time_limit` seconds (None: the default budget for the mission's size)."""
     from ..planners.defaults import default_budget_s
@@ -194,7 +214,7 @@ def propose_construct_search(inst: Instance, time_limit: float | None = None, se
     info.update({"method": "construct-search", "budget_s": round(clock.end - clock.start, 3)})
     start = plan_greedy_construct(inst)
     plan = run_searches(inst, start, clock, seed, info, overrides={"polish": polish, "pairs": pairs,
-                                                                   "resplit": resplit})
+                                                                   "resplit": resplit, "windows": windows})
     info["seconds_by_stage"] = info.pop("stages", {})
     plan.planner = info
     return plan

@@ -120,7 +120,7 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
                 time_limit: float | None = None, agent_selection: str = "sortie", seed: int = 0,
                 chunk: int | None = None, assignment: str = "auto", polish: float | None = None,
                 candidates: int = 0, resplit: float | None = None, resample: int | None = None,
-                pairs: float | None = None, planner: dict | None = None, **_) -> Plan:
+                pairs: float | None = None, windows: float | None = None, planner: dict | None = None, **_) -> Plan:
     """The learned policy's proposal for `inst` in `time_limit` seconds (None: the default budget for
     the mission's size, planners/defaults.py `default_budget_s`); raises NoPlan when no sample is feasible.
     `planner` (a dict) receives the plan's planner info as it is known (kept by the contract on a fallback).
@@ -135,7 +135,7 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     samples runs in it, and the best plan is kept (mid-mission replans too). drl-greedy is the paper's greedy
     decoding; given a `time_limit`, the searches spend it.
 
-    For experiments, per stage: `polish`, `pairs`, `resplit` seconds (0: off) instead of the stage's
+    For experiments, per stage: `polish`, `pairs`, `resplit`, `windows` seconds (0: off) instead of the stage's
     share; `resample` rounds (0: off; default RESAMPLE_ROUNDS where it applies).
 
     `assignment` is the environment's UAV-to-UGV rule: "proximity" (the paper), "earliest",
@@ -165,7 +165,7 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
         raise InputError("samples", f"must be >= 1, got {samples}")
     if time_limit is not None and not time_limit > 0:
         raise InputError("time_limit", f"must be > 0, got {time_limit}")
-    for name, value in (("polish", polish), ("resplit", resplit), ("pairs", pairs)):
+    for name, value in (("polish", polish), ("resplit", resplit), ("pairs", pairs), ("windows", windows)):
         if value is not None and not (isinstance(value, (int, float)) and not isinstance(value, bool) and value >= 0):
             raise InputError(name, f"must be >= 0 seconds, got {value!r}")
     if resample is not None and not (isinstance(resample, int) and not isinstance(resample, bool) and resample >= 0):
@@ -192,7 +192,7 @@ def propose_drl(inst, decode: str = "sample", samples: int = SAMPLES, augment: b
     searching = sampling or time_limit is not None
     total = default_budget_s(open_tasks(inst)) if time_limit is None else float(time_limit)
     anytime = time_limit is not None  # else reproducible: every sample drawn, the searches' shares of the default
-    overrides = {"polish": polish, "pairs": pairs, "resplit": resplit}
+    overrides = {"polish": polish, "pairs": pairs, "resplit": resplit, "windows": windows}
     searches = stage_weights(inst, overrides=overrides) if searching else 0.0
     resample_rounds = 0 if not sampling else (_default_resample(inst) if resample is None else resample)
     rows = max(RESAMPLE_MIN_ROWS, int(samples) // RESAMPLE_ROWS_DIVISOR)

@@ -9,7 +9,8 @@ import torch
 from builders import tiny_instance
 
 from coroute_ros.exact.label_search import search
-from coroute_ros.exact.planner import _flight_s, one_uav_optimum, one_ugv_lower_bound, plan_exact, plan_lower_bound
+from coroute_ros.exact.planner import (one_uav_optimum, one_ugv_lower_bound, plan_exact, plan_lower_bound,
+                                       sortie_flight_s)
 from coroute_ros.exact.sorties import build_sortie_table
 from coroute_ros.methods import registry
 from coroute_ros.problem.errors import InputError
@@ -125,7 +126,7 @@ def test_the_label_setting_search_agrees_with_the_dynamic_program_on_one_uav(see
     inst = generate(3 + seed % 4, 3 + seed % 2, 1, 1, seed=100 + seed)
     table = build_sortie_table(inst, inst.start_visited())
     dp = one_uav_optimum(inst, table).value
-    found = search(inst, table, _flight_s(inst, table), math.inf, 60.0)
+    found = search(inst, table, sortie_flight_s(inst, table), math.inf, 60.0)
     assert found.finished
     assert found.value == pytest.approx(dp, abs=1e-6)
 
