@@ -8,7 +8,9 @@ every UGV's point, every UAV's point) with times (every UGV free, every UAV free
 later time than another of the same state is at least as good, because every later start is a max
 of sums of those times. Labels are settled in order of the latest UGV time, which only grows and is
 the mission time once all is visited (every UAV's time is one of its recharges' ends), so the first
-complete label settled is optimal. An upper bound (a known plan's time) prunes.
+complete label settled is optimal. An upper bound (a known plan's time) prunes. The UAVs are alike
+and so are the UGVs, so labels are compared with the vehicles of each kind in a canonical order:
+a state and the same state with two UAVs swapped are one (10-task 2-2 missions: about 3x fewer labels).
 """
 from __future__ import annotations
 
@@ -65,18 +67,31 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
     fronts: dict = {}
     parents: list = []  # label id -> (parent id, uav, ugv, take-off, landing, mask)
     counter = itertools.count()
-    key0 = (0, tuple(start.ugv_points), tuple(start.uav_points))
+    # the UAVs are alike and so are the UGVs: a state with two of them swapped is the same state, so labels
+    # are compared in a canonical order of the vehicles (each side sorted by point, then time); not with a
+    # goal, which names where each vehicle must end
+    symmetric = goal is None
+
+    def canonical(S, ugvs, pos, times):
+        if not symmetric:
+            return (S, ugvs, pos), times
+        g = sorted(zip(ugvs, times[:n_ugvs]))
+        u = sorted(zip(pos, times[n_ugvs:]))
+        return (S, tuple(p for p, _ in g), tuple(p for p, _ in u)), tuple(t for _, t in g) + tuple(t for _, t in u)
+
+    state0 = (0, tuple(start.ugv_points), tuple(start.uav_points))
     times0 = tuple(map(float, start.ugv_times)) + tuple(map(float, start.uav_times))  # the UGVs' times, then the UAVs'
-    fronts[key0] = [(times0, 0)]
+    key0, ctimes0 = canonical(*state0, times0)
+    fronts[key0] = [(ctimes0, 0)]
     parents.append(None)
-    heap = [(max(times0[:n_ugvs]), next(counter), 0, key0, times0)]
+    heap = [(max(times0[:n_ugvs]), next(counter), 0, key0, state0, times0)]
     t0 = time.perf_counter()
     popped = 0
     while heap:
-        t_latest, _, lid, key, times = heapq.heappop(heap)
+        t_latest, _, lid, key, state, times = heapq.heappop(heap)
         if all(lid != other for _, other in fronts.get(key, [])):
             continue  # dominated after it was queued
-        S, ugvs, pos = key
+        S, ugvs, pos = state
         if S == full and (goal is None or (ugvs, pos) == goal):
             return SearchResult(t_latest, True, _events(parents, lid), len(parents))
         popped += 1
@@ -100,10 +115,11 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
                     nt = list(times)
                     nt[y] = nt[n_ugvs + x] = e
                     nt = tuple(nt)
-                    nkey = (int(new_masks[h, k]), ugvs[:y] + (h,) + ugvs[y + 1:], pos[:x] + (h,) + pos[x + 1:])
-                    if _insert(fronts, nkey, nt, len(parents)):
+                    nstate = (int(new_masks[h, k]), ugvs[:y] + (h,) + ugvs[y + 1:], pos[:x] + (h,) + pos[x + 1:])
+                    nkey, ctimes = canonical(*nstate, nt)
+                    if _insert(fronts, nkey, ctimes, len(parents)):
                         parents.append((lid, x, y, pos[x], h, int(tasks[k])))
-                        heapq.heappush(heap, (max(nt[:n_ugvs]), next(counter), len(parents) - 1, nkey, nt))
+                        heapq.heappush(heap, (max(nt[:n_ugvs]), next(counter), len(parents) - 1, nkey, nstate, nt))
     return SearchResult(np.inf, True, [], len(parents))  # nothing within the upper bound
 
 

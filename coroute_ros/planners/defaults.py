@@ -24,10 +24,11 @@ SAMPLE_WEIGHT = 2.0
 RESAMPLE_WEIGHT = 0.5  # re-sampling from prefixes of the best sample (missions planned from their start)
 POLISH_WEIGHT = 1.0  # the local search on the best sample (heuristics/polish.py, iterated)
 # the exact search with the plan so far as its bound (exact/planner.py), on missions it can prove (at most
-# 10 task points) with at most EXACT_MAX_AGENTS vehicles: measured on 10-task missions with drl and 2 s, 20
-# each, mean / worst gap to the optimum: 2-1 0.00 % / 0.00 % (all 20 proven, 0.85 s mean) against 1.09 % /
-# 12.3 % without it; 2-2 1.60 % / 11.1 % and 3-1 7.05 % / 34.5 % (1 and 5 of 20 proven: the search takes the
-# other stages' time) against 0.96 % / 7.5 % and 3.36 % / 17.7 %
+# 10 task points) with at most EXACT_MAX_AGENTS vehicles: measured on 10-task missions with drl and 2 s, the
+# same 20 missions with and without it, mean / worst gap to the optimum: 2-1 0.00 % / 0.00 % (all proven,
+# 0.74 s mean); with every team it would serve, 2-2 1.46 % / 11.1 % (13 proven) against 1.50 % / 10.1 %
+# and 3-1 3.36 % / 34.5 % (15 proven) against 3.35 % / 15.4 %: where the search does not finish it takes
+# the time in which more rounds from fresh samples would have mended a bad start
 EXACT_WEIGHT = 4.0
 EXACT_MAX_AGENTS = 3
 PAIRS_WEIGHT = 1.0  # the pair search, teams of as many UAVs as UGVs (heuristics/pair_split.py)
