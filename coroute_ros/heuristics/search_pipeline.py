@@ -106,10 +106,15 @@ def _resplit(inst, plan, starts, deadline, seed, info):
     from .split import resplit
 
     patience = max(RESPLIT_PATIENCE_MIN, RESPLIT_PATIENCE_PER_TASK * open_tasks(inst))
-    better = resplit(inst, plan, deadline, seed, patience=patience)
+    return _kept(plan, resplit(inst, plan, deadline, seed, patience=patience), info, "resplit")
+
+
+def _kept(plan, better, info, stage: str):
+    """`better` in place of `plan` (None: nothing shorter), the time it started from in info[stage_from_s]."""
     if better is None:
         return plan
-    info["resplit_from_s"] = round(plan.mission_time_s, 1)
+    info[f"{stage}_from_s"] = round(plan.mission_time_s, 1)
+    better.planner = dict(plan.planner)
     return better
 
 
@@ -122,11 +127,7 @@ def _exact(inst, plan, starts, deadline, seed, info):
     if not finished:
         return plan
     info["optimal"] = True
-    if better is None:
-        return plan
-    info["exact_from_s"] = round(plan.mission_time_s, 1)
-    better.planner = dict(plan.planner)
-    return better
+    return _kept(plan, better, info, "exact")
 
 
 def _exact_applies(inst):
@@ -138,12 +139,7 @@ def _windows(inst, plan, starts, deadline, seed, info):
     """Windows of the plan re-solved exactly (heuristics/exact_windows.py), kept where shorter."""
     from .exact_windows import improve
 
-    better = improve(inst, plan, deadline, info)
-    if better is None:
-        return plan
-    info["windows_from_s"] = round(plan.mission_time_s, 1)
-    better.planner = dict(plan.planner)
-    return better
+    return _kept(plan, improve(inst, plan, deadline, info), info, "windows")
 
 
 def _windows_apply(inst):
