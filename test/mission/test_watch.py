@@ -157,7 +157,7 @@ def legs_then_a_recharge(c, factor: float):
 
 def test_a_world_that_draws_other_than_planned_replans_at_the_next_recharge_event():
     c, _ = coordinator(energy_margin=0.02)  # planned with 2 % more per metre until the noise is measured
-    (job,) = legs_then_a_recharge(c, 1.25).jobs  # a 25 % headwind, past the unmeasured reserve: the plan no longer holds
+    (job,) = legs_then_a_recharge(c, 1.25).jobs  # a 25 % headwind, past the first reserve: the plan fails
     assert job.horizon_s == 950.0
     # no wind and little noise: the 10 % margin of the first plan is no longer needed, and costs time
     c2, _ = coordinator(energy_margin=0.1)
