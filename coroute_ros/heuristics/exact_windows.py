@@ -44,6 +44,7 @@ class Window:
     last: int
     sorties: dict  # uav -> (first step, last step): the UAV's steps the window frees (its last one a recharge)
     waste_s: float  # waiting inside the window (UAVs for the UGV and the UGV for UAVs)
+    points: frozenset  # the points visited only inside it: the search's open points
 
 
 def applies(inst: Instance) -> bool:
@@ -83,12 +84,13 @@ def _window(plan, timelines, u2g, g2u, seen, g, first, last) -> Window | None:
             if s.action == RECHARGE and (u2g[(uav, k)][0] != g or not first <= u2g[(uav, k)][1] <= last):
                 return None
             inside[s.point] += 1
-    if sum(1 for p, n in inside.items() if n >= seen[p]) > WINDOW_BITS:  # points visited nowhere else
+    points = frozenset(p for p, n in inside.items() if n >= seen[p])  # visited nowhere else
+    if len(points) > WINDOW_BITS:
         return None
     waste = sum(timelines[g][k].start_s - timelines[g][k].arrive_s for k in range(first, last + 1))
     waste += sum(timelines[u][k].start_s - timelines[u][k].arrive_s for u, (_, hi) in sorties.items()
                  for k in range(sorties[u][0], hi + 1) if plan.uavs[u][k].action == RECHARGE)
-    return Window(g, first, last, sorties, waste)
+    return Window(g, first, last, sorties, waste, points)
 
 
 def _sortie_start(steps, k) -> int:
@@ -112,13 +114,7 @@ def problem(inst: Instance, plan: Plan, timelines: dict, w: Window) -> WindowPro
     """Window `w` as the exact search's problem: the points visited only inside it are open, the
     vehicles start where the plan has them before it and must end where the plan has them after it."""
     uavs = list(w.sorties)
-    inside = {s.point for u, (lo, hi) in w.sorties.items() for s in plan.uavs[u][lo:hi + 1]}
-    inside |= {s.point for s in plan.ugvs[w.ugv][w.first:w.last + 1]}
-    outside = set(inst.start_visited())
-    for a, steps in {**plan.uavs, **plan.ugvs}.items():
-        lo, hi = (w.first, w.last) if a == w.ugv else w.sorties.get(a, (len(steps), len(steps) - 1))
-        outside.update(s.point for k, s in enumerate(steps) if not lo <= k <= hi)
-    table = build_sortie_table(inst, {t.id for t in inst.tasks} - (inside - outside))
+    table = build_sortie_table(inst, {t.id for t in inst.tasks} - w.points)
     ground = {int(t): i for i, t in enumerate(table.ground)}
 
     def at(point) -> int:
