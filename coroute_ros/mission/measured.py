@@ -29,9 +29,9 @@ FACTOR_RANGE = (0.6, 2.0)  # an estimate outside this is a broken report, not a 
 NOISE_Z = 1.0  # the energy margin a plan keeps: this many standard deviations of a sortie's energy ratio
 RESERVE_Z = 2.0  # ... and the battery reserve: at least this many (above the margin: 3 in all)
 # the reserve until the legs have measured the noise (a world not yet seen): the first sorties fly on it.
-# Measured (U15G5 2-1, 100 missions a world, bench/disturbances.py): 0.15 against 0.10, windy 0 missions
-# losing a UAV against 3 (two on the first sortie's landing leg), gusty 24 against 29, for +8.8 % against
-# +7.3 % in the perfect world and +25.0 % against +24.1 % in the windy one
+# Measured (`coroute bench --suite disturbances-defaults --configs U15G5`, 100 missions a world): 0.15
+# against 0.10, windy 0 missions losing a UAV against 3 (two on the first sortie's landing leg), gusty 26
+# against 29, for +8.8 % against +7.3 % in the perfect world and +25.2 % against +24.1 % in the windy one
 UNMEASURED_RESERVE = 0.15
 SORTIE_LEGS = 4  # a sortie averages the noise of about this many legs (U15G5..U45G15 plans: 3 to 6)
 NOTE_BATTERY_J = 500.0  # corrections smaller than these are not worth a note
