@@ -1,4 +1,4 @@
-"""`exact` and `lower-bound`: references to measure the other planners against, on small missions.
+"""`exact` and `lower-bound`: references to measure the other planners against (exact: small missions).
 
 exact (1 UAV, 1 UGV): with one UAV and one UGV every recharge starts with both vehicles at the same
 ground point and battery full, and the next recharge starts at the later of the two arrivals at the
@@ -7,8 +7,9 @@ sorties of max(flight / uav_speed, road / ugv_speed) + recharge_s, and the short
 (visited set, ground point) is the optimum of every plan the simulator accepts. Larger teams (several
 UAVs, several UGVs): the label-setting search of label_search.py over every UGV's recharge sequence.
 
-lower-bound (m UAVs, 1 UGV): with one UGV the recharges form one sequence p_1..p_k on it, and every
-plan satisfies both
+lower-bound, any mission from the depot: the relaxation of mission_bound.py; on missions the exact
+search takes, also its bound after a time limit and, with one UGV (m UAVs), this one. The recharges
+form one sequence p_1..p_k on the UGV, and every plan satisfies both
   A: T >= max(road(depot, p_1) / ugv_speed, L_1 / uav_speed) + sum_j recharge_s
           + sum_j road(p_j, p_j+1) / ugv_speed                      (the UGV's own timeline)
   B: T >= sum_j (L_j / uav_speed + recharge_s) / m                   (the UAVs' timelines, averaged)
@@ -31,6 +32,7 @@ from ..problem.rules import FIXED, rules_of
 from ..simulation.simulator import simulate
 from .dp import solve
 from .label_search import search
+from .mission_bound import IDEA, mission_lower_bound
 from .sorties import SortieTable, build_sortie_table
 
 MAX_TASKS = 10
@@ -182,8 +184,6 @@ def _one_pair(inst: Instance) -> bool:
 def _start(inst: Instance, method: str, max_tasks: int, time_limit: float, t0: float) -> tuple:
     """(time limit, the plan of a trivial instance or None, the sortie table): what both methods check first."""
     _check_size(inst, method, max_tasks)
-    if method == "lower-bound" and len(inst.team.ugvs) != 1:  # its relaxation is of one UGV's timeline
-        raise InputError("team", f"{method} is for teams with one UGV (this one has {len(inst.team.ugvs)})")
     # one UAV with one UGV: every sortie leaves full, so a recharge's length is the sortie's own (any
     # model); the label search and the bound take every recharge to last the same
     if inst.params.recharge_model != FIXED and not _one_pair(inst):
@@ -206,7 +206,7 @@ def plan_exact(inst: Instance, max_tasks: int = MAX_TASKS, time_limit: float | N
         if not finished:
             raise InputError("time_limit", f"the exact search for {len(inst.team.uavs)} UAVs and "
                                            f"{len(inst.team.ugvs)} UGVs did not finish in {limit:g} s"
-                                           + ("; use --method lower-bound" if len(inst.team.ugvs) == 1 else ""))
+                                           + "; use --method lower-bound")
         plan.planner = {"method": "exact", "optimal": True, "lower_bound_s": round(value, 3),
                         "bound": "label-setting search over the UGVs' recharge sequences: the optimum"}
         return _finish(inst, plan, t0)
@@ -251,24 +251,43 @@ def optimum_within(inst: Instance, upper_bound_s: float, time_limit_s: float) ->
 
 
 def plan_lower_bound(inst: Instance, max_tasks: int = MAX_TASKS, time_limit: float | None = None, **_) -> Plan:
-    """A proven lower bound for a team with one UGV and the best plan known beside it: the exact
-    search's when it finishes within `time_limit` s (then the bound is the optimum), else the better
-    of the one-UAV optimum and greedy-construct. `optimal` is true only when the plan meets the bound."""
+    """A proven lower bound for any team, from the depot, and the best plan known beside it.
+
+    Every instance: the relaxation of mission_bound.py. Instances the exact search can take (at most
+    `max_tasks` task points; several UAVs or UGVs with the fixed recharge model): also the one-UAV
+    optimum (one UAV with one UGV), the relaxation above (one UGV) and the exact search's bound after
+    `time_limit` s (the optimum when it finishes); the plan is the search's, else the better of the
+    one-UAV optimum and greedy-construct. `optimal` is true only when the plan meets the bound."""
     t0 = time.perf_counter()
-    limit, trivial, table = _start(inst, "lower-bound", max_tasks,
-                                   BOUND_TIME_LIMIT_S if time_limit is None else time_limit, t0)
+    if not 1 <= max_tasks <= HARD_MAX_TASKS:
+        raise InputError("max_tasks", f"must be between 1 and {HARD_MAX_TASKS}, got {max_tasks}")
+    if inst.state is not None:
+        raise InputError("state", "lower-bound plans from the depot only, not from a mission under way")
+    trivial = _trivial(inst, "lower-bound", t0)
     if trivial is not None:
         return trivial
-    if len(inst.team.uavs) == 1:
-        result = one_uav_optimum(inst, table)
-        plan, bound, how = _best_known(inst, table, result), result.value, "the one-UAV optimum"
+    relaxed = mission_lower_bound(inst)
+    bound, how = relaxed.value_s, IDEA
+    if len(inst.tasks) > max_tasks or not (inst.params.recharge_model == FIXED or _one_pair(inst)):
+        plan = plan_greedy_construct(inst)
+        plan.planner = {"plan_from": "greedy-construct"}
     else:
-        relaxed = one_ugv_lower_bound(inst, table)
-        plan, searched, finished = _label_search(inst, table, limit)
-        bound = max(relaxed, searched)
-        how = ("the exact search (finished)" if finished else
-               f"the better of the relaxation ({relaxed / 60:.2f} min) and the unfinished exact search "
-               f"({searched / 60:.2f} min)")
+        table = build_sortie_table(inst, inst.start_visited())
+        if _one_pair(inst):
+            result = one_uav_optimum(inst, table)
+            plan, searched, how = _best_known(inst, table, result), result.value, "the one-UAV optimum"
+        else:
+            limit = BOUND_TIME_LIMIT_S if time_limit is None else float(time_limit)
+            plan, searched, finished = _label_search(inst, table, limit)
+            if len(inst.team.ugvs) == 1:
+                relaxed_one = one_ugv_lower_bound(inst, table)
+                if relaxed_one > bound:
+                    bound, how = relaxed_one, "the relaxation of one UGV's timeline"
+            if finished:
+                how = "the exact search (finished)"
+            elif searched > bound:
+                how = "the unfinished exact search"
+        bound = max(bound, searched)
     plan.planner = {"method": "lower-bound", "lower_bound_s": round(bound, 3),
                     "optimal": bool(plan.mission_time_s <= bound + 0.1), "bound": how,
                     "plan_from": plan.planner.get("plan_from", "")}

@@ -169,9 +169,10 @@ def test_larger_instances_and_other_teams_are_refused_with_the_field_named():
     with pytest.raises(InputError, match="at most 10 task points") as e:
         plan_exact(generate(8, 3, 1, 1, seed=0))
     assert e.value.field == "tasks"
-    with pytest.raises(InputError) as e:
-        plan_lower_bound(generate(3, 3, 2, 2, seed=0))  # its relaxation is of one UGV's timeline
-    assert e.value.field == "team"
+    bounded = plan_lower_bound(generate(3, 3, 2, 2, seed=0))  # every team: the exact search closes it
+    assert bounded.planner["optimal"] is True
+    assert bounded.planner["lower_bound_s"] == pytest.approx(plan_exact(generate(3, 3, 2, 2, seed=0)).mission_time_s,
+                                                             abs=0.01)
     with pytest.raises(InputError) as e:
         plan_exact(generate(6, 4, 3, 1, seed=0), time_limit=1e-9)
     assert e.value.field == "time_limit"
@@ -223,14 +224,16 @@ def test_the_one_uav_optimum_under_the_linear_recharge_matches_a_brute_force(see
     assert t < _optimum(fixed)[1] - 1.0  # partial recharges are shorter: the linear rule was used
 
 
-def test_exact_refuses_the_linear_recharge_model_for_several_uavs_by_name():
+def test_exact_refuses_the_linear_recharge_model_for_several_uavs_by_name_and_lower_bound_relaxes():
+    from coroute_ros.exact.mission_bound import IDEA
     from coroute_ros.problem.params import VehicleParams
 
     inst = generate(5, 3, 2, 1, seed=2, params=VehicleParams(recharge_model="linear", recharge_min_s=60.0))
-    for method in ("exact", "lower-bound"):
-        with pytest.raises(InputError) as e:
-            registry.get_planner(method)(inst)
-        assert e.value.field == "params.recharge_model"
+    with pytest.raises(InputError) as e:
+        registry.get_planner("exact")(inst)
+    assert e.value.field == "params.recharge_model"
+    bounded = registry.get_planner("lower-bound")(inst)  # the relaxation alone holds for every recharge model
+    assert bounded.planner["bound"] == IDEA and bounded.planner["lower_bound_s"] <= bounded.mission_time_s
 
 
 def test_a_plan_of_the_optimum_suite_with_two_ugvs_does_not_beat_the_optimum():
