@@ -57,6 +57,9 @@ SECTIONS = [
     Section("table3", "Paper Table 3: larger teams", SUITES["table3"].description),
     Section("table4", "Paper Table 4: other task distributions", SUITES["table4"].description),
     Section("optimum", "Against the proven optimum", SUITES["optimum"].description),
+    Section("certified", "Certified gaps at the paper's sizes", "DRL(1024) against the `lower-bound` method's "
+            "certified bound (docs/PLANNERS.md) at U15G5 and U45G15 for every team of Table 1, the first 20 "
+            "instances: a gap to a bound is at least the gap to the optimum"),
     Section("vehicles", "Other vehicles", SUITES["vehicles"].description),
     Section("large", "Larger missions", SUITES["large"].description),
     Section("best_known", "Against the best known plan", "DRL(1024) against the best plan any method found "
@@ -232,6 +235,12 @@ def headline(folder: str, rows) -> str:
                              "above "
                              f"the optimum on average, {st['at_ref']:.0f} % of instances at it")
         return "; ".join(parts) or "-"
+    if folder == "certified":
+        g = optimum.gaps(rows)
+        parts = [f"{c.replace('-uniform-', ' ')}: DRL(1024) at most {st['mean']:.1f} % above the optimum on average "
+                 f"(worst {st['max']:.1f} %)" for c in ("U15G5-uniform-2-1", "U45G15-uniform-2-1")
+                 if (st := (g.get(c) or {}).get("methods", {}).get(DRL))]
+        return "; ".join(parts) or "-"
     if folder == "vehicles":
         tab = vehicle_report.table(rows)
         parts = []
@@ -286,7 +295,9 @@ def bench_section(root: Path, sec: Section, doc_dir: Path) -> tuple[str, dict]:
     if not any(machine.times_known(runs.get(u)) for u in used):
         text += ["Seconds per instance are not shown: the CPU model of these runs was not recorded "
                  "(rerun the commands to measure them on a known machine).", ""]
-    if sec.folder != "vehicles":  # there, the ratio table below says it in one table
+    if sec.folder == "certified":  # the bound itself, not the plan the bound method hands beside it
+        text += [_certified_table(rows), ""]
+    elif sec.folder != "vehicles":  # there, the ratio table below says it in one table
         text.append(bench_table(rows, runs))
     if sec.folder == "optimum":
         text += [_optimum_table(rows), ""]
@@ -300,6 +311,28 @@ def bench_section(root: Path, sec: Section, doc_dir: Path) -> tuple[str, dict]:
         text.append("")
     return "\n".join(text), {"title": sec.title, "folder": sec.folder, "what": sec.what, "headline": head,
                              "runs": [r for k, r in runs.items() if k in used]}
+
+
+def _certified_table(rows) -> str:
+    """Per configuration: DRL(1024)'s mean mission time, the certified bound's, and the gap between."""
+    g = optimum.gaps(rows)
+    bounds = defaultdict(list)
+    for r in rows:
+        if r["method"] == "lower-bound" and r["status"] == "ok" and r.get("bound_min"):
+            bounds[r["config"]].append(float(r["bound_min"]))
+    lines = ["Mean mission time (min) of DRL(1024) and the mean certified bound; the gap % is taken per instance "
+             "(mission time - bound) / bound, at least the gap to the optimum:", "",
+             "| config | N | DRL(1024) | bound | bound / DRL(1024) | mean gap % | worst gap % |",
+             "|---|---|---|---|---|---|---|"]
+    for c in sorted(g, key=lambda c: (c.split("-")[0], c.split("-")[-2:])):
+        st, b = g[c]["methods"].get(DRL), bounds.get(c)
+        if not st or not b:
+            continue
+        drl = statistics.fmean(float(r["mission_time_min"]) for r in rows
+                               if r["config"] == c and r["method"] == DRL and r["status"] == "ok")
+        lines.append(f"| {c} | {st['n']} | {drl:.1f} | {statistics.fmean(b):.1f} | {statistics.fmean(b) / drl:.2f} "
+                     f"| {st['mean']:.1f} | {st['max']:.1f} |")
+    return "\n".join(lines) + "\n"
 
 
 def _optimum_table(rows) -> str:
