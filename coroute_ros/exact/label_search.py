@@ -8,7 +8,12 @@ every UGV's point, every UAV's point) with times (every UGV free, every UAV free
 later time than another of the same state is at least as good, because every later start is a max
 of sums of those times. Labels are settled in order of the latest UGV time, which only grows and is
 the mission time once all is visited (every UAV's time is one of its recharges' ends), so the first
-complete label settled is optimal. An upper bound (a known plan's time) prunes. The UAVs are alike
+complete label settled is optimal. A label is queued by the later of that time and a bound on every
+completion of it (the tasks left need at least so many sorties and so much flight, by a dynamic
+program over the sets of tasks: each sortie's recharge on some UGV and its flight on some UAV, shared
+out over them at best), so the first complete label settled is still optimal (A*) and labels that
+cannot beat the optimum are never expanded; the same bound above an upper bound (a known plan's
+time) prunes. The UAVs are alike
 and so are the UGVs, so labels are compared with the vehicles of each kind in a canonical order:
 a state and the same state with two UAVs swapped are one (10-task 2-2 missions: about 3x fewer labels).
 """
@@ -47,6 +52,30 @@ class Start:
     uav_times: tuple
 
 
+def completion_tables(flight_s: np.ndarray, ground_bit: np.ndarray) -> tuple:
+    """(sorties, flight) over every set S of open tasks: at least how many sorties and how many
+    seconds of flight, from any take-off point, visit all of S (a sortie visits its tasks and its
+    landing point); inf where some task of S is out of every sortie's reach."""
+    size = flight_s.shape[2]
+    by_landing = flight_s.min(axis=0)  # [G(landing), 2^m]: the shortest from any take-off point
+    visits = np.arange(size)[None, :] | ground_bit[:, None]
+    cheapest = np.full(size, np.inf)
+    np.minimum.at(cheapest, visits.ravel(), by_landing.ravel())
+    cheapest[0] = np.inf  # a sortie that visits nothing new covers nothing
+    covers = np.flatnonzero(np.isfinite(cheapest))
+    cost = cheapest[covers]
+    sorties, flight = np.zeros(size), np.zeros(size)
+    for S in range(1, size):  # S & ~cover < S: every smaller set is done
+        hit = (covers & S) != 0
+        if not hit.any():
+            sorties[S] = flight[S] = np.inf
+            continue
+        rest = S & ~covers[hit]
+        sorties[S] = 1.0 + sorties[rest].min()
+        flight[S] = (cost[hit] + flight[rest]).min()
+    return sorties, flight
+
+
 def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound_s: float,
            time_limit_s: float, start: Start | None = None, goal: tuple | None = None) -> SearchResult:
     """flight_s: [G, G, 2^m] sortie flight times, inf where over the battery. `start`: where the
@@ -64,6 +93,7 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
     n_uavs, n_ugvs = len(start.uav_points), len(start.ugv_points)
     R = rules_of(inst).recharge_duration(0.0)  # the fixed model (exact.planner refuses the linear one)
     cutoff = upper_bound_s + EPS_S
+    sorties_left, flight_left = completion_tables(flight_s, table.ground_bit)
     fronts: dict = {}
     parents: list = []  # label id -> (parent id, uav, ugv, take-off, landing, mask)
     counter = itertools.count()
@@ -84,7 +114,9 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
     key0, ctimes0 = canonical(*state0, times0)
     fronts[key0] = [(ctimes0, 0)]
     parents.append(None)
-    heap = [(max(times0[:n_ugvs]), next(counter), 0, key0, state0, times0)]
+    first = max(max(times0[:n_ugvs]), (sum(times0[:n_ugvs]) + sorties_left[full] * R) / n_ugvs,
+                (sum(times0[n_ugvs:]) + flight_left[full] + sorties_left[full] * R) / n_uavs)
+    heap = [(first, next(counter), 0, key0, state0, times0)]
     t0 = time.perf_counter()
     popped = 0
     while heap:
@@ -100,6 +132,8 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
         tasks = masks[(masks & S) == 0]
         new_masks = S | tasks[None, :] | table.ground_bit[:, None]  # [G, k]
         complete = new_masks == full
+        need_sorties, need_flight = sorties_left[full & ~new_masks], flight_left[full & ~new_masks]  # [G, k]
+        ugv_sum, uav_sum = sum(times[:n_ugvs]), sum(times[n_ugvs:])
         for y in range(n_ugvs):
             arrive = times[y] + road_s[ugvs[y]]  # [G] UGV y at each landing point
             # an incomplete state needs one more recharge, on some UGV: it ends a recharge after that
@@ -109,6 +143,10 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
                 land = times[n_ugvs + x] + flight_s[pos[x]][:, tasks]  # [G, k]
                 end = np.maximum(land, arrive[:, None]) + R
                 least = np.where(complete, end, np.maximum(end, np.minimum(end, others) + R))
+                # every sortie left ends in a recharge on some UGV and flies on some UAV, each after its time now
+                least = np.maximum(least, np.maximum(
+                    (ugv_sum - times[y] + end + need_sorties * R) / n_ugvs,
+                    (uav_sum - times[n_ugvs + x] + end + need_flight + need_sorties * R) / n_uavs))
                 hs, ks = np.nonzero(least <= cutoff)
                 for h, k in zip(hs.tolist(), ks.tolist()):
                     e = float(end[h, k])
@@ -119,7 +157,8 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
                     nkey, ctimes = canonical(*nstate, nt)
                     if _insert(fronts, nkey, ctimes, len(parents)):
                         parents.append((lid, x, y, pos[x], h, int(tasks[k])))
-                        heapq.heappush(heap, (max(nt[:n_ugvs]), next(counter), len(parents) - 1, nkey, nstate, nt))
+                        heapq.heappush(heap, (max(max(nt[:n_ugvs]), float(least[h, k])), next(counter),
+                                              len(parents) - 1, nkey, nstate, nt))
     return SearchResult(np.inf, True, [], len(parents))  # nothing within the upper bound
 
 

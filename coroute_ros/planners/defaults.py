@@ -25,12 +25,13 @@ RESAMPLE_WEIGHT = 0.5  # re-sampling from prefixes of the best sample (missions 
 POLISH_WEIGHT = 1.0  # the local search on the best sample (heuristics/polish.py, iterated)
 # the exact search with the plan so far as its bound (exact/planner.py), on missions it can prove (at most
 # 10 task points) with at most EXACT_MAX_AGENTS vehicles: measured on 10-task missions with drl and 2 s, the
-# same 20 missions with and without it, mean / worst gap to the optimum: 2-1 0.00 % / 0.00 % (all proven,
-# 0.74 s mean); with every team it would serve, 2-2 1.46 % / 11.1 % (13 proven) against 1.50 % / 10.1 %
-# and 3-1 3.36 % / 34.5 % (15 proven) against 3.35 % / 15.4 %: where the search does not finish it takes
-# the time in which more rounds from fresh samples would have mended a bad start
+# same 20 missions (seeds 0-19) with the limit at 4 against 3, mean / worst gap to the optimum: 2-2 0.00 % /
+# 0.00 % (all proven, 0.59 s mean) against 1.50 % / 10.1 %, on a 4x4 grid 0.00 % / 0.00 % against 1.29 % /
+# 9.4 %; 3-1 0.00 % / 0.00 % (19 proven) against 3.35 % / 15.4 %, on the grid 0.00 % against 2.40 % / 21.1 %.
+# With 5 vehicles the search is not measured; where it does not finish it takes the time in which more
+# rounds from fresh samples would have mended a bad start
 EXACT_WEIGHT = 4.0
-EXACT_MAX_AGENTS = 3
+EXACT_MAX_AGENTS = 4
 PAIRS_WEIGHT = 1.0  # the pair search, teams of as many UAVs as UGVs (heuristics/pair_split.py)
 RESPLIT_WEIGHT = 1.0  # the order-and-split search, one UAV with one UGV (heuristics/split.py)
 # the polish stops after max(this, open tasks) perturbations in a row without a better plan

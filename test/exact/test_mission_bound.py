@@ -83,3 +83,22 @@ def test_lower_bound_certifies_paper_sized_missions_of_any_team(size, team):
     assert bound < plan.mission_time_s  # greedy-construct's plan beside it
     drl = simulate(inst, registry.plan(inst, "drl", samples=64)).mission_time_s
     assert 0.4 * drl < bound <= drl  # (at these sizes it certifies a gap under 60 %, not the true gap)
+
+
+def test_the_label_search_completion_tables_count_sorties_and_flight_by_hand():
+    """What the tasks left need, from the exact search's completion bound (exact/label_search.py)."""
+    from coroute_ros.exact.label_search import completion_tables
+    from coroute_ros.exact.planner import sortie_flight_s
+    from coroute_ros.exact.sorties import build_sortie_table
+
+    inst = tiny_instance(aerial=APART)
+    table = build_sortie_table(inst, inst.start_visited())
+    sorties, flight = completion_tables(sortie_flight_s(inst, table), table.ground_bit)
+    bit = {inst.tasks[int(t)].id: 1 << b for b, t in enumerate(table.open_tasks)}
+    a0, a1, g1 = bit["a0"], bit["a1"], bit["g1"]
+    assert (sorties[a0], flight[a0]) == (1, pytest.approx(800.0))  # g0 -> a0 -> g0, 8 km
+    assert (sorties[a0 | a1], flight[a0 | a1]) == (2, pytest.approx(1600.0))  # no sortie holds both
+    assert sorties[g1] == 1 and flight[g1] == 0.0  # from its best take-off point: g1 itself, flying nowhere
+    # a0 and g1: one sortie (g0 -> a0 -> g1, 847.2 s) or the least flight (a0 and back, 800 s, then g1
+    # for nothing): each table takes its own least
+    assert (sorties[a0 | g1], flight[a0 | g1]) == (1, pytest.approx(800.0))

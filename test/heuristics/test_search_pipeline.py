@@ -68,7 +68,7 @@ def test_construct_search_is_feasible_never_worse_than_its_start_and_within_its_
 
 def test_the_exact_stage_proves_the_optimum_of_a_small_mission_and_ends_the_searches():
     """At most EXACT_MAX_AGENTS vehicles and 10 task points: the exact stage, bounded by the plan so far,
-    returns the proven optimum and no stage runs after it; a 2-2 team has no exact stage."""
+    returns the proven optimum and no stage runs after it; a 3-2 team (five vehicles) has no exact stage."""
     from coroute_ros.exact.planner import plan_exact
 
     inst = generate(6, 4, 2, 1, seed=2)
@@ -76,5 +76,5 @@ def test_the_exact_stage_proves_the_optimum_of_a_small_mission_and_ends_the_sear
     assert plan.planner["optimal"] is True and "exact" in plan.planner["seconds_by_stage"]
     assert plan.mission_time_s == pytest.approx(plan_exact(inst).mission_time_s, abs=1e-6)
     assert simulate(inst, plan).feasible
-    four = propose_construct_search(generate(6, 4, 2, 2, seed=2), time_limit=0.5, seed=0)
-    assert "exact" not in four.planner["seconds_by_stage"] and "optimal" not in four.planner
+    five = propose_construct_search(generate(6, 4, 3, 2, seed=2), time_limit=0.5, seed=0)
+    assert "exact" not in five.planner["seconds_by_stage"] and "optimal" not in five.planner
