@@ -231,7 +231,8 @@ def headline(folder: str, rows) -> str:
         for c in ("U6G4-uniform-1-1", "U6G4-uniform-2-1"):
             st = (g.get(c) or {}).get("methods", {}).get(DRL)
             if st:
-                parts.append(f"{c.replace('-uniform-', ' ')} (10 tasks, paper roads): DRL(1024) {st['mean']:.2f} % "
+                parts.append(f"{c.replace('-uniform-', ' ')} (10 tasks, paper roads): DRL(1024) "
+                             f"{round(st['mean'], 2) + 0.0:.2f} % "
                              "above "
                              f"the optimum on average, {st['at_ref']:.0f} % of instances at it")
         return "; ".join(parts) or "-"
@@ -345,7 +346,7 @@ def _optimum_table(rows) -> str:
         cells = []
         for m in methods:
             st = g[c]["methods"].get(m)
-            cells.append(f"{st['mean']:.2f} ({st['at_ref']:.0f} %)" if st else "-")
+            cells.append(f"{round(st['mean'], 2) + 0.0:.2f} ({st['at_ref']:.0f} %)" if st else "-")  # no "-0.00"
         lines.append(f"| {c} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
