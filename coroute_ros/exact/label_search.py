@@ -105,9 +105,9 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
     def canonical(S, ugvs, pos, times):
         if not symmetric:
             return (S, ugvs, pos), times
-        g = sorted(zip(ugvs, times[:n_ugvs]))
-        u = sorted(zip(pos, times[n_ugvs:]))
-        return (S, tuple(p for p, _ in g), tuple(p for p, _ in u)), tuple(t for _, t in g) + tuple(t for _, t in u)
+        g_points, g_times = _in_order(ugvs, times[:n_ugvs])
+        u_points, u_times = _in_order(pos, times[n_ugvs:])
+        return (S, g_points, u_points), g_times + u_times
 
     state0 = (0, tuple(start.ugv_points), tuple(start.uav_points))
     times0 = tuple(map(float, start.ugv_times)) + tuple(map(float, start.uav_times))  # the UGVs' times, then the UAVs'
@@ -162,17 +162,39 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
     return SearchResult(np.inf, True, [], len(parents))  # nothing within the upper bound
 
 
+def _in_order(points: tuple, times: tuple) -> tuple:
+    """(points, times) of alike vehicles sorted by point, then time (one or two vehicles without a sort:
+    the search's hot path)."""
+    if len(points) == 1:
+        return points, times
+    if len(points) == 2:
+        if (points[0], times[0]) <= (points[1], times[1]):
+            return points, times
+        return (points[1], points[0]), (times[1], times[0])
+    pairs = sorted(zip(points, times))
+    return tuple(p for p, _ in pairs), tuple(t for _, t in pairs)
+
+
 def _insert(fronts: dict, key, times: tuple, lid: int) -> bool:
     """Add the label unless one of the state's labels is no later in every time; drop those it beats."""
     front = fronts.get(key)
     if front is None:
         fronts[key] = [(times, lid)]
         return True
-    for other, _ in front:
-        if all(a <= b + EPS_S for a, b in zip(other, times)):
-            return False
-    front[:] = [(o, i) for o, i in front if not all(b <= a + EPS_S for a, b in zip(o, times))]
-    front.append((times, lid))
+    for other, _ in front:  # (loops, not all(): the search's hot path)
+        for a, b in zip(other, times):
+            if a > b + EPS_S:
+                break
+        else:
+            return False  # no later in every time
+    kept = []
+    for o, i in front:
+        for a, b in zip(o, times):
+            if b > a + EPS_S:
+                kept.append((o, i))  # earlier somewhere: not beaten
+                break
+    kept.append((times, lid))
+    front[:] = kept
     return True
 
 
