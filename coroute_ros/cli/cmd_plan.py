@@ -65,6 +65,9 @@ def run(args) -> int:
     note = f" (fallback: {plan.planner['fallback']})" if plan.planner.get("fallback") else ""
     print(f"{inst.name}: {args.method} mission time {result.mission_time_s / 60:.2f} min "
           f"in {plan.planner.get('seconds', float('nan')):.2f} s{note}")
+    bound = plan.planner.get("lower_bound_s")
+    if bound is not None and not plan.planner.get("optimal"):  # lower-bound: the bound beside its plan
+        print(f"{inst.name}: no plan ends before {bound / 60:.2f} min ({plan.planner.get('bound', '')})")
     if args.output:
         plan.timings = {k: [t.as_dict() for t in v] for k, v in result.timelines.items()}
         Path(args.output).parent.mkdir(parents=True, exist_ok=True)

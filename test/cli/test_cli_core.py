@@ -85,3 +85,14 @@ def test_generate_with_a_named_vehicle_set(tmp_path, capsys):
     assert main(["generate", "--tasks", "6", "--ground", "4", "--vehicles", "rocket", "-o", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--vehicles" in err[0] and "battery-0.7x" in err[0]
+
+
+def test_plan_with_lower_bound_prints_the_bound_beside_its_plan(tmp_path, capsys):
+    inst, plan = tmp_path / "i.json", tmp_path / "p.json"
+    assert main(["generate", "--tasks", "45", "--ground", "15", "--uavs", "4", "--ugvs", "2", "--seed", "3",
+                 "-o", str(inst)]) == 0
+    assert main(["plan", str(inst), "--method", "lower-bound", "-o", str(plan)]) == 0
+    bound = json.loads(plan.read_text())["planner"]["lower_bound_s"]
+    lines = capsys.readouterr().out.splitlines()
+    said = [x for x in lines if "no plan ends before" in x]
+    assert said and f"{bound / 60:.2f} min" in said[0] and "path cover" in said[0]
