@@ -11,12 +11,14 @@ after a sortie that used e joules (every sortie starts full and ends in a rechar
     ground point) and a predecessor to every task (a path cover without the range, cycles allowed),
     and at least the apart tasks' 2 h_j; the sorties are at least flight / usable range;
   - landings: the sortie through task j lands at some ground point g no sooner than
-    (d(depot, j) + d(j, g)) / uav_speed, nor before a UGV can drive there from the depot.
+    (d(depot, j) + d(j, g)) / uav_speed, nor before a UGV can drive there from the depot; g is
+    one where h_j + d(j, g) is within the usable range, and a UGV must be there.
 Hence the mission time T is at least each of
   UAVs' work:  (flight / uav_speed + the recharges' least total) / UAVs;
   UGVs' work:  for each apart task's earliest landing t, t + (the recharges that cannot start
-               before t) / UGVs, and the least total of all recharges / UGVs (a UGV recharges one
-               UAV at a time);
+               before t) / UGVs, and (the recharges' least total + the shortest drive that reaches
+               a landing point of every apart task, for one UGV; of the farthest one, for several)
+               / UGVs: a UGV recharges one UAV at a time and stands still while it does;
   farthest:    a task's earliest landing plus its recharge.
 It is far from tight at the paper's sizes (sorties longer than the range are allowed, and the UAVs
 never wait): a certificate that a plan is within some factor of the optimum, not a measure of how near.
@@ -33,8 +35,8 @@ from ..problem.instance import Instance
 from ..problem.rules import rules_of
 
 IDEA = ("relaxation (docs/PLANNERS.md, lower-bound): the UAVs' flight (a path cover of the aerial tasks) and "
-        "recharges over the UAVs, the recharges over the UGVs after the apart tasks' earliest landings, and the "
-        "farthest task's earliest landing with its recharge")
+        "recharges over the UAVs, the recharges over the UGVs after the apart tasks' earliest landings and with the "
+        "drive to where they land, and the farthest task's earliest landing with its recharge")
 
 
 @dataclass(frozen=True)
@@ -66,6 +68,31 @@ def path_cover_m(between: np.ndarray, home: np.ndarray) -> float:
     if solver.solve() != solver.OPTIMAL:  # every row can take its own sink: never infeasible
         raise RuntimeError("the path cover assignment did not solve")
     return float(solver.optimal_cost())
+
+
+WALK_GROUPS = 12  # apart tasks the drive is taken over, at most (a walk through fewer is still a bound)
+
+
+def walk_s(road_s: np.ndarray, start: int, groups: list) -> float:
+    """The shortest drive from point `start` that stops at a point of every group (`road_s`: [G, G]
+    seconds by the shortest roads; `groups`: arrays of point indices), by a dynamic program over the
+    sets of groups reached and the point where the drive is."""
+    if not groups:
+        return 0.0
+    covers = np.zeros(road_s.shape[0], dtype=np.int64)
+    for b, points in enumerate(groups):
+        covers[points] |= 1 << b
+    best = np.full((1 << len(groups), road_s.shape[0]), np.inf)
+    best[covers[start], start] = 0.0
+    for reached in range(1 << len(groups)):  # a drive only adds groups: every set is done before its supersets
+        row = best[reached]
+        if not np.isfinite(row).any():
+            continue
+        arrive = (row[:, None] + road_s).min(axis=0)  # [G] the shortest drive on to each point
+        for point in np.flatnonzero(np.isfinite(arrive) & ((covers | reached) != reached)):
+            more = reached | int(covers[point])
+            best[more, point] = min(best[more, point], arrive[point])
+    return float(best[-1].min())
 
 
 def apart_tasks(home: np.ndarray, between: np.ndarray, range_m: float) -> list:
@@ -122,7 +149,15 @@ def mission_lower_bound(inst: Instance) -> MissionBound:
     for j in open_idx:
         used = rules.energy_j(2.0 * float(dist[j, ground].min()))
         farthest = max(farthest, earliest_landing(int(j)) + rules.recharge_duration(rules.full_j - used))
-    ugv_work = max(recharges_s / ugvs, math.ceil(sorties / ugvs) * shortest)
+    # where each apart task's sortie can land, and the drive that reaches one of those points for each
+    landing_points = [np.flatnonzero(home[j] + dist[aerial[j], ground] <= range_m) for j in apart[:WALK_GROUPS]]
+    road_s = rules.drive_s(inst.roads.distances[np.ix_(inst.road_nodes[ground], inst.road_nodes[ground])])
+    start = int(np.flatnonzero(ground == depot)[0])
+    if ugvs == 1:
+        drive = walk_s(road_s, start, landing_points)
+    else:  # each apart task's landing point is some UGV's drive
+        drive = max((float(road_s[start, points].min()) for points in landing_points), default=0.0)
+    ugv_work = max((recharges_s + drive) / ugvs, math.ceil(sorties / ugvs) * shortest)
     landings = sorted(zip((earliest_landing(int(aerial[j])) for j in apart), apart_recharge))
     for k, (t, _) in enumerate(landings):  # the recharges of the apart tasks landing at t or later
         ugv_work = max(ugv_work, t + sum(d for _, d in landings[k:]) / ugvs)

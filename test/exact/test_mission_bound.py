@@ -102,3 +102,23 @@ def test_the_label_search_completion_tables_count_sorties_and_flight_by_hand():
     # a0 and g1: one sortie (g0 -> a0 -> g1, 847.2 s) or the least flight (a0 and back, 800 s, then g1
     # for nothing): each table takes its own least
     assert (sorties[a0 | g1], flight[a0 | g1]) == (1, pytest.approx(800.0))
+
+
+def test_the_drive_through_every_group_is_the_shortest_by_hand():
+    from coroute_ros.exact.mission_bound import walk_s
+
+    line = np.array([[0.0, 1.0, 2.0], [1.0, 0.0, 1.0], [2.0, 1.0, 0.0]])  # three points 1 s apart on a road
+    assert walk_s(line, 0, [np.array([2]), np.array([1])]) == pytest.approx(2.0)  # through 1 on the way to 2
+    assert walk_s(line, 1, [np.array([0]), np.array([2])]) == pytest.approx(3.0)  # one end, then the other
+    assert walk_s(line, 0, [np.array([0, 2])]) == 0.0  # the start is one of the group's points
+    assert walk_s(line, 0, []) == 0.0
+
+
+def test_one_ugv_drives_to_where_apart_tasks_land():
+    # an 8.2 km range: a0's sortie can land only at g0 (the depot), a1's only at g1 (8.47 km the other
+    # way), so the UGV drives the 2 km to g1 at 1 m/s (2000 s) besides its two recharges (200 s)
+    inst = tiny_instance(aerial=APART, uavs=("uav0", "uav1"), params={"uav_battery_j": 820.0, "ugv_speed": 1.0})
+    bound = mission_lower_bound(inst)
+    assert bound.apart == ("a0", "a1")
+    assert bound.parts["ugv_work"] == pytest.approx(2000.0 + 2 * 100.0)
+    assert bound.value_s <= plan_exact(inst).mission_time_s + 1e-6
