@@ -16,8 +16,8 @@ after a sortie that used e joules (every sortie starts full and ends in a rechar
 Hence the mission time T is at least each of
   UAVs' work:  (flight / uav_speed + the recharges' least total) / UAVs;
   UGVs' work:  for each apart task's earliest landing t, t + (the recharges that cannot start
-               before t) / UGVs, and (the recharges' least total + the shortest drive that reaches
-               a landing point of every apart task, for one UGV; of the farthest one, for several)
+               before t) / UGVs, and (the recharges' least total + the least total drive that
+               reaches a landing point of every apart task, the tasks shared out among the UGVs)
                / UGVs: a UGV recharges one UAV at a time and stands still while it does;
   farthest:    a task's earliest landing plus its recharge.
 It is far from tight at the paper's sizes (sorties longer than the range are allowed, and the UAVs
@@ -71,20 +71,20 @@ def path_cover_m(between: np.ndarray, home: np.ndarray) -> float:
 
 
 WALK_GROUPS = 12  # apart tasks the drive is taken over, at most (a walk through fewer is still a bound)
+SHARED_WALK_GROUPS = 8  # ... when several UGVs share them out (3^k ways)
 
 
-def walk_s(road_s: np.ndarray, start: int, groups: list) -> float:
-    """The shortest drive from point `start` that stops at a point of every group (`road_s`: [G, G]
-    seconds by the shortest roads; `groups`: arrays of point indices), by a dynamic program over the
-    sets of groups reached and the point where the drive is."""
-    if not groups:
-        return 0.0
+def drives_s(road_s: np.ndarray, start: int, groups: list) -> np.ndarray:
+    """[2^k]: for every set of the k `groups` (arrays of point indices), the shortest drive from point
+    `start` that stops at a point of each group in it (`road_s`: [G, G] seconds by the shortest
+    roads), by a dynamic program over the sets of groups reached and the point where the drive is."""
+    size = 1 << len(groups)
     covers = np.zeros(road_s.shape[0], dtype=np.int64)
     for b, points in enumerate(groups):
         covers[points] |= 1 << b
-    best = np.full((1 << len(groups), road_s.shape[0]), np.inf)
+    best = np.full((size, road_s.shape[0]), np.inf)
     best[covers[start], start] = 0.0
-    for reached in range(1 << len(groups)):  # a drive only adds groups: every set is done before its supersets
+    for reached in range(size):  # a drive only adds groups: every set is done before its supersets
         row = best[reached]
         if not np.isfinite(row).any():
             continue
@@ -92,7 +92,32 @@ def walk_s(road_s: np.ndarray, start: int, groups: list) -> float:
         for point in np.flatnonzero(np.isfinite(arrive) & ((covers | reached) != reached)):
             more = reached | int(covers[point])
             best[more, point] = min(best[more, point], arrive[point])
-    return float(best[-1].min())
+    least = best.min(axis=1)
+    sets = np.arange(size)
+    for b in range(len(groups)):  # a drive that reaches more groups reaches these too
+        without = sets[(sets >> b & 1) == 0]
+        least[without] = np.minimum(least[without], least[without | 1 << b])
+    return least
+
+
+def walk_s(road_s: np.ndarray, start: int, groups: list) -> float:
+    """The shortest drive from `start` that stops at a point of every group (drives_s)."""
+    return float(drives_s(road_s, start, groups)[-1]) if groups else 0.0
+
+
+def shared_drive_s(drives: np.ndarray, ugvs: int) -> float:
+    """The least total drive of `ugvs` UGVs, each from the start, that between them stop at a point of
+    every group: the groups shared out among them in every way (`drives`: drives_s)."""
+    total = drives.copy()  # [set]: the least total of the UGVs so far that reach it
+    for _ in range(ugvs - 1):
+        more = total.copy()
+        for reached in range(1, len(drives)):
+            part = reached
+            while part:  # the next UGV reaches `part`, the others the rest
+                more[reached] = min(more[reached], total[reached ^ part] + drives[part])
+                part = (part - 1) & reached
+        total = more
+    return float(total[-1])
 
 
 def apart_tasks(home: np.ndarray, between: np.ndarray, range_m: float) -> list:
@@ -155,8 +180,8 @@ def mission_lower_bound(inst: Instance) -> MissionBound:
     start = int(np.flatnonzero(ground == depot)[0])
     if ugvs == 1:
         drive = walk_s(road_s, start, landing_points)
-    else:  # each apart task's landing point is some UGV's drive
-        drive = max((float(road_s[start, points].min()) for points in landing_points), default=0.0)
+    else:  # the apart tasks' landing points shared out among the UGVs' drives
+        drive = shared_drive_s(drives_s(road_s, start, landing_points[:SHARED_WALK_GROUPS]), ugvs)
     ugv_work = max((recharges_s + drive) / ugvs, math.ceil(sorties / ugvs) * shortest)
     landings = sorted(zip((earliest_landing(int(aerial[j])) for j in apart), apart_recharge))
     for k, (t, _) in enumerate(landings):  # the recharges of the apart tasks landing at t or later

@@ -105,13 +105,17 @@ def test_the_label_search_completion_tables_count_sorties_and_flight_by_hand():
 
 
 def test_the_drive_through_every_group_is_the_shortest_by_hand():
-    from coroute_ros.exact.mission_bound import walk_s
+    from coroute_ros.exact.mission_bound import drives_s, shared_drive_s, walk_s
 
     line = np.array([[0.0, 1.0, 2.0], [1.0, 0.0, 1.0], [2.0, 1.0, 0.0]])  # three points 1 s apart on a road
     assert walk_s(line, 0, [np.array([2]), np.array([1])]) == pytest.approx(2.0)  # through 1 on the way to 2
     assert walk_s(line, 1, [np.array([0]), np.array([2])]) == pytest.approx(3.0)  # one end, then the other
     assert walk_s(line, 0, [np.array([0, 2])]) == 0.0  # the start is one of the group's points
     assert walk_s(line, 0, []) == 0.0
+    # from the middle to both ends: one UGV drives 1 + 2 s, two share it out, 1 s each
+    drives = drives_s(line, 1, [np.array([0]), np.array([2])])
+    assert list(drives) == [0.0, 1.0, 1.0, 3.0]
+    assert shared_drive_s(drives, 1) == 3.0 and shared_drive_s(drives, 2) == 2.0 and shared_drive_s(drives, 3) == 2.0
 
 
 def test_one_ugv_drives_to_where_apart_tasks_land():
