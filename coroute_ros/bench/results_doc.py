@@ -228,13 +228,16 @@ def headline(folder: str, rows) -> str:
     if folder == "optimum":
         g = optimum.gaps(rows)
         parts = []
-        for c in ("U6G4-uniform-1-1", "U6G4-uniform-2-1"):
+        for c in ("U6G4-uniform-1-1", "U6G4-uniform-2-1", "U6G4-uniform-2-2"):
             st = (g.get(c) or {}).get("methods", {}).get(DRL)
             if st:
                 parts.append(f"{c.replace('-uniform-', ' ')} (10 tasks, paper roads): DRL(1024) "
-                             f"{round(st['mean'], 2) + 0.0:.2f} % "
-                             "above "
-                             f"the optimum on average, {st['at_ref']:.0f} % of instances at it")
+                             f"{round(st['mean'], 2) + 0.0:.2f} % above the optimum on average, "
+                             f"{st['at_ref']:.0f} % of instances at it")
+        two = [(c, st) for c, t in sorted(g.items()) if (st := t["methods"].get("drl:time_limit=2"))]
+        if two:
+            parts.append(f"drl with 2 s: {max(st['max'] for _, st in two) + 0.0:.2f} % from the optimum at worst over "
+                         f"{sum(st['n'] for _, st in two)} missions of {len(two)} configurations")
         return "; ".join(parts) or "-"
     if folder == "certified":
         g = optimum.gaps(rows)
