@@ -6,14 +6,13 @@ its last recharge and flies a sortie (tasks T, landing point h); the recharge st
 landing, y's arrival at h) and ends recharge_s later, freeing both there. A state is (visited set,
 every UGV's point, every UAV's point) with times (every UGV free, every UAV free); a label with no
 later time than another of the same state is at least as good, because every later start is a max
-of sums of those times. Labels are settled in order of the latest UGV time, which only grows and is
-the mission time once all is visited (every UAV's time is one of its recharges' ends), so the first
-complete label settled is optimal. A label is queued by the later of that time and a bound on every
-completion of it (the tasks left need at least so many sorties and so much flight, by a dynamic
-program over the sets of tasks: each sortie's recharge on some UGV and its flight on some UAV, shared
-out over them at best), so the first complete label settled is still optimal (A*) and labels that
-cannot beat the optimum are never expanded; the same bound above an upper bound (a known plan's
-time) prunes. The UAVs are alike
+of sums of those times. Labels are settled (A*) in order of a bound on every completion: the later
+of the latest UGV time, and what the tasks left need (at least so many sorties and so much flight, by
+a dynamic program over the sets of tasks: each sortie's recharge on some UGV and its flight on some
+UAV, shared out over them at best). Once all is visited that bound is the latest UGV time, the
+mission time (every UAV's time is one of its recharges' ends), so the first complete label settled
+is optimal and labels that cannot beat the optimum are never expanded; the same bound above an upper
+bound (a known plan's time) prunes. The UAVs are alike
 and so are the UGVs, so labels are compared with the vehicles of each kind in a canonical order:
 a state and the same state with two UAVs swapped are one (10-task 2-2 missions: about 3x fewer labels).
 """
@@ -76,6 +75,13 @@ def completion_tables(flight_s: np.ndarray, ground_bit: np.ndarray) -> tuple:
     return sorties, flight
 
 
+def still_needed(ugv_total, uav_total, sorties, flight, recharge_s: float, n_ugvs: int, n_uavs: int):
+    """The mission ends no sooner than this: every sortie left ends in a recharge on some UGV and flies
+    on some UAV, each after its time now (`ugv_total`, `uav_total`: the sums of those times)."""
+    return np.maximum((ugv_total + sorties * recharge_s) / n_ugvs,
+                      (uav_total + flight + sorties * recharge_s) / n_uavs)
+
+
 def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound_s: float,
            time_limit_s: float, start: Start | None = None, goal: tuple | None = None) -> SearchResult:
     """flight_s: [G, G, 2^m] sortie flight times, inf where over the battery. `start`: where the
@@ -114,8 +120,8 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
     key0, ctimes0 = canonical(*state0, times0)
     fronts[key0] = [(ctimes0, 0)]
     parents.append(None)
-    first = max(max(times0[:n_ugvs]), (sum(times0[:n_ugvs]) + sorties_left[full] * R) / n_ugvs,
-                (sum(times0[n_ugvs:]) + flight_left[full] + sorties_left[full] * R) / n_uavs)
+    first = max(max(times0[:n_ugvs]), still_needed(sum(times0[:n_ugvs]), sum(times0[n_ugvs:]), sorties_left[full],
+                                                    flight_left[full], R, n_ugvs, n_uavs))
     heap = [(first, next(counter), 0, key0, state0, times0)]
     t0 = time.perf_counter()
     popped = 0
@@ -143,10 +149,8 @@ def search(inst: Instance, table: SortieTable, flight_s: np.ndarray, upper_bound
                 land = times[n_ugvs + x] + flight_s[pos[x]][:, tasks]  # [G, k]
                 end = np.maximum(land, arrive[:, None]) + R
                 least = np.where(complete, end, np.maximum(end, np.minimum(end, others) + R))
-                # every sortie left ends in a recharge on some UGV and flies on some UAV, each after its time now
-                least = np.maximum(least, np.maximum(
-                    (ugv_sum - times[y] + end + need_sorties * R) / n_ugvs,
-                    (uav_sum - times[n_ugvs + x] + end + need_flight + need_sorties * R) / n_uavs))
+                least = np.maximum(least, still_needed(ugv_sum - times[y] + end, uav_sum - times[n_ugvs + x] + end,
+                                                       need_sorties, need_flight, R, n_ugvs, n_uavs))
                 hs, ks = np.nonzero(least <= cutoff)
                 for h, k in zip(hs.tolist(), ks.tolist()):
                     e = float(end[h, k])

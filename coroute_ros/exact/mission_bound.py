@@ -164,7 +164,9 @@ def mission_lower_bound(inst: Instance) -> MissionBound:
     uavs, ugvs = max(1, len(inst.team.uavs)), max(1, len(inst.team.ugvs))
     uav_work = (rules.flight_s(flight_m) + recharges_s) / uavs
 
-    drive_s = rules.drive_s(inst.roads.distances[inst.road_nodes[depot], inst.road_nodes[ground]])  # [G]
+    road_s = rules.drive_s(inst.roads.distances[np.ix_(inst.road_nodes[ground], inst.road_nodes[ground])])
+    start = int(np.flatnonzero(ground == depot)[0])
+    drive_s = road_s[start]  # [G] from the depot
 
     def earliest_landing(j: int) -> float:
         fly = (dist[depot, j] + dist[j, ground]) / rules.uav_speed
@@ -176,8 +178,6 @@ def mission_lower_bound(inst: Instance) -> MissionBound:
         farthest = max(farthest, earliest_landing(int(j)) + rules.recharge_duration(rules.full_j - used))
     # where each apart task's sortie can land, and the drive that reaches one of those points for each
     landing_points = [np.flatnonzero(home[j] + dist[aerial[j], ground] <= range_m) for j in apart[:WALK_GROUPS]]
-    road_s = rules.drive_s(inst.roads.distances[np.ix_(inst.road_nodes[ground], inst.road_nodes[ground])])
-    start = int(np.flatnonzero(ground == depot)[0])
     if ugvs == 1:
         drive = walk_s(road_s, start, landing_points)
     else:  # the apart tasks' landing points shared out among the UGVs' drives

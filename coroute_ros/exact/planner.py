@@ -42,10 +42,12 @@ EXACT_TIME_LIMIT_S = 60.0  # the several-UAV search: refuse rather than run on
 BOUND_TIME_LIMIT_S = 10.0  # lower-bound: how long the exact search may try to close the gap
 
 
-def _check_size(inst: Instance, method: str, max_tasks: int) -> None:
+def _check_request(inst: Instance, method: str, max_tasks: int, sized: bool = True) -> None:
+    """`max_tasks` in range, at most that many task points (`sized`: exact; lower-bound bounds any
+    size) and `inst` planned from the depot: what both methods refuse first."""
     if not 1 <= max_tasks <= HARD_MAX_TASKS:
         raise InputError("max_tasks", f"must be between 1 and {HARD_MAX_TASKS}, got {max_tasks}")
-    if len(inst.tasks) > max_tasks:
+    if sized and len(inst.tasks) > max_tasks:
         raise InputError("tasks", f"{method} solves instances of at most {max_tasks} task points "
                                   f"(this one has {len(inst.tasks)})")
     if inst.state is not None:
@@ -183,7 +185,7 @@ def _one_pair(inst: Instance) -> bool:
 
 def _start(inst: Instance, method: str, max_tasks: int, time_limit: float, t0: float) -> tuple:
     """(time limit, the plan of a trivial instance or None, the sortie table): what both methods check first."""
-    _check_size(inst, method, max_tasks)
+    _check_request(inst, method, max_tasks)
     # one UAV with one UGV: every sortie leaves full, so a recharge's length is the sortie's own (any
     # model); the label search and the bound take every recharge to last the same
     if inst.params.recharge_model != FIXED and not _one_pair(inst):
@@ -259,10 +261,7 @@ def plan_lower_bound(inst: Instance, max_tasks: int = MAX_TASKS, time_limit: flo
     `time_limit` s (the optimum when it finishes); the plan is the search's, else the better of the
     one-UAV optimum and greedy-construct. `optimal` is true only when the plan meets the bound."""
     t0 = time.perf_counter()
-    if not 1 <= max_tasks <= HARD_MAX_TASKS:
-        raise InputError("max_tasks", f"must be between 1 and {HARD_MAX_TASKS}, got {max_tasks}")
-    if inst.state is not None:
-        raise InputError("state", "lower-bound plans from the depot only, not from a mission under way")
+    _check_request(inst, "lower-bound", max_tasks, sized=False)
     trivial = _trivial(inst, "lower-bound", t0)
     if trivial is not None:
         return trivial
