@@ -101,6 +101,8 @@ def run_mission(inst, new_tasks: str, preset: str, world_seed: int, settings: Pl
 
 PRESETS_SWEPT = ("none", "calm", "windy", "gusty")
 RESERVES_SWEPT = (0.0, 0.03, 0.05, 0.10, 0.15, 0.20)  # 3 %: the planner node's floor
+CSV_FIELDS = ("preset", "reserve", "watch", "mission", "complete", "uavs_lost", "reserve_breaches", "mission_min",
+              "undisturbed_min", "replans", "watch_replans", "failed_replans", "worst_margin", "latency_p95_s")
 
 
 def sweep_settings(method: str, options: dict, reserve: float, watch: bool) -> PlannerSettings:
@@ -118,7 +120,8 @@ def sweep(config, missions: int, method: str, options: dict, out, presets=PRESET
     """Presets x reserves x watch (off, on) over `missions` missions of `config` (bench/suites.Config):
     writes OUT/disturbances.csv (a row a mission), OUT/summary.md (a row a cell) and
     OUT/disturbances.png; returns the summary. Each mission's time is compared with the same mission
-    undisturbed, planned with no reserve and no watch."""
+    undisturbed, planned with no reserve and no watch. The rows are written as the missions end, and a
+    rerun into the same folder runs only the missions it lacks (a sweep killed part way resumes)."""
     import csv
     from pathlib import Path
 
@@ -126,26 +129,45 @@ def sweep(config, missions: int, method: str, options: dict, out, presets=PRESET
     out.mkdir(parents=True, exist_ok=True)
     size = (config.aerial, config.ground, config.uavs, config.ugvs)
     drawn = [mission_instance(*size, seed_base + k) for k in range(missions)]
-    reference = [run_mission(*drawn[k], "none", k, sweep_settings(method, options, 0.0, False)).mission_s
-                 for k in range(missions)]
+    # a row a mission, appended as it ends: a rerun into the same folder skips the missions it has
+    path = out / "disturbances.csv"
+    done = {}
+    if path.exists():
+        with open(path, newline="") as fh:
+            for r in csv.DictReader(fh):
+                if all(r.get(f) not in (None, "") for f in CSV_FIELDS):  # a row cut short by a kill is run again
+                    done[(r["preset"], float(r["reserve"]), int(r["watch"]), int(r["mission"]))] = r
+        with open(path, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
+            writer.writeheader()
+            writer.writerows(done.values())
+    reference = {}
+    for r in done.values():
+        reference[int(r["mission"])] = float(r["undisturbed_min"]) * 60.0
     cells = [(p, float(r), w) for p in presets for r in reserves for w in (False, True)]
-    rows = []
-    for n, (preset, reserve, watch) in enumerate(cells, 1):
-        for k in range(missions):
-            o = run_mission(*drawn[k], preset, k, sweep_settings(method, options, reserve, watch))
-            lat = sorted(o.latencies_s)
-            rows.append({"preset": preset, "reserve": reserve, "watch": int(watch), "mission": k,
-                         "complete": int(o.complete), "uavs_lost": o.uavs_lost, "reserve_breaches": o.reserve_breaches,
-                         "mission_min": round(o.mission_s / 60, 2), "undisturbed_min": round(reference[k] / 60, 2),
-                         "replans": o.replans, "watch_replans": o.watch_replans, "failed_replans": o.failed_replans,
-                         "worst_margin": round(o.worst_margin, 4),
-                         "latency_p95_s": round(lat[int(0.95 * (len(lat) - 1))], 4) if lat else 0.0})
-        if progress is not None:
-            progress(n, len(cells))
-    with open(out / "disturbances.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
+    with open(path, "a", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
+        if fh.tell() == 0:  # a new file
+            writer.writeheader()
+        for n, (preset, reserve, watch) in enumerate(cells, 1):
+            for k in range(missions):
+                if (preset, reserve, int(watch), k) in done:
+                    continue
+                if k not in reference:
+                    reference[k] = run_mission(*drawn[k], "none", k,
+                                               sweep_settings(method, options, 0.0, False)).mission_s
+                o = run_mission(*drawn[k], preset, k, sweep_settings(method, options, reserve, watch))
+                lat = sorted(o.latencies_s)
+                writer.writerow({
+                    "preset": preset, "reserve": reserve, "watch": int(watch), "mission": k,
+                    "complete": int(o.complete), "uavs_lost": o.uavs_lost, "reserve_breaches": o.reserve_breaches,
+                    "mission_min": round(o.mission_s / 60, 2), "undisturbed_min": round(reference[k] / 60, 2),
+                    "replans": o.replans, "watch_replans": o.watch_replans, "failed_replans": o.failed_replans,
+                    "worst_margin": round(o.worst_margin, 4),
+                    "latency_p95_s": round(lat[int(0.95 * (len(lat) - 1))], 4) if lat else 0.0})
+                fh.flush()
+            if progress is not None:
+                progress(n, len(cells))
     title = f"{config.size} {config.team}, {method} {options}, {missions} missions a cell"
     (out / "title.txt").write_text(title + "\n")
     return report(out)

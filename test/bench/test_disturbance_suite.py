@@ -22,3 +22,30 @@ def test_the_suite_writes_a_row_a_mission_and_a_summary_that_the_rows_make(tmp_p
     assert f"| {cost:+.1%} |" in next(line for line in lines if line.startswith("| none | 3% | on"))
     assert all(r["uavs_lost"] == "0" and r["complete"] == "1" for r in cell)  # nothing disturbs the model
     assert (tmp_path / "disturbances.png").stat().st_size > 10000  # one reserve: bars a world
+
+
+def test_a_sweep_cut_short_resumes_with_the_missions_it_lacks(tmp_path, monkeypatch):
+    from coroute_ros.bench import disturbances
+
+    args = (Config(8, 4, 1, 1), 2, "greedy-construct", {}, tmp_path)
+    sweep(*args, presets=("none",), reserves=(0.03,))
+    with open(tmp_path / "disturbances.csv", newline="") as fh:
+        full = list(csv.DictReader(fh))
+    # cut short: the last row half written, as a kill would leave it
+    text = (tmp_path / "disturbances.csv").read_text().splitlines(keepends=True)
+    (tmp_path / "disturbances.csv").write_text("".join(text[:-1]) + text[-1][:8])
+    flown = []
+    real = disturbances.run_mission
+
+    def counted(inst, new_tasks, preset, seed, settings, plan_fn=None):
+        flown.append((preset, settings.watch, seed))
+        return real(inst, new_tasks, preset, seed, settings, plan_fn)
+
+    monkeypatch.setattr(disturbances, "run_mission", counted)
+    sweep(*args, presets=("none", "windy"), reserves=(0.03,))
+    with open(tmp_path / "disturbances.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows[:3] == full[:3]  # the whole rows kept as they were
+    assert len(rows) == 8 and len({(r["preset"], r["watch"], r["mission"]) for r in rows}) == 8
+    # the cut row again, then windy's four cells; the undisturbed references read back from the rows
+    assert flown == [("none", True, 1)] + [("windy", w, k) for w in (False, True) for k in (0, 1)]
