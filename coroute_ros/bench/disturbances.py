@@ -52,12 +52,16 @@ def mission_instance(aerial, ground, uavs, ugvs, seed):
 
 
 def run_mission(inst, new_tasks: str, preset: str, world_seed: int, settings: PlannerSettings,
-                plan_fn=None) -> MissionOutcome:
-    """One whole mission; `plan_fn(instance, seconds) -> (plan, method)` (default: the settings' method)."""
+                plan_fn=None, model: MissionModel | None = None, estimate=None) -> MissionOutcome:
+    """One whole mission; `plan_fn(instance, seconds) -> (plan, method)` (default: the settings' method).
+    `model` (a MissionModel of `inst`) and `estimate` (a mission/measured.WorldEstimate) replace the
+    planner's own, for planners that know more than the fleet tells (bench/world_cost.py)."""
     t0 = time.perf_counter()
     flying = []  # the mission, once it flies: the coordinator's clock is its fleet's time
-    coord = MissionCoordinator(MissionModel(inst), dataclasses.replace(settings),
+    coord = MissionCoordinator(model or MissionModel(inst), dataclasses.replace(settings),
                                clock=lambda: (flying[0].fleet.t if flying else 0.0) / CLOCK_SPEEDUP)
+    if estimate is not None:
+        coord.estimate = estimate
     coord.hold_wait_s = 0.0  # the fleet below holds as it is told: nothing to wait for
     full = inst.params.uav_battery_j
     stats = {"lost": 0, "worst": 1.0, "events_waited": 0, "failed": 0, "watch": 0}

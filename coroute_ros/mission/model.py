@@ -589,6 +589,8 @@ class MissionModel:
             cur = self.current
             if cur is None:
                 whole, whole_inst = plan, job.whole or job.instance
+                if job.measured:  # its times are the measured vehicles', not the model's that replays it
+                    whole = dataclasses.replace(plan, mission_time_s=None)
             else:
                 whole_inst = job.whole or self._whole_instance(job.tasks, job.joined, job.team)
                 pre = job.prefix_plan or cur.plan

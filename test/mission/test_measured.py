@@ -109,3 +109,25 @@ def test_the_battery_reserve_is_the_unmeasured_one_until_the_noise_is_measured_t
     assert est.sortie_deviation(params) == pytest.approx(sd)
     assert est.battery_reserve(params, 0.03) == pytest.approx(RESERVE_Z * sd)
     assert est.battery_reserve(params, 0.3) == 0.3
+
+
+def test_a_first_plan_made_for_slower_measured_vehicles_is_accepted():
+    """Its mission time is the measured vehicles'; the model's replay of the whole mission must not
+    hold it to the model's own (a UAV 2 % slower than rated ends later than the model says)."""
+    import dataclasses
+
+    from coroute_ros.mission.model import MissionModel
+    from coroute_ros.planners.greedy_construct import plan_greedy_construct
+    from coroute_ros.problem.generator import generate
+
+    class MeasuredModel(MissionModel):
+        def planning_params(self, estimate=None, notes=None):
+            return dataclasses.replace(self.base.params, uav_speed=0.98 * self.base.params.uav_speed)
+
+    m = MeasuredModel(generate(8, 4, 2, 1, seed=3))
+    job = m.initial_job()
+    assert job.measured and job.instance.params.uav_speed < m.base.params.uav_speed
+    plan = plan_greedy_construct(job.instance)
+    rev = m.accept(job, plan, 0.0, "greedy-construct")
+    assert rev.mission_time_s == pytest.approx(plan.mission_time_s)  # the measured vehicles' time
+    assert m.current is rev
