@@ -12,7 +12,8 @@ Beside it, the planner node's defaults, which learn the world from the fleet's r
 Each preset is flown as it is and "steady": its biases and battery health alone, with no noise, no
 UGV stops and no recharge jitter (the headwind, not the gusts).
 
-Usage: python bench/world_cost.py [--missions 40] [--presets none,calm,windy,gusty] [--out FILE]
+Usage: python bench/world_cost.py [--missions 40] [--presets none,calm,windy,gusty] [--out FOLDER]
+(FOLDER gets summary.md, the table, and runs.jsonl, where it ran: bench/results/world_cost)
 """
 from __future__ import annotations
 
@@ -20,7 +21,6 @@ import argparse
 import dataclasses
 import math
 import statistics
-import subprocess
 import sys
 from pathlib import Path
 
@@ -28,6 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import torch  # noqa: E402
 
+from coroute_ros.bench import machine  # noqa: E402
 from coroute_ros.bench.disturbances import mission_instance, run_mission, sweep_settings  # noqa: E402
 from coroute_ros.mission.disturbance import PRESETS, Disturbance  # noqa: E402
 from coroute_ros.mission.measured import SORTIE_LEGS, WorldEstimate  # noqa: E402
@@ -99,17 +100,16 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--missions", type=int, default=40)
     ap.add_argument("--presets", default="none,calm,windy,gusty")
-    ap.add_argument("--out", default=None, help="also write the table here (markdown)")
+    ap.add_argument("--out", default=None, help="also write the table (summary.md) and the run (runs.jsonl) here")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
+    run = machine.start_run(args.out, "python bench/world_cost.py " + " ".join(argv or sys.argv[1:]), jobs=1)
     drawn = [mission_instance(*SIZE, SEED_BASE + k) for k in range(args.missions)]
     reference = [run_mission(*drawn[k], "none", k, sweep_settings("drl", OPTIONS, 0.0, False)).mission_s
                  for k in range(args.missions)]
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                            cwd=Path(__file__).parent).stdout.strip()
     lines = [f"U15G5 2-1, {args.missions} missions a row (seeds {SEED_BASE}-{SEED_BASE + args.missions - 1}), "
              f"drl {OPTIONS}, the planner node's defaults (reserve {BATTERY_RESERVE:.0%}, the watch); time against "
-             f"the same missions undisturbed with no reserve and no watch; commit {commit}", "",
+             f"the same missions undisturbed with no reserve and no watch", "",
              "| world | planner | missions losing a UAV | complete | time vs undisturbed (no loss) |",
              "|---|---|---|---|---|"]
     for name in args.presets.split(","):
@@ -126,8 +126,9 @@ def main(argv=None) -> None:
                 print(lines[-1], flush=True)
     text = "\n".join(lines) + "\n"
     if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.out).write_text(text)
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+        (Path(args.out) / "summary.md").write_text(text)
+        machine.write_run(args.out, run)
     print(text)
 
 

@@ -68,8 +68,14 @@ SECTIONS = [
     Section("map_helsinki", "A real map: Helsinki", "U45G15 2-1 on the Helsinki OpenStreetMap extract "
             "(docs/MAPS.md): the shipped model, the model fine-tuned on that map, and bilevel-ts"),
     Section("pareto", "Mission time against the time budget", SUITES["pareto"].description, kind="pareto"),
-    Section("disturbances/U15G5-uniform-2-1", "A world that is not the model", SUITES["disturbances"].description,
-            kind="disturbances"),
+    *(Section(f"disturbances/{config}", f"A world that is not the model{where}", SUITES["disturbances"].description,
+              kind="disturbances")
+      for config, where in (("U15G5-uniform-2-1", ""), ("U45G15-uniform-2-1", ": U45G15 2-1"),
+                            ("U45G15-uniform-4-2", ": U45G15 4-2"))),
+    Section("world_cost", "What a disturbed world itself costs", "the disturbance suite's U15G5 2-1 missions flown "
+            "by a planner that knows the world from its first plan (its means and its noise) and by the planner "
+            "node's defaults, which learn it; each preset as it is and steady (its biases alone, no noise): "
+            "`bench/world_cost.py`", kind="table"),
     *(Section(f"disturbances-defaults/{config}", f"A world that is not the model, at the planner's defaults{where}",
               SUITES["disturbances-defaults"].description, kind="disturbances")
       for config, where in (("U15G5-uniform-2-1", ""), ("U45G15-uniform-2-1", ": U45G15 2-1"),
@@ -376,6 +382,23 @@ def disturbances_section(root: Path, sec: Section) -> tuple[str, dict]:
                              "command": command}
 
 
+def table_section(root: Path, sec: Section) -> tuple[str, dict]:
+    """A script's summary.md as it wrote it, with its run (runs.jsonl) and a headline from its windy rows."""
+    d = root / sec.folder
+    summary = (d / "summary.md").read_text().strip()
+    rec = _latest_run(machine.read_runs(d))
+    header, cells = _summary_cells(summary)
+    cost = next((h for h in header if h.startswith("time vs")), None)
+    head = "; ".join(f"{c['world']}, the planner that {c['planner']}: {c[cost]}" for c in cells
+                     if cost and c.get("world", "").startswith("windy")) or "see the table"
+    where = machine.describe(rec) if rec else "not recorded in this folder"
+    command = (rec or {}).get("command", "?")
+    text = [f"## {sec.title} (`{sec.folder}`)", "", sec.what[0].upper() + sec.what[1:] + ".", "",
+            f"**Headline:** {head}.", "", f"Command: `{command}`", "", f"Machine: {where}.", "", summary, ""]
+    return "\n".join(text), {"title": sec.title, "folder": sec.folder, "what": sec.what, "headline": head,
+                             "runs": [rec] if rec else [], "machine": where, "command": command}
+
+
 def pareto_section(root: Path, sec: Section) -> tuple[str, dict]:
     """The pareto suite's tables and plots, remade from its results.csv (bench/pareto.py)."""
     d = root / sec.folder
@@ -471,6 +494,10 @@ def build(root="bench/results") -> str:
             if not d.exists():
                 continue
             text, info = disturbances_section(root, sec)
+        elif sec.kind == "table":
+            if not (d / "summary.md").exists():
+                continue
+            text, info = table_section(root, sec)
         elif sec.kind == "pareto":
             if not (d / CSV_NAME).exists():
                 continue

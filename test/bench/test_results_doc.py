@@ -74,3 +74,21 @@ def test_the_readme_tables_are_rewritten_between_their_markers(tmp_path):
     assert "U15G5 2-1, a planner, 2 missions a cell" in text
     page = doc.read_text()
     assert "windy world, with the defaults (3% reserve, the watch on): 0 missions of 2 lose a UAV" in page
+
+
+def test_a_scripts_table_is_shown_as_written_with_its_run_and_its_windy_rows_as_headline(tmp_path):
+    root = tmp_path / "bench" / "results"
+    folder = root / "world_cost"
+    folder.mkdir(parents=True)
+    (folder / "summary.md").write_text(
+        "U15G5 2-1, 2 missions a row\n\n| world | planner | missions losing a UAV | complete | time vs undisturbed "
+        "(no loss) |\n|---|---|---|---|---|\n| none | knows the world | 0 | 2/2 | +4.0% |\n"
+        "| windy, steady | knows the world | 0 | 2/2 | +9.1% |\n"
+        "| windy | learns it (the defaults) | 0 | 2/2 | +34.6% |\n")
+    machine.write_run(folder, machine.start_run(folder, "python bench/world_cost.py --missions 2", jobs=1))
+    text = results_doc.build(root)
+    section = text.split("## What a disturbed world itself costs (`world_cost`)", 1)[1]
+    assert "| none | knows the world | 0 | 2/2 | +4.0% |" in section  # the table as the script wrote it
+    assert "Command: `python bench/world_cost.py --missions 2`" in section and machine.cpu_model() in section
+    assert ("**Headline:** windy, steady, the planner that knows the world: +9.1%; windy, the planner that learns "
+            "it (the defaults): +34.6%.") in section
