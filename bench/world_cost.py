@@ -3,16 +3,18 @@
 The disturbance suite compares each disturbed mission with the same mission undisturbed (planned with
 no reserve and no watch). Part of that cost is the world itself: a headwind draws more per metre, an
 aged battery holds less, a UGV stops in traffic, and no planner wins that back. This script flies the
-suite's missions (bench/disturbances.py: U15G5 2-1, drl with 128 samples and 0.5 s a replan) with a
-planner that knows the world from its first plan: the mean energy per metre, ground speed and battery
-health, and the noise of a leg, its margin and reserve sized to that noise as mission/measured.py
-sizes them once the legs have measured it. That is the best the planner's own estimate can reach.
-Beside it, the planner node's defaults, which learn the world from the fleet's reports.
+suite's missions (bench/disturbances.py: U15G5 2-1 unless --size says otherwise, drl with 128 samples
+and 0.5 s a replan) with a planner that knows the world from its first plan: the mean energy per
+metre, ground speed and battery health, and the noise of a leg, its margin and reserve sized to that
+noise as mission/measured.py sizes them once the legs have measured it. That is the best the
+planner's own estimate can reach. Beside it, the planner node's defaults, which learn the world from
+the fleet's reports.
 
 Each preset is flown as it is and "steady": its biases and battery health alone, with no noise, no
 UGV stops and no recharge jitter (the headwind, not the gusts).
 
-Usage: python bench/world_cost.py [--missions 40] [--presets none,calm,windy,gusty] [--out FOLDER]
+Usage: python bench/world_cost.py [--missions 40] [--presets none,calm,windy,gusty] [--size 15,5,2,1]
+                                  [--out FOLDER]
 (FOLDER gets summary.md, the table, and runs.jsonl, where it ran: bench/results/world_cost)
 """
 from __future__ import annotations
@@ -36,7 +38,7 @@ from coroute_ros.mission.model import MissionModel  # noqa: E402
 from coroute_ros.planners.defaults import BATTERY_RESERVE  # noqa: E402
 
 OPTIONS = {"samples": 128, "time_limit": 0.5}  # the disturbance suite's planner
-SIZE = (15, 5, 2, 1)
+SIZE = "15,5,2,1"  # aerial tasks, ground points, UAVs, UGVs: U15G5 2-1
 SEED_BASE = 10000
 
 
@@ -100,14 +102,17 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--missions", type=int, default=40)
     ap.add_argument("--presets", default="none,calm,windy,gusty")
+    ap.add_argument("--size", default=SIZE, help="aerial tasks, ground points, UAVs, UGVs")
     ap.add_argument("--out", default=None, help="also write the table (summary.md) and the run (runs.jsonl) here")
     args = ap.parse_args(argv)
     torch.set_num_threads(1)
     run = machine.start_run(args.out, "python bench/world_cost.py " + " ".join(argv or sys.argv[1:]), jobs=1)
-    drawn = [mission_instance(*SIZE, SEED_BASE + k) for k in range(args.missions)]
+    size = tuple(int(v) for v in args.size.split(","))
+    drawn = [mission_instance(*size, SEED_BASE + k) for k in range(args.missions)]
     reference = [run_mission(*drawn[k], "none", k, sweep_settings("drl", OPTIONS, 0.0, False)).mission_s
                  for k in range(args.missions)]
-    lines = [f"U15G5 2-1, {args.missions} missions a row (seeds {SEED_BASE}-{SEED_BASE + args.missions - 1}), "
+    seeds = f"seeds {SEED_BASE}-{SEED_BASE + args.missions - 1}"
+    lines = [f"U{size[0]}G{size[1]} {size[2]}-{size[3]}, {args.missions} missions a row ({seeds}), "
              f"drl {OPTIONS}, the planner node's defaults (reserve {BATTERY_RESERVE:.0%}, the watch); time against "
              f"the same missions undisturbed with no reserve and no watch", "",
              "| world | planner | missions losing a UAV | complete | time vs undisturbed (no loss) |",
