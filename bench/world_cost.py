@@ -83,14 +83,13 @@ def steady(world: Disturbance) -> Disturbance:
                                ugv_stop_probability=0.0, ugv_stop_mean_s=0.0, recharge_jitter=0.0)
 
 
-def cell(drawn, reference, world_name: str, knows: bool) -> dict:
-    world = PRESETS[world_name]
+def cell(drawn, reference, world: Disturbance, knows: bool) -> dict:
     settings = sweep_settings("drl", OPTIONS, BATTERY_RESERVE, True)
     losing, complete, ratios = 0, 0, []
     for k, (inst, new_tasks) in enumerate(drawn):
         known = KnownWorld(world)
         extra = {"model": KnowingModel(inst, known), "estimate": known} if knows else {}
-        o = run_mission(inst, new_tasks, world_name, k, settings, **extra)
+        o = run_mission(inst, new_tasks, world, k, settings, **extra)
         losing += bool(o.uavs_lost)
         complete += o.complete
         if o.complete and not o.uavs_lost:
@@ -118,13 +117,12 @@ def main(argv=None) -> None:
              "| world | planner | missions losing a UAV | complete | time vs undisturbed (no loss) |",
              "|---|---|---|---|---|"]
     for name in args.presets.split(","):
-        flown = [(name, name)]
+        flown = [(PRESETS[name], name)]
         if not PRESETS[name].is_none:
-            PRESETS[f"{name}-steady"] = steady(PRESETS[name])
-            flown.insert(0, (f"{name}-steady", f"{name}, steady"))
-        for key, label in flown:
+            flown.insert(0, (steady(PRESETS[name]), f"{name}, steady"))
+        for world, label in flown:
             for knows in (True, False):
-                c = cell(drawn, reference, key, knows)
+                c = cell(drawn, reference, world, knows)
                 who = "knows the world" if knows else "learns it (the defaults)"
                 lines.append(f"| {label} | {who} | {c['losing']} | {c['complete']}/{args.missions} "
                              f"| {c['cost']:+.1%} |")

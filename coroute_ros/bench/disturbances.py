@@ -51,9 +51,10 @@ def mission_instance(aerial, ground, uavs, ugvs, seed):
     return dataclasses.replace(inst, params=inst.params.with_reserve(0.0)), tasks
 
 
-def run_mission(inst, new_tasks: str, preset: str, world_seed: int, settings: PlannerSettings,
+def run_mission(inst, new_tasks: str, preset, world_seed: int, settings: PlannerSettings,
                 plan_fn=None, model: MissionModel | None = None, estimate=None) -> MissionOutcome:
-    """One whole mission; `plan_fn(instance, seconds) -> (plan, method)` (default: the settings' method).
+    """One whole mission in the world `preset` (a preset's name or a mission/disturbance.Disturbance);
+    `plan_fn(instance, seconds) -> (plan, method)` (default: the settings' method).
     `model` (a MissionModel of `inst`) and `estimate` (a mission/measured.WorldEstimate) replace the
     planner's own, for planners that know more than the fleet tells (bench/world_cost.py)."""
     t0 = time.perf_counter()
@@ -73,7 +74,8 @@ def run_mission(inst, new_tasks: str, preset: str, world_seed: int, settings: Pl
             stats["lost"] += 1
             stats["worst"] = -1.0
 
-    mission = InProcessMission(coord, plan_fn, World(PRESETS[preset], world_seed), observe)
+    world = World(PRESETS[preset] if isinstance(preset, str) else preset, world_seed)
+    mission = InProcessMission(coord, plan_fn, world, observe)
     flying.append(mission)
     f = mission.fleet
     idle = 0
