@@ -111,6 +111,19 @@ CSV_FIELDS = ("preset", "reserve", "watch", "mission", "complete", "uavs_lost", 
               "undisturbed_min", "replans", "watch_replans", "failed_replans", "worst_margin", "latency_p95_s")
 
 
+def done_rows(path) -> dict:
+    """(preset, reserve, watch, mission) -> row of a sweep's CSV at `path` ({} when there is none); a
+    row cut short by a kill is left out, to be run again."""
+    import csv
+    from pathlib import Path
+
+    if not Path(path).exists():
+        return {}
+    with open(path, newline="") as fh:
+        return {(r["preset"], float(r["reserve"]), int(r["watch"]), int(r["mission"])): r
+                for r in csv.DictReader(fh) if all(r.get(f) not in (None, "") for f in CSV_FIELDS)}
+
+
 def sweep_settings(method: str, options: dict, reserve: float, watch: bool) -> PlannerSettings:
     """A cell's planner: `watch` on is today's planner node (the watch, the learned vehicles, the
     margin); off, the planner that replans only for queued changes, from the plan's prediction."""
@@ -137,12 +150,8 @@ def sweep(config, missions: int, method: str, options: dict, out, presets=PRESET
     drawn = [mission_instance(*size, seed_base + k) for k in range(missions)]
     # a row a mission, appended as it ends: a rerun into the same folder skips the missions it has
     path = out / "disturbances.csv"
-    done = {}
+    done = done_rows(path)
     if path.exists():
-        with open(path, newline="") as fh:
-            for r in csv.DictReader(fh):
-                if all(r.get(f) not in (None, "") for f in CSV_FIELDS):  # a row cut short by a kill is run again
-                    done[(r["preset"], float(r["reserve"]), int(r["watch"]), int(r["mission"]))] = r
         with open(path, "w", newline="") as fh:
             writer = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
             writer.writeheader()

@@ -119,7 +119,7 @@ def _disturbances(configs, missions: int, specs, out, args, defaults_only: bool 
     from pathlib import Path
 
     from ..bench import machine
-    from ..bench.disturbances import sweep
+    from ..bench.disturbances import done_rows, sweep
     from ..planners.defaults import BATTERY_RESERVE
     from ..problem.errors import InputError
 
@@ -132,6 +132,10 @@ def _disturbances(configs, missions: int, specs, out, args, defaults_only: bool 
             if not args.no_progress:
                 print(f"\r{name}: {n}/{total} cells", end="", file=sys.stderr, flush=True)
         folder = Path(out) / c.name.replace(" ", "_")
+        resumed = len(done_rows(folder / "disturbances.csv"))
+        if resumed:
+            print(f"coroute bench: {resumed} missions already in {folder}/disturbances.csv are kept (delete it to "
+                  "run them again)", file=sys.stderr)
         run = machine.start_run(folder, _command_line(), jobs=1)
         reserves = {"reserves": (BATTERY_RESERVE,)} if defaults_only else {}
         text = sweep(c, missions, specs[0].method, specs[0].options, folder,

@@ -49,3 +49,15 @@ def test_a_sweep_cut_short_resumes_with_the_missions_it_lacks(tmp_path, monkeypa
     assert len(rows) == 8 and len({(r["preset"], r["watch"], r["mission"]) for r in rows}) == 8
     # the cut row again, then windy's four cells; the undisturbed references read back from the rows
     assert flown == [("none", True, 1)] + [("windy", w, k) for w in (False, True) for k in (0, 1)]
+
+
+def test_the_command_says_how_many_missions_a_rerun_keeps(tmp_path, capsys):
+    from coroute_ros.cli.main import main
+
+    args = ["bench", "--suite", "disturbances-defaults", "--configs", "U15G5", "--instances", "1", "--methods",
+            "greedy-construct", "--out", str(tmp_path), "--no-progress"]
+    assert main(args) == 0
+    assert "already in" not in capsys.readouterr().err
+    assert main(args) == 0
+    # four worlds x the watch off and on, one mission each, kept
+    assert "8 missions already in" in capsys.readouterr().err
