@@ -26,13 +26,11 @@ from ..simulation.plan import RECHARGE
 WINDOW_LEGS = 24  # legs the estimate pools (the latest): enough to average the per-leg noise, short enough to follow
 MIN_LEGS = 4  # before this many legs the model stands (a leg's noise is no world)
 FACTOR_RANGE = (0.6, 2.0)  # an estimate outside this is a broken report, not a world
-# the energy margin a plan keeps, in standard deviations of a sortie's energy ratio, and the battery
-# reserve, at least this many (2 in all: the watch turns a UAV whose legs draw more, so the plan need not
-# cover three). Measured on the disturbance suite's missions, 0.5 + 1.5 against 1 + 2: windy U15G5 2-1
-# (40 missions) 0 losing a UAV, +22.1 % against +25.2 %; windy U45G15 2-1 (10) 0, +32.5 % against +42.7 %;
-# gusty U15G5 8 of 40 losing against 9. 0.5 + 1.0 lost UAVs in 2 windy U15G5 missions of 40
-NOISE_Z = 0.5
-RESERVE_Z = 1.5
+NOISE_Z = 1.0  # the energy margin a plan keeps: this many standard deviations of a sortie's energy ratio
+# ... and the battery reserve: at least this many (above the margin: 3 in all). Measured at the planner's
+# defaults (`coroute bench --suite disturbances-defaults`), 0.5 + 1.5 made windy missions faster (U15G5 2-1,
+# 100 missions: +19.7 % against +25.2 %, 0 losing a UAV) but lost UAVs in 3 of 40 windy U45G15 4-2 missions
+RESERVE_Z = 2.0
 # the reserve until the legs have measured the noise (a world not yet seen): the first sorties fly on it.
 # Measured (`coroute bench --suite disturbances-defaults --configs U15G5`, 100 missions a world): 0.15
 # against 0.10, windy 0 missions losing a UAV against 3 (two on the first sortie's landing leg), gusty 26
@@ -105,8 +103,8 @@ class WorldEstimate:
     def battery_reserve(self, params: VehicleParams, floor: float) -> float:
         """The share of the battery a plan keeps at every landing: RESERVE_Z deviations of a sortie's
         energy (UNMEASURED_RESERVE until enough legs are in), never less than `floor` (the operator's
-        `battery_reserve`). With the margin it covers NOISE_Z + RESERVE_Z deviations of the noise
-        measured: a world without noise flies at the floor, a noisy one keeps what its noise needs."""
+        `battery_reserve`). With the margin it covers three deviations of the noise measured: a world
+        without noise flies at the floor, a noisy one keeps what its noise needs."""
         sd = self.sortie_deviation(params)
         return max(floor, UNMEASURED_RESERVE if sd is None else RESERVE_Z * sd)
 

@@ -5,7 +5,7 @@ import math
 import pytest
 
 from builders import plan_doc, tiny_instance
-from coroute_ros.mission.measured import NOISE_Z, WorldEstimate, measured_state
+from coroute_ros.mission.measured import WorldEstimate, measured_state
 from coroute_ros.problem.instance import MissionState, UavState
 from coroute_ros.problem.params import VehicleParams
 from coroute_ros.simulation.plan import Plan
@@ -85,8 +85,8 @@ def test_the_energy_margin_is_a_sortie_deviation_and_the_prior_until_the_noise_i
                            "leg_j": 1000.0 * epm * math.exp(log_ratio)})
     sd = math.sqrt((0.01 + 0.0 + 0.0 + 0.01) / 3)  # sample deviation of the logs (mean 0)
     assert est.noise(params) == pytest.approx(sd)
-    # NOISE_Z deviations of a sortie of SORTIE_LEGS legs and of the mean of 4 legs: sd * sqrt(1/4 + 1/4)
-    assert est.energy_margin(params, 0.1) == pytest.approx(NOISE_Z * sd * math.sqrt(0.5))
+    # a sortie of SORTIE_LEGS legs and the mean of 4 legs: sd * sqrt(1/4 + 1/4)
+    assert est.energy_margin(params, 0.1) == pytest.approx(sd * math.sqrt(0.5))
     # a world with no noise at all needs no margin once measured
     calm = WorldEstimate()
     for _ in range(4):
@@ -94,7 +94,7 @@ def test_the_energy_margin_is_a_sortie_deviation_and_the_prior_until_the_noise_i
     assert calm.energy_margin(params, 0.1) == pytest.approx(0.0, abs=1e-9)
 
 
-def test_the_battery_reserve_is_the_unmeasured_one_until_the_noise_is_measured_then_reserve_z_deviations():
+def test_the_battery_reserve_is_the_unmeasured_one_until_the_noise_is_measured_then_two_sortie_deviations():
     from coroute_ros.mission.measured import RESERVE_Z, UNMEASURED_RESERVE
 
     params = VehicleParams()

@@ -134,7 +134,7 @@ def test_a_gusty_mission_that_lost_a_uav_turns_it_around_in_the_air_and_loses_no
     o = disturbances.run_mission(*drawn, "gusty", 0, settings)
     assert (o.complete, o.uavs_lost) == (True, 0)
     mission = flown[-1]
-    assert "uav1_waypoint_2" in mission.coord.model.waypoints  # (and a later turn of uav0)
+    assert mission.coord.model.waypoints == {"uav1_waypoint_2"}
     executed = mission.fleet.executed_for_check()
     assert "uav1_waypoint_2" in [s.point for s in executed.uavs["uav1"]]
     res = simulate(mission.fleet.instance, executed)
