@@ -148,22 +148,17 @@ def sweep(config, missions: int, method: str, options: dict, out, presets=PRESET
     out.mkdir(parents=True, exist_ok=True)
     size = (config.aerial, config.ground, config.uavs, config.ugvs)
     drawn = [mission_instance(*size, seed_base + k) for k in range(missions)]
-    # a row a mission, appended as it ends: a rerun into the same folder skips the missions it has
+    # a row a mission, written as it ends: a rerun into the same folder keeps the whole rows it has (a row
+    # cut short by a kill is run again) and runs the missions it lacks
     path = out / "disturbances.csv"
     done = done_rows(path)
-    if path.exists():
-        with open(path, "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
-            writer.writeheader()
-            writer.writerows(done.values())
-    reference = {}
-    for r in done.values():
-        reference[int(r["mission"])] = float(r["undisturbed_min"]) * 60.0
+    reference = {int(r["mission"]): float(r["undisturbed_min"]) * 60.0 for r in done.values()}
     cells = [(p, float(r), w) for p in presets for r in reserves for w in (False, True)]
-    with open(path, "a", newline="") as fh:
+    with open(path, "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=CSV_FIELDS)
-        if fh.tell() == 0:  # a new file
-            writer.writeheader()
+        writer.writeheader()
+        writer.writerows(done.values())
+        fh.flush()  # on disk before the first mission: a kill then loses none of them
         for n, (preset, reserve, watch) in enumerate(cells, 1):
             for k in range(missions):
                 if (preset, reserve, int(watch), k) in done:

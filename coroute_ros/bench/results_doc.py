@@ -360,7 +360,9 @@ def _optimum_table(rows) -> str:
     return "\n".join(lines) + "\n"
 
 
-def disturbances_section(root: Path, sec: Section) -> tuple[str, dict]:
+def summary_section(root: Path, sec: Section) -> tuple[str, dict]:
+    """A folder's summary.md as its sweep or script wrote it, with its run (runs.jsonl), a headline and
+    its plot: the disturbance sweeps' and the `table` kind's."""
     d = root / sec.folder
     summary = (d / "summary.md").read_text().strip() if (d / "summary.md").exists() else "(no summary.md yet)"
     runs = machine.read_runs(d)
@@ -370,9 +372,10 @@ def disturbances_section(root: Path, sec: Section) -> tuple[str, dict]:
         f"coroute bench --suite disturbances --configs {d.name.split('-')[0]} --out "
         f"{d.parent.relative_to(root.parent.parent)}")
     where = machine.describe(rec) if rec else "not recorded in this folder"
-    head = _disturbances_headline(summary)
+    head = _disturbances_headline(summary) if sec.kind == "disturbances" else _windy_rows_headline(summary)
     rel = Path("..") / d.relative_to(root.parent.parent)
-    text = [f"## {sec.title} (`{sec.folder}`)", "", sec.what + ".", "", f"**Headline:** {head}.", "",
+    text = [f"## {sec.title} (`{sec.folder}`)", "", sec.what[0].upper() + sec.what[1:] + ".", "",
+            f"**Headline:** {head}.", "",
             f"Command: `{command}`" if "\n" not in command else command, "", f"Machine: {where}.", "",
             "From `summary.md` there, as the sweep wrote it:", "", summary, ""]
     if (d / "disturbances.png").exists():
@@ -382,21 +385,12 @@ def disturbances_section(root: Path, sec: Section) -> tuple[str, dict]:
                              "command": command}
 
 
-def table_section(root: Path, sec: Section) -> tuple[str, dict]:
-    """A script's summary.md as it wrote it, with its run (runs.jsonl) and a headline from its windy rows."""
-    d = root / sec.folder
-    summary = (d / "summary.md").read_text().strip()
-    rec = _latest_run(machine.read_runs(d))
+def _windy_rows_headline(summary: str) -> str:
+    """From a script's table (bench/world_cost.py): each windy row's time cost, by planner."""
     header, cells = _summary_cells(summary)
     cost = next((h for h in header if h.startswith("time vs")), None)
-    head = "; ".join(f"{c['world']}, the planner that {c['planner']}: {c[cost]}" for c in cells
+    return "; ".join(f"{c['world']}, the planner that {c['planner']}: {c[cost]}" for c in cells
                      if cost and c.get("world", "").startswith("windy")) or "see the table"
-    where = machine.describe(rec) if rec else "not recorded in this folder"
-    command = (rec or {}).get("command", "?")
-    text = [f"## {sec.title} (`{sec.folder}`)", "", sec.what[0].upper() + sec.what[1:] + ".", "",
-            f"**Headline:** {head}.", "", f"Command: `{command}`", "", f"Machine: {where}.", "", summary, ""]
-    return "\n".join(text), {"title": sec.title, "folder": sec.folder, "what": sec.what, "headline": head,
-                             "runs": [rec] if rec else [], "machine": where, "command": command}
 
 
 def pareto_section(root: Path, sec: Section) -> tuple[str, dict]:
@@ -493,11 +487,11 @@ def build(root="bench/results") -> str:
         if sec.kind == "disturbances":
             if not d.exists():
                 continue
-            text, info = disturbances_section(root, sec)
+            text, info = summary_section(root, sec)
         elif sec.kind == "table":
             if not (d / "summary.md").exists():
                 continue
-            text, info = table_section(root, sec)
+            text, info = summary_section(root, sec)
         elif sec.kind == "pareto":
             if not (d / CSV_NAME).exists():
                 continue
