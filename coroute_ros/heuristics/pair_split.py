@@ -24,8 +24,7 @@ import numpy as np
 
 from ..problem.instance import Instance, MissionState, Team
 from ..simulation.plan import Plan
-from ..simulation.simulator import simulate
-from .plan_forms import SearchPlan, write_plan
+from .plan_forms import SearchPlan, timed, write_plan
 from .split import OneTeamSplitter, resplit, uav_orders
 
 INSERT_PLACES = 3  # insertion places tried per moved task (the cheapest by flight detour)
@@ -131,8 +130,4 @@ def pair_plan(inst: Instance, plan: Plan, deadline: float, seed: int = 0,
                          time.perf_counter() + left / (len(ranked) - k), seed, **stop)
         if better is not None:
             out.uavs[u], out.ugvs[g] = better.uavs[u], better.ugvs[g]
-    res = simulate(inst, out)
-    if not res.feasible:
-        return None
-    out.mission_time_s = res.mission_time_s
-    return out
+    return timed(inst, out)

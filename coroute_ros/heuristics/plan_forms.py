@@ -102,12 +102,16 @@ def write_plan(inst: Instance, form: SearchPlan, planner: dict) -> Plan:
 
 def timed_plan(inst: Instance, form: SearchPlan, planner: dict) -> Plan | None:
     """The SearchPlan as a Plan timed by the simulator, or None when the simulator refuses it."""
-    new = write_plan(inst, form, planner)
-    r = simulate(inst, new)
+    return timed(inst, write_plan(inst, form, planner))
+
+
+def timed(inst: Instance, plan: Plan) -> Plan | None:
+    """`plan` with the simulator's mission time set (in place), or None when the simulator refuses it."""
+    r = simulate(inst, plan)
     if not r.feasible:
         return None
-    new.mission_time_s = r.mission_time_s
-    return new
+    plan.mission_time_s = r.mission_time_s
+    return plan
 
 
 def groups_of(sorties: dict):

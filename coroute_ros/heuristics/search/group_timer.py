@@ -2,30 +2,18 @@
 and what its sorties mean to the moves (the same questions PlanTimer answers for a plan)."""
 from __future__ import annotations
 
-from ...simulation.segment import SortieClock
+from .plan_timer import SortieTimer
 
 
-class GroupTimer:
+class GroupTimer(SortieTimer):
     """(finish, flown metres) of one UGV's group in a stop plan (plan_forms.SearchPlan.stops), from
     the state of PlanBuilder `b0` (the form's fixed recharges flown); each sortie by the one sortie
     algebra (simulation/segment.py). test_search_timers.py holds it to `simulate`."""
 
     def __init__(self, inst, b0, ugv, uavs):
-        self.clock = clock = SortieClock(inst)
-        self.rules = clock.rules
-        self.fly, self.ground = inst.flight_distances, inst.ground_indices
-        self._node_of = inst.road_nodes.tolist()
-        self._drive = clock.rules.drive_s(inst.roads.distances).tolist()  # [node][node] seconds
+        super().__init__(inst, {u: (b0.uavs[u].pos, b0.uavs[u].t, b0.uavs[u].battery) for u in uavs})
         self.ugv, self.uavs = ugv, list(uavs)
-        self.start_uav = {u: (b0.uavs[u].pos, b0.uavs[u].t, b0.uavs[u].battery) for u in uavs}
         self.start_ugv = (b0.ugvs[ugv].node, b0.ugvs[ugv].t)
-        self.t0 = b0.inst.start_time()
-
-    def start_of(self, u) -> int:
-        return self.start_uav[u][0]
-
-    def start_battery(self, u) -> float:
-        return self.start_uav[u][2]
 
     def evaluate(self, plan, served=None):
         """(finish time, flown metres) of the group, or None when a battery runs dry or a stop that
@@ -33,7 +21,7 @@ class GroupTimer:
         order the UGV serves them."""
         sorties, full, drive = plan.sorties, self.clock.full_j, self._drive
         metres, recharged, speed = self.clock.metres, self.clock.recharged, self.clock.speed
-        at = {u: list(self.start_uav[u]) for u in self.uavs}  # [point, free from, battery]
+        at = {u: list(self.uav0[u]) for u in self.uavs}  # [point, free from, battery]
         nxt = {u: 0 for u in self.uavs}
         gnode, gt = self.start_ugv
         flown = 0.0

@@ -7,22 +7,17 @@ from ...simulation.segment import SortieClock
 from .edits import drop_sortie, visits
 
 
-class PlanTimer:
-    """(mission time, metres flown) of a SearchPlan, or None when infeasible.
+class SortieTimer:
+    """What both timers hold: the sortie algebra, the flight and road tables, and where each UAV
+    starts: uav -> (point, free from, battery)."""
 
-    A fast path of the simulator for this form: each sortie timed by the one sortie algebra
-    (simulation/segment.py), each UGV's recharges in its order; test_search_timers.py holds it to
-    `simulate` on random plans."""
-
-    def __init__(self, inst: Instance):
+    def __init__(self, inst: Instance, uav_starts: dict):
         self.clock = clock = SortieClock(inst)
         self.rules = clock.rules
         self.fly, self.ground = inst.flight_distances, inst.ground_indices
         self._node_of = inst.road_nodes.tolist()
         self._drive = clock.rules.drive_s(inst.roads.distances).tolist()  # [node][node] seconds
-        self.uav0 = {u: (inst.index(inst.uav_start(u).at), inst.uav_start(u).ready_s, inst.uav_start(u).battery_j)
-                     for u in inst.team.uavs}
-        self.ugv0 = {g: (inst.ugv_start(g).at_node, inst.ugv_start(g).ready_s) for g in inst.team.ugvs}
+        self.uav0 = uav_starts
         self.t0 = inst.start_time()
 
     def start_of(self, u) -> int:
@@ -30,6 +25,19 @@ class PlanTimer:
 
     def start_battery(self, u) -> float:
         return self.uav0[u][2]
+
+
+class PlanTimer(SortieTimer):
+    """(mission time, metres flown) of a SearchPlan, or None when infeasible.
+
+    A fast path of the simulator for this form: each sortie timed by the one sortie algebra
+    (simulation/segment.py), each UGV's recharges in its order; test_search_timers.py holds it to
+    `simulate` on random plans."""
+
+    def __init__(self, inst: Instance):
+        super().__init__(inst, {u: (inst.index(inst.uav_start(u).at), inst.uav_start(u).ready_s,
+                                    inst.uav_start(u).battery_j) for u in inst.team.uavs})
+        self.ugv0 = {g: (inst.ugv_start(g).at_node, inst.ugv_start(g).ready_s) for g in inst.team.ugvs}
 
     def evaluate(self, plan):
         sorties, orders = plan.sorties, plan.orders
