@@ -1,5 +1,5 @@
 """What each search operator earns: per operator, how many of its passes improved the plan and the
-seconds its passes took, inside whole planner runs (docs/RESULTS.md, The search operators' share).
+seconds its passes took, inside whole planner runs (bench/results/search_core/operators).
 
 Every pass of an operator goes through the search engine's `run` (heuristics/search/engine.py),
 which this script wraps to count; the planners themselves run unchanged, at their defaults, on the

@@ -65,6 +65,11 @@ SECTIONS = [
     Section("best_known", "Against the best known plan", "DRL(1024) against the best plan any method found "
             "(DRL(10240) with 20 s of polish, bilevel-ts with 60 s), the first 20 instances of U15G5 1-1 and "
             "U45G15 2-2"),
+    Section("reference30", "Against a run 30 times as long", "drl at its default budget (1.5 s at U15G5, 4.5 s at "
+            "U45G15) against drl given 30 times that budget (its anytime rounds from fresh samples, the best kept), "
+            "the first instances of U15G5 2-1, U45G15 2-1 and U45G15 2-2 (the U45G15 runs shared the 2 cores with "
+            "another benchmark for most of their time, which leaves the longer run fewer rounds: its lead is if "
+            "anything understated)"),
     Section("map_helsinki", "A real map: Helsinki", "U45G15 2-1 on the Helsinki OpenStreetMap extract "
             "(docs/MAPS.md): the shipped model, the model fine-tuned on that map, and bilevel-ts"),
     Section("pareto", "Mission time against the time budget", SUITES["pareto"].description, kind="pareto"),
@@ -274,6 +279,15 @@ def headline(folder: str, rows) -> str:
     if folder == "best_known":
         return "; ".join(f"{r['config'].replace('-uniform-', ' ')}: DRL(1024) {r['mean']:.2f} % above the best known "
                          f"({r['at_best']:.0f} % of instances at it)" for r in best_known.table(rows)) or "-"
+    if folder == "reference30":
+        parts = []
+        for c in configs:
+            ref = next((m for cc, m in sorted(t) if cc == c and m.startswith("drl:time_limit=")), None)
+            x = _ratio_of_means(t[(c, "drl")], t[(c, ref)]) if ref and (c, "drl") in t else None
+            if x:
+                parts.append(f"{c.replace('-uniform-', ' ')}: drl at its default budget {100 * (x - 1):.1f} % above "
+                             f"{ref.split(':', 1)[1].replace('time_limit=', '')} s")
+        return "; ".join(parts) or "-"
     if folder == "map_helsinki":
         parts = []
         for c in configs:
