@@ -7,7 +7,8 @@ flown: merge a sortie into the UAV's next one, relocate a task, land at another 
 swap two consecutive recharges of a UGV, hand a recharge to another UGV, let two recharges on two
 UGVs trade UGVs, swap two nearby tasks of different sorties, move two consecutive tasks together;
 2-opt tidies every sortie first and after each improvement. First-improvement descent on
-(mission time, metres flown); optional perturbation rounds. Before it, where every UAV recharges
+(mission time, metres flown); optional perturbation rounds, each perturbation either a few
+random relocations or a ruin and recreate of a task's neighbourhood. Before it, where every UAV recharges
 on one UGV, improve.py's group search (the bilevel heuristic's) runs first: measured on DRL plans
 of U45G15 1-1, it finds more there (369.3 -> 358 min against 364). The result counts only if the
 simulator finds it feasible and strictly faster.
@@ -33,6 +34,7 @@ from .search.moves.move_pair import MovePair
 from .search.moves.reassign import Reassign
 from .search.moves.relocate import Relocate
 from .search.moves.reorder import Reorder
+from .search.moves.ruin_recreate import RuinRecreate
 from .search.moves.swap_ugvs import SwapUgvs
 from .search.moves.two_opt import TwoOpt
 from .search.plan_timer import PlanTimer
@@ -41,7 +43,18 @@ __all__ = ["polish", "sortie_search", "MOVES", "TIDY"]
 
 MOVES = (Merge(), Relocate(), MoveLanding(), Reorder(), Reassign(), SwapUgvs(), Exchange(), MovePair())
 TIDY = (TwoOpt(),)
-KICK = Kick()
+RELOCATIONS, RUIN = Kick(), RuinRecreate()
+
+
+def kick(search, moves: int) -> bool:
+    """The iterated search's perturbation: random relocations or a ruin and recreate, one or the
+    other at even odds; a lone UAV's relocations only (measured at 1-1, where the order-and-split
+    search re-cuts the plan after the polish: the ruin made one U45G15 mission in 20 worse by 3.7 %). Either
+    alone leaves some missions worse than the other finds them (docs/PLANNERS.md, what a longer
+    budget buys)."""
+    if len(search.plan.sorties) > 1 and search.rng.random() < 0.5:
+        return RUIN(search, moves)
+    return RELOCATIONS(search, moves)
 
 
 def sortie_search(inst: Instance, form, rng, deadline: float = float("inf")) -> Search:
@@ -83,7 +96,7 @@ def _polish_sorties(inst: Instance, plan: Plan, deadline: float, seed: int, roun
     search = sortie_search(inst, form, np.random.default_rng(seed), deadline)
     if search.cur is None:
         return None
-    best = iterate(search, MOVES, KICK, TIDY, rounds, patience)
+    best = iterate(search, MOVES, kick, TIDY, rounds, patience)
     return _faster(inst, best.plan, plan)
 
 
