@@ -26,6 +26,11 @@ class SortieTimer:
     def start_battery(self, u) -> float:
         return self.uav0[u][2]
 
+    def keeps_landing(self, plan, u) -> bool:
+        """u's one sortie left must stay, empty or not: u starts drained (in the air, mid-mission),
+        and without it would never land."""
+        return len(plan.sorties[u]) == 1 and self.uav0[u][2] < self.clock.full_j - 1e-6
+
 
 class PlanTimer(SortieTimer):
     """(mission time, metres flown) of a SearchPlan, or None when infeasible.

@@ -53,3 +53,22 @@ def test_the_group_search_moves_a_task_within_its_sortie():
         assert move.timing == pytest.approx((500.0, 4000.0))
         agrees(inst, search, move)
     assert Relocate().evaluate(plan_search(inst, uavs, ugvs), inst.index("a1")) is None
+
+
+def test_a_uav_in_the_air_keeps_its_landing():
+    """Mid-mission, uav1 hovers at a0 (0, 1 km) with 300 J and is to fly a1 (0, 1.5 km) and land at
+    the depot; uav0 flies a2 (0, 2 km). a1 fits uav0's sortie at no cost (the same line), which
+    empties uav1's: that sortie is uav1's landing, so it stays (1 km, 100 s), else uav1 would never
+    land. The move still improves: 500 s either way, 5 km flown against 6."""
+    state = {"time_s": 0.0, "visited": ["g0", "a0"],
+             "uavs": {"uav0": {"at": "g0", "ready_s": 0.0, "battery_j": 1000.0},
+                      "uav1": {"at": "a0", "ready_s": 0.0, "battery_j": 300.0}},
+             "ugvs": {"ugv0": {"at_node": 0, "ready_s": 0.0}}}
+    inst = line(((0.0, 1000.0), (0.0, 1500.0), (0.0, 2000.0)), uavs=("uav0", "uav1"), state=state)
+    search = plan_search(inst, {"uav1": [{"visit": "a1"}, R0], "uav0": [{"visit": "a2"}, R0]},
+                         {"ugv0": [recharge("g0", "uav1", "uav"), recharge("g0", "uav0", "uav")]})
+    assert search.cur == pytest.approx((500.0, 6000.0))
+    move = Relocate().evaluate(search, search.plan.sorties["uav1"][0][0][0])
+    assert ids(inst, search, move.plan) == {"uav1": [([], "g0")], "uav0": [(["a1", "a2"], "g0")]}
+    assert move.timing == pytest.approx((500.0, 5000.0))
+    agrees(inst, search, move)

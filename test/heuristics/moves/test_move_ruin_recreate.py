@@ -63,3 +63,25 @@ def test_recreated_plans_are_feasible_and_visit_every_point(team):
             assert sorted(k for ss in search.plan.sorties.values() for s in ss for k in s[0]) == flown
             assert points(search.plan) == before
     assert made >= 8  # most kicks find a place for every task
+
+
+def test_a_uav_in_the_air_keeps_its_landing():
+    """Mid-mission, uav1 hovers at a0 (0, 1 km) with 150 J (1.5 km), enough to land at the depot and
+    to take no task; uav0 flies a1 (0, 1.5 km) and a2 (0, 2 km) in two sorties. Recreated, both
+    tasks go to uav0, and one of its sorties is left empty and goes; uav1's landing, empty too, stays
+    (else uav1 would never land)."""
+    state = {"time_s": 0.0, "visited": ["g0", "a0"],
+             "uavs": {"uav0": {"at": "g0", "ready_s": 0.0, "battery_j": 1000.0},
+                      "uav1": {"at": "a0", "ready_s": 0.0, "battery_j": 150.0}},
+             "ugvs": {"ugv0": {"at_node": 0, "ready_s": 0.0}}}
+    inst = line(((0.0, 1000.0), (0.0, 1500.0), (0.0, 2000.0)), uavs=("uav0", "uav1"), state=state)
+    for seed in range(4):
+        search = plan_search(inst, {"uav1": [R0], "uav0": [{"visit": "a1"}, R0, {"visit": "a2"}, R0]},
+                             {"ugv0": [recharge("g0", "uav1", "uav")] + [recharge("g0", "uav0", "uav")] * 2},
+                             seed=seed)
+        assert RuinRecreate()(search, 1)
+        assert ids(inst, search)["uav1"] == [([], "g0")]
+        assert len(ids(inst, search)["uav0"]) == 1
+        r = simulated(inst, search)
+        assert r.feasible, [str(v) for v in r.violations]
+        assert r.mission_time_s == pytest.approx(search.cur[0], abs=1e-6)

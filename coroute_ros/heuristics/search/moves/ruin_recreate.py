@@ -47,7 +47,7 @@ class RuinRecreate:
         for u in list(plan.sorties):
             for j in reversed(range(len(plan.sorties[u]))):
                 tasks, land, _ = plan.sorties[u][j]
-                if tasks or (visits(plan)[land] == 1 and land not in search.always):
+                if tasks or (visits(plan)[land] == 1 and land not in search.always) or timer.keeps_landing(plan, u):
                     continue
                 trial = plan.edited((u,), orders=True)
                 drop_sortie(trial, u, j)  # the next sortie now takes off earlier on: its battery may not last
