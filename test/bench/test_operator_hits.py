@@ -1,8 +1,7 @@
 """bench/operator_hits.py counts each operator's passes without changing what the search finds."""
 from __future__ import annotations
 
-import importlib.util
-from pathlib import Path
+from bench_scripts import load
 
 import coroute_ros.heuristics.search.engine as engine
 from coroute_ros.heuristics.polish import polish
@@ -10,16 +9,8 @@ from coroute_ros.planners.greedy_construct import plan_greedy_construct
 from coroute_ros.problem.generator import generate
 
 
-def _script():
-    path = Path(__file__).resolve().parents[2] / "bench" / "operator_hits.py"
-    spec = importlib.util.spec_from_file_location("operator_hits", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_counted_passes_leave_the_polish_plan_as_it_is(monkeypatch):
-    hits = _script()
+    hits = load("operator_hits")
     inst = generate(12, 4, 2, 1, seed=3)
     start = plan_greedy_construct(inst)
     plain = polish(inst, start, float("inf"), seed=0, rounds=1)
@@ -34,7 +25,7 @@ def test_counted_passes_leave_the_polish_plan_as_it_is(monkeypatch):
 
 
 def test_the_summary_sums_improving_passes_per_operator():
-    hits = _script()
+    hits = load("operator_hits")
     rows = [{"config": "c", "method": "m", "operators": {"Merge": {"improving": 1, "passes": 4, "seconds": 0.1}}},
             {"config": "c", "method": "m", "operators": {"Merge": {"improving": 2, "passes": 5, "seconds": 0.1},
                                                         "TwoOpt": {"improving": 0, "passes": 3, "seconds": 0.0}}}]
