@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from builders import frozen_mid_mission
+from builders import frozen_mid_mission, tiny_instance
 
 from coroute_ros.heuristics.bilevel import plan_bilevel
 from coroute_ros.heuristics.improve import GroupTimer, improve_groups, stop_plan, write_group
@@ -30,7 +30,7 @@ from coroute_ros.planners.plan_builder import PlanBuilder
 from coroute_ros.problem.generator import generate
 from coroute_ros.simulation.simulator import simulate
 
-TIMING_RULES = {"battery", "deadlock"}  # what the timers judge; visits and final landings they keep by construction
+TIMING_RULES = {"battery", "deadlock"}  # what the mutations can break; visits the timers keep by construction
 
 
 def linear(inst, minimum=120.0):
@@ -119,6 +119,24 @@ def test_plan_timer_agrees_with_the_simulator():
             assert res[1] == pytest.approx(metres_flown(inst, sorties), abs=1e-6)
             checked += 1
     assert checked >= 80 and infeasible >= 10, (checked, infeasible)
+
+
+def test_plan_timer_refuses_a_uav_in_the_air_that_never_lands():
+    """As the simulator does (final_recharge): uav1 starts mid-mission in the air at a1 and has no
+    sortie; with one that lands it at the depot (no task flown), the plan is timed."""
+    state = {"time_s": 0.0, "visited": ["g0"],
+             "uavs": {"uav0": {"at": "g0", "ready_s": 0.0, "battery_j": 1000.0},
+                      "uav1": {"at": "a0", "ready_s": 0.0, "battery_j": 300.0}},
+             "ugvs": {"ugv0": {"at_node": 0, "ready_s": 0.0}}}
+    inst = tiny_instance(aerial=((0.0, 1000.0),), uavs=("uav0", "uav1"), state=state)
+    timer, g0 = PlanTimer(inst), inst.index("g0")
+    assert timer.must_land == ["uav1"]
+    never = SearchPlan({"uav0": [], "uav1": []}, {"ugv0": []})
+    assert timer.evaluate(never) is None
+    assert "final_recharge" in {v.rule for v in simulate(inst, write_plan(inst, never, {})).violations}
+    lands = SearchPlan({"uav0": [], "uav1": [[[], g0, "ugv0"]]}, {"ugv0": [("uav1", 0)]})
+    assert timer.evaluate(lands) == pytest.approx((200.0, 1000.0))  # 1 km at 10 m/s, a 100 s recharge
+    assert simulate(inst, write_plan(inst, lands, {})).mission_time_s == pytest.approx(200.0)
 
 
 def _steps(plan):

@@ -26,11 +26,6 @@ class SortieTimer:
     def start_battery(self, u) -> float:
         return self.uav0[u][2]
 
-    def keeps_landing(self, plan, u) -> bool:
-        """u's one sortie left must stay, empty or not: u starts drained (in the air, mid-mission),
-        and without it would never land."""
-        return len(plan.sorties[u]) == 1 and self.uav0[u][2] < self.clock.full_j - 1e-6
-
 
 class PlanTimer(SortieTimer):
     """(mission time, metres flown) of a SearchPlan, or None when infeasible.
@@ -43,9 +38,14 @@ class PlanTimer(SortieTimer):
         super().__init__(inst, {u: (inst.index(inst.uav_start(u).at), inst.uav_start(u).ready_s,
                                     inst.uav_start(u).battery_j) for u in inst.team.uavs})
         self.ugv0 = {g: (inst.ugv_start(g).at_node, inst.ugv_start(g).ready_s) for g in inst.team.ugvs}
+        # UAVs in the air or partly drained at the start must end on a UGV (the simulator's final_recharge)
+        self.must_land = [u for u, (at, _, battery) in self.uav0.items()
+                          if self.rules.must_land_at_start(bool(inst.is_ground[at]), battery)]
 
     def evaluate(self, plan):
         sorties, orders = plan.sorties, plan.orders
+        if any(not sorties[u] for u in self.must_land):
+            return None
         drive, node_of, full = self._drive, self._node_of, self.clock.full_j
         metres, recharged = self.clock.metres, self.clock.recharged
         pos = {u: s[0] for u, s in self.uav0.items()}

@@ -46,7 +46,7 @@ class Relocate(Operator):
                 moved = plan.edited((u, u2))
                 del moved.sorties[u][j][0][i]
                 moved.sorties[u2][j2][0].insert(k, task)
-                if not moved.sorties[u][j][0] and not (view.only_visit(search, u, j) or view.keeps_landing(moved, u)):
+                if not moved.sorties[u][j][0] and not view.only_visit(search, u, j):
                     dropped = moved.edited((u,), orders=True)
                     view.drop(dropped, u, j)  # the emptied sortie goes, with its recharge
                     yield dropped

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..edits import MAX_TARGETS, drop_sortie, insert_costs, visits
+from ..edits import MAX_TARGETS, insert_costs, visits
 from ..engine import Move
 
 
@@ -42,16 +42,15 @@ class RuinRecreate:
                     best = (got, trial)
             if best is None:
                 return False
-            plan = best[1]
-        res = timer.evaluate(plan)
+            res, plan = best
         for u in list(plan.sorties):
             for j in reversed(range(len(plan.sorties[u]))):
                 tasks, land, _ = plan.sorties[u][j]
-                if tasks or (visits(plan)[land] == 1 and land not in search.always) or timer.keeps_landing(plan, u):
+                if tasks or (visits(plan)[land] == 1 and land not in search.always):
                     continue
                 trial = plan.edited((u,), orders=True)
-                drop_sortie(trial, u, j)  # the next sortie now takes off earlier on: its battery may not last
-                got = timer.evaluate(trial)
+                timer.drop(trial, u, j)
+                got = timer.evaluate(trial)  # None: the next sortie's battery does not last, or a UAV must land
                 if got is not None:
                     plan, res = trial, got
         search.take(Move(res, plan))
