@@ -69,9 +69,9 @@ class GroupTimer(SortieTimer):
                 rank[u, j] = (s[2], ui, j - first.setdefault((u, s[2]), j))
         return lambda u, j: rank[u, j]
 
-    def only_visit(self, search, u, j) -> bool:
-        """Sortie j of u is the one landing at a stop that must keep one."""
-        plan = search.plan
+    def only_visit(self, search, u, j, plan=None) -> bool:
+        """Sortie j of u in `plan` (default: the search's) is the one landing at a stop that must keep one."""
+        plan = search.plan if plan is None else plan
         k = plan.sorties[u][j][2]
         return plan.stops[self.ugv][k][1] and not any(
             s[2] == k for w in self.uavs for i, s in enumerate(plan.sorties[w]) if (w, i) != (u, j))

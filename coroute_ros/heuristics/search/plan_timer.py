@@ -95,10 +95,12 @@ class PlanTimer(SortieTimer):
         return lambda u, j: (u, j)
 
     @staticmethod
-    def only_visit(search, u, j) -> bool:
-        """Sortie j of u lands at a point nothing else visits (nor was visited at the start)."""
-        land = search.plan.sorties[u][j][1]
-        return search.memo("visits", visits)[land] == 1 and land not in search.always
+    def only_visit(search, u, j, plan=None) -> bool:
+        """Sortie j of u in `plan` (default: the search's) lands at a point nothing else visits (nor
+        was visited at the start)."""
+        seen = search.memo("visits", visits) if plan is None else visits(plan)
+        land = (search.plan if plan is None else plan).sorties[u][j][1]
+        return seen[land] == 1 and land not in search.always
 
     @staticmethod
     def fly_over(plan, u, j) -> None:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..edits import MAX_TARGETS, insert_costs, visits
+from ..edits import MAX_TARGETS, insert_costs
 from ..engine import Move
 
 
@@ -45,8 +45,7 @@ class RuinRecreate:
             res, plan = best
         for u in list(plan.sorties):
             for j in reversed(range(len(plan.sorties[u]))):
-                tasks, land, _ = plan.sorties[u][j]
-                if tasks or (visits(plan)[land] == 1 and land not in search.always):
+                if plan.sorties[u][j][0] or timer.only_visit(search, u, j, plan):
                     continue
                 trial = plan.edited((u,), orders=True)
                 timer.drop(trial, u, j)
